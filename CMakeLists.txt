@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.18)
+project(rockfill VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options(-Wall -Wextra)
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+option(ROCKFILL_BUILD_TESTS "Build the C++ tests (GoogleTest)" ON)
+option(ROCKFILL_BUILD_PYTHON "Build the Python module" ON)
+
+# Debian's Python 3.11, the one YADE uses; never the first python3 on PATH.
+set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python used for the module")
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)
+
+file(GLOB ROCKFILL_CORE_SOURCES CONFIGURE_DEPENDS pkg/core/*.cpp pkg/dem/*.cpp)
+add_library(rockfill_core STATIC ${ROCKFILL_CORE_SOURCES})
+target_include_directories(rockfill_core PUBLIC ${CMAKE_SOURCE_DIR}/pkg)
+target_link_libraries(rockfill_core PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen)
+
+if(ROCKFILL_BUILD_PYTHON)
+  find_package(Python3 3.11 EXACT REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(Boost 1.74 REQUIRED COMPONENTS python${Python3_VERSION_MAJOR}${Python3_VERSION_MINOR})
+  Python3_add_library(_rockfill MODULE pkg/py/module.cpp)
+  target_link_libraries(_rockfill PRIVATE rockfill_core Boost::python${Python3_VERSION_MAJOR}${Python3_VERSION_MINOR})
+  # The module lands inside the Python package, so `scripts/` on sys.path is all a script needs.
+  set_target_properties(_rockfill PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/scripts/rockfill)
+endif()
+
+if(ROCKFILL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  file(GLOB ROCKFILL_CPP_TESTS CONFIGURE_DEPENDS tests/cpp/*.cpp)
+  add_executable(rockfill_tests ${ROCKFILL_CPP_TESTS})
+  target_link_libraries(rockfill_tests PRIVATE rockfill_core GTest::gtest GTest::gtest_main)
+  include(GoogleTest)
+  gtest_discover_tests(rockfill_tests DISCOVERY_TIMEOUT 60)
+endif()

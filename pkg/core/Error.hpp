@@ -1,0 +1,46 @@
+// Errors raised for bad input. Each message names the parameter, its value and what is allowed;
+// the Python binding turns them into ValueError / IndexError.
+#pragma once
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace rockfill {
+
+struct InputError : std::invalid_argument {
+    using std::invalid_argument::invalid_argument;
+};
+struct IndexError : std::out_of_range {
+    using std::out_of_range::out_of_range;
+};
+// Raised when the simulation itself goes wrong (dt above critical mid-run, NaN state).
+struct SimulationError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+template <class T>
+std::string str(const T& v) {
+    std::ostringstream o;
+    o.precision(17);
+    o << v;
+    return o.str();
+}
+
+inline void requireFinite(const char* name, double v) {
+    if (!std::isfinite(v)) throw InputError(std::string(name) + " = " + str(v) + ": must be a finite number");
+}
+inline void requirePositive(const char* name, double v) {
+    if (!(std::isfinite(v) && v > 0.0))
+        throw InputError(std::string(name) + " = " + str(v) + ": must be finite and > 0");
+}
+inline void requireNonNegative(const char* name, double v) {
+    if (!(std::isfinite(v) && v >= 0.0))
+        throw InputError(std::string(name) + " = " + str(v) + ": must be finite and >= 0");
+}
+inline void requireRange(const char* name, double v, double lo, double hi) {
+    if (!(std::isfinite(v) && v >= lo && v <= hi))
+        throw InputError(std::string(name) + " = " + str(v) + ": allowed range is [" + str(lo) + ", " + str(hi) + "]");
+}
+
+}  // namespace rockfill

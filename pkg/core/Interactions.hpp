@@ -1,0 +1,36 @@
+// Interaction records: plain structs in contiguous vectors, one per potential contact pair
+// found by the collider (within the Verlet distance). No heap object per contact.
+#pragma once
+#include <cstdint>
+#include "../dem/FrictPhys.hpp"
+#include "Math.hpp"
+
+namespace rockfill {
+
+struct DiskContact {
+    int a = -1, b = -1;     // disk indices, a < b, different rigid bodies
+    FrictPhys phys;
+    double fn = 0.0, fs = 0.0;   // normal and shear force components (fs: state)
+    Vec2 normal, point, force;   // force on b; a receives -force
+    double slip = 0.0;           // Coulomb dissipation this step (energy tracking)
+    std::uint8_t touching = 0;
+};
+
+struct WallContact {
+    int wall = -1, disk = -1;
+    FrictPhys phys;
+    double fn = 0.0, fs = 0.0;
+    Vec2 point, force;           // force on the disk; the wall receives -force
+    double slip = 0.0;
+    std::uint8_t touching = 0;
+};
+
+// A wall: an infinite rigid line, one-sided, normal pointing into the domain. Its motion is
+// prescribed (velocity set by engines); it accumulates the force the disks exert on it.
+struct Wall {
+    Vec2 point, normal, velocity;
+    int material = 0;
+    Vec2 force;
+};
+
+}  // namespace rockfill

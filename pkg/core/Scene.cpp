@@ -1,0 +1,266 @@
+#include "Scene.hpp"
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include "../dem/Ip2_FrictMat_FrictMat_FrictPhys.hpp"
+#include "../dem/Law2_ScGeom2D_FrictPhys_CundallStrack.hpp"
+#include "ClumpMassProperties.hpp"
+#include "Error.hpp"
+
+namespace rockfill {
+
+// ---------------------------------------------------------------- building
+int Scene::addMaterial(const FrictMat& m) {
+    m.validate();
+    materials.push_back(m);
+    return int(materials.size()) - 1;
+}
+
+void Scene::checkMaterial(int m) const {
+    if (m < 0 || m >= int(materials.size()))
+        throw IndexError("material id = " + str(m) + ": no such material; valid ids are 0.." +
+                         str(int(materials.size()) - 1));
+}
+void Scene::checkBody(int b) const {
+    if (b < 0 || b >= int(bodies.size()))
+        throw IndexError("body id = " + str(b) + ": no such body; valid ids are 0.." + str(int(bodies.size()) - 1));
+}
+void Scene::checkWall(int w) const {
+    if (w < 0 || w >= int(walls.size()))
+        throw IndexError("wall id = " + str(w) + ": no such wall; valid ids are 0.." + str(int(walls.size()) - 1));
+}
+
+const FrictMat& Scene::material(int id) const {
+    checkMaterial(id);
+    return materials[id];
+}
+
+void Scene::setMaterial(int id, const FrictMat& m) {
+    checkMaterial(id);
+    m.validate();
+    if (m.density != materials[id].density)
+        throw InputError("FrictMat.density = " + str(m.density) + ": the density of material " + str(id) +
+                         " cannot change once bodies use it (their masses are fixed); it is " +
+                         str(materials[id].density));
+    materials[id] = m;
+    physDirty = true;
+}
+
+int Scene::addDisk(Vec2 c, double r, int mat) {
+    return addClump({c}, {r}, mat);
+}
+
+int Scene::addClump(const std::vector<Vec2>& c, const std::vector<double>& r, int mat) {
+    checkMaterial(mat);
+    const std::vector<double> rho(r.size(), materials[mat].density);
+    const MassProperties mp = clumpMassProperties(c, r, rho);
+    const int id = int(bodies.size());
+    bodies.x.push_back(mp.centroid.x);
+    bodies.y.push_back(mp.centroid.y);
+    bodies.theta.push_back(0.0);
+    bodies.vx.push_back(0.0);
+    bodies.vy.push_back(0.0);
+    bodies.omega.push_back(0.0);
+    bodies.fx.push_back(0.0);
+    bodies.fy.push_back(0.0);
+    bodies.torque.push_back(0.0);
+    bodies.mass.push_back(mp.mass);
+    bodies.inertia.push_back(mp.inertia);
+    bodies.firstDisk.push_back(int(disks.size()));
+    bodies.nDisks.push_back(int(r.size()));
+    bodies.grain.push_back(-1);
+    bodies.blocked.push_back(0);
+    double bound = 0.0;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+        const Vec2 rel = c[i] - mp.centroid;
+        disks.x.push_back(c[i].x);
+        disks.y.push_back(c[i].y);
+        disks.r.push_back(r[i]);
+        disks.relx.push_back(rel.x);
+        disks.rely.push_back(rel.y);
+        disks.body.push_back(id);
+        disks.material.push_back(mat);
+        bound = std::max(bound, norm(rel) + r[i]);
+    }
+    bodies.boundRadius.push_back(bound);
+    structureDirty = true;
+    return id;
+}
+
+int Scene::addWall(Vec2 p, Vec2 n, int mat) {
+    checkMaterial(mat);
+    requireFinite("wall point x", p.x);
+    requireFinite("wall point y", p.y);
+    requireFinite("wall normal x", n.x);
+    requireFinite("wall normal y", n.y);
+    const double len = norm(n);
+    if (!(len > 0.0)) throw InputError("wall normal = (0, 0): must be a non-zero vector");
+    Wall w;
+    w.point = p;
+    w.normal = n * (1.0 / len);
+    w.material = mat;
+    walls.push_back(w);
+    structureDirty = true;
+    return int(walls.size()) - 1;
+}
+
+void Scene::setBodyVelocity(int b, Vec2 v, double w) {
+    checkBody(b);
+    requireFinite("velocity x", v.x);
+    requireFinite("velocity y", v.y);
+    requireFinite("angular velocity", w);
+    bodies.vx[b] = v.x;
+    bodies.vy[b] = v.y;
+    bodies.omega[b] = w;
+}
+
+void Scene::setBodyBlocked(int b, std::uint8_t mask) {
+    checkBody(b);
+    if (mask > 7) throw InputError("blocked DOF mask = " + str(int(mask)) + ": allowed 0..7 (x=1, y=2, rotation=4)");
+    bodies.blocked[b] = mask;
+}
+
+void Scene::setBodyGrain(int b, int g) {
+    checkBody(b);
+    if (g < -1) throw InputError("grain id = " + str(g) + ": must be >= 0, or -1 for none");
+    bodies.grain[b] = g;
+}
+
+void Scene::setWallVelocity(int w, Vec2 v) {
+    checkWall(w);
+    requireFinite("wall velocity x", v.x);
+    requireFinite("wall velocity y", v.y);
+    walls[w].velocity = v;
+}
+
+void Scene::setWallPoint(int w, Vec2 p) {
+    checkWall(w);
+    requireFinite("wall point x", p.x);
+    requireFinite("wall point y", p.y);
+    walls[w].point = p;
+}
+
+void Scene::updateMemberPositions(std::size_t b) {
+    const double c = std::cos(bodies.theta[b]), s = std::sin(bodies.theta[b]);
+    const int first = bodies.firstDisk[b], last = first + bodies.nDisks[b];
+    for (int d = first; d < last; ++d) {
+        disks.x[d] = bodies.x[b] + c * disks.relx[d] - s * disks.rely[d];
+        disks.y[d] = bodies.y[b] + s * disks.relx[d] + c * disks.rely[d];
+    }
+}
+
+// ---------------------------------------------------------------- physics of pairs
+void Scene::refreshPhys() {
+    for (auto& k : contacts)
+        k.phys = Ip2_FrictMat_FrictMat_FrictPhys::go(materials[disks.material[k.a]], materials[disks.material[k.b]]);
+    for (auto& k : wallContacts)
+        k.phys = Ip2_FrictMat_FrictMat_FrictPhys::go(materials[walls[k.wall].material], materials[disks.material[k.disk]]);
+    physDirty = false;
+}
+
+// ---------------------------------------------------------------- time step
+double Scene::criticalDt() {
+    grid.update(*this);
+    if (physDirty) refreshPhys();
+    const std::size_t nb = bodies.size();
+    std::vector<double> kt(nb, 0.0), kr(nb, 0.0);
+    auto add = [&](int body, const FrictPhys& p, Vec2 point, Vec2 n) {
+        const Vec2 arm = point - Vec2(bodies.x[body], bodies.y[body]);
+        const Vec2 t(-n.y, n.x);
+        kt[body] += std::max(p.kn, p.ks);
+        const double an = cross(arm, n), as = cross(arm, t);
+        kr[body] += p.kn * an * an + p.ks * as * as;
+    };
+    for (const auto& k : contacts) {
+        const Vec2 pa(disks.x[k.a], disks.y[k.a]), pb(disks.x[k.b], disks.y[k.b]);
+        Vec2 n = pb - pa;
+        n = n * (1.0 / norm(n));
+        const Vec2 point = pa + n * disks.r[k.a];
+        add(disks.body[k.a], k.phys, point, n);
+        add(disks.body[k.b], k.phys, point, n);
+    }
+    for (const auto& k : wallContacts) {
+        const Vec2 n = walls[k.wall].normal;
+        const Vec2 point = Vec2(disks.x[k.disk], disks.y[k.disk]) - n * disks.r[k.disk];
+        add(disks.body[k.disk], k.phys, point, n);
+    }
+    double dtc = std::numeric_limits<double>::infinity();
+    for (std::size_t b = 0; b < nb; ++b) {
+        double ktb = kt[b], krb = kr[b];
+        if (ktb == 0.0) {
+            // No potential contact yet: assume one contact with a body of its own material (the
+            // step is checked again at every rebuild of the pair list).
+            const FrictMat& m = materials[disks.material[bodies.firstDisk[b]]];
+            const FrictPhys p = Ip2_FrictMat_FrictMat_FrictPhys::go(m, m);
+            const double R = bodies.boundRadius[b];
+            ktb = std::max(p.kn, p.ks);
+            krb = std::max(p.kn, p.ks) * R * R;
+        }
+        if (!(bodies.blocked[b] & BlockX) || !(bodies.blocked[b] & BlockY))
+            dtc = std::min(dtc, std::sqrt(bodies.mass[b] / ktb));
+        if (!(bodies.blocked[b] & BlockRot) && krb > 0.0) dtc = std::min(dtc, std::sqrt(bodies.inertia[b] / krb));
+    }
+    return dtc;
+}
+
+void Scene::setDt(double dt) {
+    requirePositive("dt", dt);
+    const double dtc = criticalDt();
+    if (dt > dtc)
+        throw InputError("dt = " + str(dt) + " s: exceeds the critical time step " + str(dtc) +
+                         " s (sqrt(m/k) over bodies and their contacts); allowed range is (0, " + str(dtc) + "]");
+    dt_ = dt;
+}
+
+void Scene::checkDtAfterPairsChanged() {
+    const double dtc = criticalDt();
+    if (autoDtSafety > 0.0) {
+        dt_ = autoDtSafety * dtc;
+        return;
+    }
+    if (dt_ > dtc)
+        throw SimulationError("time step dt = " + str(dt_) + " s exceeds the critical step " + str(dtc) +
+                              " s at iteration " + str(iter) +
+                              " (contacts became stiffer or more numerous); lower dt or add GlobalStiffnessTimeStepper");
+}
+
+void Scene::setDtUnchecked(double dt) {
+    requirePositive("dt", dt);
+    dt_ = dt;
+}
+
+// ---------------------------------------------------------------- running
+void Scene::step() {
+    for (auto& e : engines)
+        if (!e->dead) e->action(*this);
+    time += dt_;
+    ++iter;
+}
+
+void Scene::run(long n, const std::function<bool()>& interrupted) {
+    if (n < 0) throw InputError("number of steps = " + str(n) + ": must be >= 0");
+    for (long i = 0; i < n; ++i) {
+        step();
+        if (interrupted && (i & 255) == 255 && interrupted()) break;
+    }
+}
+
+// ---------------------------------------------------------------- energy
+double Scene::kineticEnergy() const {
+    double e = 0.0;
+    for (std::size_t b = 0; b < bodies.size(); ++b)
+        e += 0.5 * bodies.mass[b] * (bodies.vx[b] * bodies.vx[b] + bodies.vy[b] * bodies.vy[b]) +
+             0.5 * bodies.inertia[b] * bodies.omega[b] * bodies.omega[b];
+    return e;
+}
+
+double Scene::elasticEnergy() const {
+    double e = 0.0;
+    for (const auto& k : contacts)
+        if (k.touching) e += Law2_ScGeom2D_FrictPhys_CundallStrack::elasticEnergy(k.phys, k.fn, k.fs);
+    for (const auto& k : wallContacts)
+        if (k.touching) e += Law2_ScGeom2D_FrictPhys_CundallStrack::elasticEnergy(k.phys, k.fn, k.fs);
+    return e;
+}
+
+}  // namespace rockfill

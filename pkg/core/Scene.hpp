@@ -1,0 +1,80 @@
+// The scene: bodies, walls, materials, interactions, the engine list, and time (YADE's Scene).
+#pragma once
+#include <functional>
+#include <memory>
+#include <vector>
+#include "Bodies.hpp"
+#include "Energy.hpp"
+#include "Engine.hpp"
+#include "Interactions.hpp"
+#include "Material.hpp"
+#include "VerletGrid.hpp"
+
+namespace rockfill {
+
+class Scene {
+public:
+    // --- building ---------------------------------------------------------------------
+    int addMaterial(const FrictMat& m);
+    void setMaterial(int id, const FrictMat& m);
+    const FrictMat& material(int id) const;
+    // A free disk; returns its rigid-body id. Its disk id is disks.size()-1.
+    int addDisk(Vec2 centre, double radius, int material);
+    // A rigid clump of member disks; returns the body id. Members get consecutive disk ids.
+    int addClump(const std::vector<Vec2>& centres, const std::vector<double>& radii, int material);
+    int addWall(Vec2 point, Vec2 normal, int material);
+    void setBodyVelocity(int body, Vec2 v, double omega);
+    void setBodyBlocked(int body, std::uint8_t mask);
+    void setBodyGrain(int body, int grain);
+    void setWallVelocity(int wall, Vec2 v);
+    void setWallPoint(int wall, Vec2 p);
+
+    // --- running ----------------------------------------------------------------------
+    std::vector<std::shared_ptr<Engine>> engines;
+    void step();
+    void run(long nSteps, const std::function<bool()>& interrupted = {});
+    double dt() const { return dt_; }
+    void setDt(double dt);            // refuses dt above the critical step
+    void setDtUnchecked(double dt);   // the unsafe path (tests of the stability guard)
+    // Critical step: min over bodies of sqrt(m/Kt) and sqrt(I/Kr), with Kt, Kr summed over the
+    // body's current and potential contacts (the Verlet list). See docs/engine.md.
+    double criticalDt();
+    // Called when the pair list or pair physics changed: with autoDtSafety > 0 sets
+    // dt = autoDtSafety * criticalDt, otherwise throws SimulationError if dt > criticalDt.
+    void checkDtAfterPairsChanged();
+    double autoDtSafety = 0.0;
+    double time = 0.0;
+    long iter = 0;
+
+    // --- energy -------------------------------------------------------------------------
+    bool trackEnergy = false;
+    EnergyTotals energy;
+    double kineticEnergy() const;
+    double elasticEnergy() const;
+
+    // --- data (public for the kernels and the bindings; see Bodies.hpp) -------------------
+    std::vector<FrictMat> materials;
+    DiskArrays disks;
+    RigidBodyArrays bodies;
+    std::vector<Wall> walls;
+    std::vector<DiskContact> contacts;      // potential pairs, sorted by (a, b)
+    std::vector<WallContact> wallContacts;  // potential pairs, sorted by (wall, disk)
+    // Body -> contact list (CSR), rebuilt with the pairs: entry e >= 0 is disk contact e/2 with
+    // the body on side e%2 (0: a, 1: b); e < 0 is wall contact -e-1.
+    std::vector<int> bodyContactStart, bodyContactEntry;
+    VerletGrid grid;
+    bool physDirty = false;       // materials changed: recompute pair physics before next step
+    bool structureDirty = true;   // bodies or walls added: pairs must be rebuilt
+
+    // Pair physics from the Ip2 functor set of the interaction loop; set by InteractionLoop.
+    void refreshPhys();
+    void checkBody(int body) const;
+    void checkWall(int wall) const;
+    void checkMaterial(int m) const;
+    void updateMemberPositions(std::size_t body);
+
+private:
+    double dt_ = 1e-8;
+};
+
+}  // namespace rockfill

@@ -1,0 +1,22 @@
+// Geometry functor: disk meets disk. Pure kernel, inlined into the interaction loop.
+#pragma once
+#include "ScGeom2D.hpp"
+
+namespace rockfill {
+
+struct Ig2_Disk_Disk_ScGeom2D {
+    // Returns false (and leaves g untouched) when the disks do not overlap.
+    static inline bool go(Vec2 a, double ra, Vec2 b, double rb, ScGeom2D& g) {
+        const Vec2 d = b - a;
+        const double d2 = dot(d, d);
+        const double rs = ra + rb;
+        if (d2 >= rs * rs) return false;
+        const double dist = std::sqrt(d2);
+        g.penetration = rs - dist;
+        g.normal = d * (1.0 / dist);
+        g.contactPoint = a + g.normal * (ra - 0.5 * g.penetration);
+        return true;
+    }
+};
+
+}  // namespace rockfill

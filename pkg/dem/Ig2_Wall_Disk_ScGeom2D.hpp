@@ -1,0 +1,19 @@
+// Geometry functor: wall (an infinite rigid line, one-sided) meets disk. The wall's normal
+// points into the domain; a disk touches it when its centre is closer than its radius.
+#pragma once
+#include "ScGeom2D.hpp"
+
+namespace rockfill {
+
+struct Ig2_Wall_Disk_ScGeom2D {
+    static inline bool go(Vec2 wallPoint, Vec2 wallNormal, Vec2 c, double r, ScGeom2D& g) {
+        const double dist = dot(c - wallPoint, wallNormal);
+        if (dist >= r) return false;
+        g.penetration = r - dist;
+        g.normal = wallNormal;
+        g.contactPoint = c - wallNormal * (r - 0.5 * g.penetration);
+        return true;
+    }
+};
+
+}  // namespace rockfill

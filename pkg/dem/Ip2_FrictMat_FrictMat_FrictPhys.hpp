@@ -1,0 +1,20 @@
+// Physics functor: two FrictMat bodies (or a FrictMat body and a FrictMat wall) make FrictPhys.
+// Stiffnesses in series, as the PFC linear model: k = kA kB / (kA + kB); mu = min(muA, muB).
+#pragma once
+#include "../core/Material.hpp"
+#include "FrictPhys.hpp"
+
+namespace rockfill {
+
+struct Ip2_FrictMat_FrictMat_FrictPhys {
+    static inline double series(double a, double b) { return (a + b > 0.0) ? a * b / (a + b) : 0.0; }
+    static inline FrictPhys go(const FrictMat& a, const FrictMat& b) {
+        FrictPhys p;
+        p.kn = series(a.kn, b.kn);
+        p.ks = series(a.ks, b.ks);
+        p.mu = a.mu < b.mu ? a.mu : b.mu;
+        return p;
+    }
+};
+
+}  // namespace rockfill

@@ -1,0 +1,400 @@
+// Python bindings (Boost.Python, as YADE). Only plumbing here: conversions, the GIL, errors.
+// Bulk data crosses as raw float64 buffers that the Python package turns into numpy arrays,
+// so no Python loop over bodies is ever needed.
+#include <Python.h>
+#include <boost/python.hpp>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+#include "../core/Engines.hpp"
+#include "../core/Error.hpp"
+#include "../core/Scene.hpp"
+#include "../dem/InteractionLoop.hpp"
+#include "../dem/NewtonIntegrator.hpp"
+
+namespace py = boost::python;
+using namespace rockfill;
+
+namespace {
+
+// ------------------------------------------------------------------ errors
+void translateInput(const InputError& e) { PyErr_SetString(PyExc_ValueError, e.what()); }
+void translateIndex(const IndexError& e) { PyErr_SetString(PyExc_IndexError, e.what()); }
+void translateSim(const SimulationError& e) { PyErr_SetString(PyExc_RuntimeError, e.what()); }
+
+// ------------------------------------------------------------------ GIL
+struct ReleaseGIL {
+    PyThreadState* state;
+    ReleaseGIL() : state(PyEval_SaveThread()) {}
+    ~ReleaseGIL() { PyEval_RestoreThread(state); }
+};
+struct HoldGIL {
+    PyGILState_STATE state;
+    HoldGIL() : state(PyGILState_Ensure()) {}
+    ~HoldGIL() { PyGILState_Release(state); }
+};
+
+// ------------------------------------------------------------------ buffers
+std::vector<double> doubles(py::object o, const char* name) {
+    Py_buffer view;
+    if (PyObject_GetBuffer(o.ptr(), &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) py::throw_error_already_set();
+    std::unique_ptr<Py_buffer, void (*)(Py_buffer*)> guard(&view, PyBuffer_Release);
+    if (view.itemsize != 8 || !view.format || std::string(view.format) != "d")
+        throw InputError(std::string(name) + ": expected a contiguous float64 buffer, got format '" +
+                         (view.format ? view.format : "?") + "'");
+    std::vector<double> v(std::size_t(view.len / 8));
+    std::memcpy(v.data(), view.buf, std::size_t(view.len));
+    return v;
+}
+
+py::object bytesOf(const std::vector<double>& v) {
+    PyObject* b = PyBytes_FromStringAndSize(reinterpret_cast<const char*>(v.data()), Py_ssize_t(v.size() * 8));
+    if (!b) py::throw_error_already_set();
+    return py::object(py::handle<>(b));
+}
+
+// ------------------------------------------------------------------ Scene helpers
+int addDisk(Scene& s, double x, double y, double r, int mat) { return s.addDisk(Vec2(x, y), r, mat); }
+
+// Bulk creation: free disks, or clumps where consecutive equal labels in `clump` form one
+// clump (label < 0: a free disk). Returns the body ids as a float64 buffer.
+py::object addBodies(Scene& s, py::object xs, py::object ys, py::object rs, py::object labels, int mat) {
+    const auto x = doubles(xs, "x"), y = doubles(ys, "y"), r = doubles(rs, "r"), l = doubles(labels, "clump");
+    if (y.size() != x.size() || r.size() != x.size() || l.size() != x.size())
+        throw InputError("addBodies: x, y, r and clump must have equal lengths (got " + str(x.size()) + ", " +
+                         str(y.size()) + ", " + str(r.size()) + ", " + str(l.size()) + ")");
+    std::vector<double> ids;
+    std::size_t i = 0;
+    while (i < x.size()) {
+        std::size_t j = i + 1;
+        if (l[i] >= 0)
+            while (j < x.size() && l[j] == l[i]) ++j;
+        std::vector<Vec2> c;
+        std::vector<double> rr;
+        for (std::size_t k = i; k < j; ++k) {
+            c.emplace_back(x[k], y[k]);
+            rr.push_back(r[k]);
+        }
+        try {
+            ids.push_back(s.addClump(c, rr, mat));
+        } catch (const InputError& e) {
+            throw InputError("disk " + str(i) + (j - i > 1 ? " (clump label " + str(l[i]) + ")" : "") + ": " + e.what());
+        }
+        i = j;
+    }
+    return bytesOf(ids);
+}
+
+int addClump(Scene& s, py::list xs, py::list ys, py::list rs, int mat) {
+    const long n = py::len(xs);
+    if (py::len(ys) != n || py::len(rs) != n) throw InputError("addClump: x, y and r lists must have equal lengths");
+    std::vector<Vec2> c;
+    std::vector<double> r;
+    for (long i = 0; i < n; ++i) {
+        c.emplace_back(py::extract<double>(xs[i]), py::extract<double>(ys[i]));
+        r.push_back(py::extract<double>(rs[i]));
+    }
+    return s.addClump(c, r, mat);
+}
+
+int addWall(Scene& s, double px, double py_, double nx, double ny, int mat) { return s.addWall(Vec2(px, py_), Vec2(nx, ny), mat); }
+void setBodyVelocity(Scene& s, int b, double vx, double vy, double w) { s.setBodyVelocity(b, Vec2(vx, vy), w); }
+void setWallVelocity(Scene& s, int w, double vx, double vy) { s.setWallVelocity(w, Vec2(vx, vy)); }
+void setWallPoint(Scene& s, int w, double x, double y) { s.setWallPoint(w, Vec2(x, y)); }
+py::tuple wallForce(Scene& s, int w) { s.checkWall(w); return py::make_tuple(s.walls[w].force.x, s.walls[w].force.y); }
+py::tuple wallPoint(Scene& s, int w) { s.checkWall(w); return py::make_tuple(s.walls[w].point.x, s.walls[w].point.y); }
+py::tuple wallNormal(Scene& s, int w) { s.checkWall(w); return py::make_tuple(s.walls[w].normal.x, s.walls[w].normal.y); }
+py::tuple wallVelocity(Scene& s, int w) { s.checkWall(w); return py::make_tuple(s.walls[w].velocity.x, s.walls[w].velocity.y); }
+int wallMaterial(Scene& s, int w) { s.checkWall(w); return s.walls[w].material; }
+py::tuple bodyMembers(Scene& s, int b) { s.checkBody(b); return py::make_tuple(s.bodies.firstDisk[b], s.bodies.nDisks[b]); }
+int diskBody(Scene& s, int d) {
+    if (d < 0 || d >= int(s.disks.size()))
+        throw IndexError("disk id = " + str(d) + ": no such disk; valid ids are 0.." + str(int(s.disks.size()) - 1));
+    return s.disks.body[d];
+}
+
+py::object diskArray(Scene& s, const std::string& name) {
+    const auto& D = s.disks;
+    if (name == "x") return bytesOf(D.x);
+    if (name == "y") return bytesOf(D.y);
+    if (name == "r") return bytesOf(D.r);
+    if (name == "body") return bytesOf(std::vector<double>(D.body.begin(), D.body.end()));
+    if (name == "material") return bytesOf(std::vector<double>(D.material.begin(), D.material.end()));
+    throw InputError("disk array '" + name + "': allowed x, y, r, body, material");
+}
+
+py::object bodyArray(Scene& s, const std::string& name) {
+    const auto& B = s.bodies;
+    if (name == "x") return bytesOf(B.x);
+    if (name == "y") return bytesOf(B.y);
+    if (name == "theta") return bytesOf(B.theta);
+    if (name == "vx") return bytesOf(B.vx);
+    if (name == "vy") return bytesOf(B.vy);
+    if (name == "omega") return bytesOf(B.omega);
+    if (name == "fx") return bytesOf(B.fx);
+    if (name == "fy") return bytesOf(B.fy);
+    if (name == "torque") return bytesOf(B.torque);
+    if (name == "mass") return bytesOf(B.mass);
+    if (name == "inertia") return bytesOf(B.inertia);
+    if (name == "nDisks") return bytesOf(std::vector<double>(B.nDisks.begin(), B.nDisks.end()));
+    if (name == "firstDisk") return bytesOf(std::vector<double>(B.firstDisk.begin(), B.firstDisk.end()));
+    if (name == "grain") return bytesOf(std::vector<double>(B.grain.begin(), B.grain.end()));
+    if (name == "blocked") return bytesOf(std::vector<double>(B.blocked.begin(), B.blocked.end()));
+    throw InputError("body array '" + name +
+                     "': allowed x, y, theta, vx, vy, omega, fx, fy, torque, mass, inertia, nDisks, firstDisk, grain, blocked");
+}
+
+// Rows of 12: a, b, x, y, nx, ny, fn, fs, fx, fy (force on b), kn, ks. Only touching pairs
+// unless all=True.
+py::object contactTable(Scene& s, bool all) {
+    std::vector<double> v;
+    v.reserve(s.contacts.size() * 12);
+    for (const auto& k : s.contacts) {
+        if (!all && !k.touching) continue;
+        const double row[12] = {double(k.a), double(k.b), k.point.x, k.point.y, k.normal.x, k.normal.y,
+                                k.fn, k.fs, k.force.x, k.force.y, k.phys.kn, k.phys.ks};
+        v.insert(v.end(), row, row + 12);
+    }
+    return bytesOf(v);
+}
+
+// Rows of 11: wall, disk, x, y, nx, ny, fn, fs, fx, fy (force on the disk), kn.
+py::object wallContactTable(Scene& s, bool all) {
+    std::vector<double> v;
+    for (const auto& k : s.wallContacts) {
+        if (!all && !k.touching) continue;
+        const Vec2 n = s.walls[k.wall].normal;
+        const double row[11] = {double(k.wall), double(k.disk), k.point.x, k.point.y, n.x, n.y,
+                                k.fn, k.fs, k.force.x, k.force.y, k.phys.kn};
+        v.insert(v.end(), row, row + 11);
+    }
+    return bytesOf(v);
+}
+
+py::dict energyDict(Scene& s) {
+    py::dict d;
+    d["kinetic"] = s.kineticEnergy();
+    d["elastic"] = s.elasticEnergy();
+    d["damping"] = s.energy.dampingDissipated;
+    d["friction"] = s.energy.frictionDissipated;
+    d["gravityWork"] = s.energy.gravityWork;
+    d["wallWork"] = s.energy.wallWork;
+    return d;
+}
+void resetEnergy(Scene& s) { s.energy = EnergyTotals(); }
+
+void run(Scene& s, long n) {
+    bool interruptedByPython = false;
+    {
+        ReleaseGIL nogil;
+        s.run(n, [&]() {
+            HoldGIL gil;
+            if (PyErr_CheckSignals() != 0) interruptedByPython = true;
+            return interruptedByPython;
+        });
+    }
+    if (interruptedByPython) py::throw_error_already_set();
+}
+void stepOnce(Scene& s) { run(s, 1); }
+
+py::list getEngines(Scene& s) {
+    py::list l;
+    for (auto& e : s.engines) l.append(e);
+    return l;
+}
+void setEngines(Scene& s, py::list l) {
+    std::vector<std::shared_ptr<Engine>> v;
+    for (long i = 0; i < py::len(l); ++i) {
+        py::extract<std::shared_ptr<Engine>> e(l[i]);
+        if (!e.check())
+            throw InputError("engines[" + str(i) + "]: not an engine (got " +
+                             std::string(py::extract<std::string>(py::str(l[i].attr("__class__").attr("__name__")))) + ")");
+        v.push_back(e());
+    }
+    s.engines = v;
+}
+
+// ------------------------------------------------------------------ functors and engines
+struct Functor {
+    FunctorKind kind;
+    explicit Functor(FunctorKind k) : kind(k) {}
+    std::string name() const { return functorName(kind); }
+};
+template <FunctorKind K>
+struct FunctorTag : Functor {
+    FunctorTag() : Functor(K) {}
+};
+
+std::vector<FunctorKind> kinds(py::list l, const char* what, const char* prefix) {
+    std::vector<FunctorKind> v;
+    for (long i = 0; i < py::len(l); ++i) {
+        py::extract<Functor&> f(l[i]);
+        if (!f.check()) throw InputError(std::string("InteractionLoop ") + what + "[" + str(i) + "]: not a functor");
+        const std::string n = f().name();
+        if (n.rfind(prefix, 0) != 0)
+            throw InputError(std::string("InteractionLoop ") + what + "[" + str(i) + "] = " + n + ": expected an " + prefix +
+                             " functor in this list");
+        v.push_back(f().kind);
+    }
+    return v;
+}
+
+std::shared_ptr<InteractionLoop> makeLoop(py::list g, py::list p, py::list l) {
+    auto loop = std::make_shared<InteractionLoop>();
+    loop->geomFunctors = kinds(g, "geometry functors", "Ig2_");
+    loop->physFunctors = kinds(p, "physics functors", "Ip2_");
+    loop->lawFunctors = kinds(l, "law functors", "Law2_");
+    return loop;
+}
+
+// Runs a Python callable (or code string in __main__) every iterPeriod steps.
+class PyRunner : public Engine {
+public:
+    py::object command;
+    long iterPeriod = 1;
+    void action(Scene& s) override {
+        if (iterPeriod <= 0) throw InputError("PyRunner.iterPeriod = " + str(iterPeriod) + ": must be >= 1");
+        if (s.iter % iterPeriod != 0) return;
+        HoldGIL gil;
+        try {
+            if (PyCallable_Check(command.ptr()))
+                command();
+            else {
+                py::object main = py::import("__main__");
+                py::exec(py::extract<std::string>(command)().c_str(), main.attr("__dict__"));
+            }
+        } catch (const py::error_already_set&) {
+            PyObject *t, *v, *tb;
+            PyErr_Fetch(&t, &v, &tb);
+            PyErr_NormalizeException(&t, &v, &tb);
+            std::string msg = "PyRunner command failed";
+            if (v) {
+                PyObject* s = PyObject_Str(v);
+                if (s) {
+                    msg += ": " + std::string(PyUnicode_AsUTF8(s));
+                    Py_DECREF(s);
+                }
+            }
+            Py_XDECREF(t);
+            Py_XDECREF(v);
+            Py_XDECREF(tb);
+            throw SimulationError(msg);
+        }
+    }
+    std::string className() const override { return "PyRunner"; }
+};
+
+py::tuple getGravity(NewtonIntegrator& n) { return py::make_tuple(n.gravity.x, n.gravity.y); }
+void setGravity(NewtonIntegrator& n, py::object g) {
+    const double gx = py::extract<double>(g[0]), gy = py::extract<double>(g[1]);
+    requireFinite("NewtonIntegrator.gravity x", gx);
+    requireFinite("NewtonIntegrator.gravity y", gy);
+    n.gravity = Vec2(gx, gy);
+}
+
+void setNumThreads(int n) {
+    if (n < 1) throw InputError("number of threads = " + str(n) + ": must be >= 1");
+#ifdef _OPENMP
+    omp_set_num_threads(n);
+#endif
+}
+int numThreads() {
+#ifdef _OPENMP
+    return omp_get_max_threads();
+#else
+    return 1;
+#endif
+}
+
+
+}  // namespace
+
+BOOST_PYTHON_MODULE(_rockfill) {
+    py::register_exception_translator<InputError>(translateInput);
+    py::register_exception_translator<IndexError>(translateIndex);
+    py::register_exception_translator<SimulationError>(translateSim);
+
+    py::def("setNumThreads", setNumThreads);
+    py::def("numThreads", numThreads);
+
+    py::class_<FrictMat>("FrictMat")
+        .def_readwrite("density", &FrictMat::density)
+        .def_readwrite("kn", &FrictMat::kn)
+        .def_readwrite("ks", &FrictMat::ks)
+        .def_readwrite("mu", &FrictMat::mu)
+        .def("validate", &FrictMat::validate);
+
+    py::class_<Engine, std::shared_ptr<Engine>, boost::noncopyable>("Engine", py::no_init)
+        .def_readwrite("dead", &Engine::dead)
+        .add_property("className", &Engine::className);
+    py::class_<ForceResetter, py::bases<Engine>, std::shared_ptr<ForceResetter>, boost::noncopyable>("ForceResetter");
+    py::class_<GridCollider, py::bases<Engine>, std::shared_ptr<GridCollider>, boost::noncopyable>("GridCollider")
+        .def_readwrite("verletDist", &GridCollider::verletDist);
+    py::class_<GlobalStiffnessTimeStepper, py::bases<Engine>, std::shared_ptr<GlobalStiffnessTimeStepper>, boost::noncopyable>(
+        "GlobalStiffnessTimeStepper")
+        .def_readwrite("safety", &GlobalStiffnessTimeStepper::safety)
+        .def_readwrite("interval", &GlobalStiffnessTimeStepper::interval);
+    py::class_<NewtonIntegrator, py::bases<Engine>, std::shared_ptr<NewtonIntegrator>, boost::noncopyable>("NewtonIntegrator")
+        .def_readwrite("damping", &NewtonIntegrator::damping)
+        .add_property("gravity", getGravity, setGravity);
+    py::class_<PyRunner, py::bases<Engine>, std::shared_ptr<PyRunner>, boost::noncopyable>("PyRunner")
+        .def_readwrite("command", &PyRunner::command)
+        .def_readwrite("iterPeriod", &PyRunner::iterPeriod);
+    py::class_<InteractionLoop, py::bases<Engine>, std::shared_ptr<InteractionLoop>, boost::noncopyable>("InteractionLoop", py::no_init)
+        .def("__init__", py::make_constructor(makeLoop))
+        .def("checkDispatch", &InteractionLoop::checkDispatch);
+
+    py::class_<Functor>("Functor", py::no_init).add_property("name", &Functor::name);
+#define RF_FUNCTOR(N) py::class_<FunctorTag<FunctorKind::N>, py::bases<Functor>>(#N);
+    RF_FUNCTOR(Ig2_Disk_Disk_ScGeom2D)
+    RF_FUNCTOR(Ig2_Wall_Disk_ScGeom2D)
+    RF_FUNCTOR(Ip2_FrictMat_FrictMat_FrictPhys)
+    RF_FUNCTOR(Law2_ScGeom2D_FrictPhys_CundallStrack)
+#undef RF_FUNCTOR
+
+    py::class_<Scene, std::shared_ptr<Scene>, boost::noncopyable>("Scene")
+        .def("addMaterial", &Scene::addMaterial)
+        .def("setMaterial", &Scene::setMaterial)
+        .def("material", &Scene::material, py::return_value_policy<py::copy_const_reference>())
+        .def("addDisk", addDisk)
+        .def("addClump", addClump)
+        .def("_addBodies", addBodies)
+        .def("addWall", addWall)
+        .def("setBodyVelocity", setBodyVelocity)
+        .def("setBodyBlocked", &Scene::setBodyBlocked)
+        .def("setBodyGrain", &Scene::setBodyGrain)
+        .def("setWallVelocity", setWallVelocity)
+        .def("setWallPoint", setWallPoint)
+        .def("wallForce", wallForce)
+        .def("wallPoint", wallPoint)
+        .def("wallNormal", wallNormal)
+        .def("wallVelocity", wallVelocity)
+        .def("wallMaterial", wallMaterial)
+        .def("bodyMembers", bodyMembers)
+        .def("diskBody", diskBody)
+        .def("_diskArray", diskArray)
+        .def("_bodyArray", bodyArray)
+        .def("_contactTable", contactTable)
+        .def("_wallContactTable", wallContactTable)
+        .def("energy", energyDict)
+        .def("resetEnergy", resetEnergy)
+        .def_readwrite("trackEnergy", &Scene::trackEnergy)
+        .add_property("nDisks", +[](Scene& s) { return s.disks.size(); })
+        .add_property("nBodies", +[](Scene& s) { return s.bodies.size(); })
+        .add_property("nWalls", +[](Scene& s) { return s.walls.size(); })
+        .add_property("nMaterials", +[](Scene& s) { return s.materials.size(); })
+        .add_property("nPairs", +[](Scene& s) { return s.contacts.size() + s.wallContacts.size(); })
+        .add_property("rebuilds", +[](Scene& s) { return s.grid.rebuilds; })
+        .add_property("dt", &Scene::dt, &Scene::setDt)
+        .def("setDtUnchecked", &Scene::setDtUnchecked)
+        .def("criticalDt", &Scene::criticalDt)
+        .def_readwrite("time", &Scene::time)
+        .def_readwrite("iter", &Scene::iter)
+        .add_property("engines", getEngines, setEngines)
+        .def("run", run)
+        .def("step", stepOnce);
+}

@@ -1,0 +1,219 @@
+"""rockfill: a 2D discrete-element engine for crushable rockfill, in YADE's idiom.
+
+    import rockfill as rf
+    S = rf.Scene()
+    mat = S.addMaterial(rf.FrictMat(density=2052, kn=5e8, ks=5e8, mu=0.5))
+    S.addDisk(0.0, 0.0, 0.01, mat)
+    S.engines = rf.defaultEngines(damping=0.7, gravity=(0, -9.81))
+    S.dt = 0.5 * S.criticalDt()
+    S.run(1000)
+
+The engine is C++ (module ``_rockfill``); this package adds keyword constructors and numpy
+views so that no Python loop over bodies is ever needed.
+"""
+import os as _os
+
+import numpy as _np
+
+try:
+    from . import _rockfill as _rf
+except ImportError as _e:  # pragma: no cover - message for users who forgot to build
+    raise ImportError(
+        "rockfill's compiled module _rockfill is missing; build it first: "
+        "cmake -S . -B build && cmake --build build -j2 (see README.md)") from _e
+
+__version__ = "0.1.0"
+
+setNumThreads = _rf.setNumThreads
+numThreads = _rf.numThreads
+
+# Blocked degrees of freedom (YADE's blockedDOFs in the plane).
+BLOCK_X, BLOCK_Y, BLOCK_ROT = 1, 2, 4
+
+
+def _apply(obj, kw):
+    """Set keyword attributes, refusing names the object does not have (as YADE does)."""
+    for k, v in kw.items():
+        if k.startswith("_") or not hasattr(obj, k):
+            raise AttributeError(f"{type(obj).__name__} has no attribute '{k}'")
+        setattr(obj, k, v)
+
+
+class FrictMat(_rf.FrictMat):
+    """Linear frictional material: density [kg/m^3], kn, ks [N/m per body], mu [-]."""
+
+    def __init__(self, **kw):
+        super().__init__()
+        _apply(self, kw)
+        self.validate()
+
+    def __repr__(self):
+        return f"FrictMat(density={self.density!r}, kn={self.kn!r}, ks={self.ks!r}, mu={self.mu!r})"
+
+
+def _engine(base, doc):
+    class E(base):
+        __doc__ = doc
+
+        def __init__(self, **kw):
+            base.__init__(self)
+            _apply(self, kw)
+
+    E.__name__ = E.__qualname__ = base.__name__
+    return E
+
+
+ForceResetter = _engine(_rf.ForceResetter, "Zeroes body and wall forces each step.")
+GridCollider = _engine(_rf.GridCollider,
+                       "Cell-grid collider with a Verlet margin (verletDist > 0 in m, < 0 a fraction of the mean radius).")
+NewtonIntegrator = _engine(_rf.NewtonIntegrator,
+                           "Leapfrog integrator with Cundall local damping (damping) and gravity (gx, gy).")
+GlobalStiffnessTimeStepper = _engine(_rf.GlobalStiffnessTimeStepper,
+                                     "Keeps dt = safety * criticalDt, updated every interval steps and at each pair rebuild.")
+PyRunner = _engine(_rf.PyRunner, "Calls command (a callable or code string) every iterPeriod steps.")
+InteractionLoop = _rf.InteractionLoop
+Ig2_Disk_Disk_ScGeom2D = _rf.Ig2_Disk_Disk_ScGeom2D
+Ig2_Wall_Disk_ScGeom2D = _rf.Ig2_Wall_Disk_ScGeom2D
+Ip2_FrictMat_FrictMat_FrictPhys = _rf.Ip2_FrictMat_FrictMat_FrictPhys
+Law2_ScGeom2D_FrictPhys_CundallStrack = _rf.Law2_ScGeom2D_FrictPhys_CundallStrack
+
+
+def defaultEngines(damping=0.7, gravity=(0.0, 0.0), verletDist=-0.5, timeStepper=None):
+    """The usual engine list: reset, collide, interact, integrate (and a time stepper if asked,
+    ``timeStepper=0.8`` meaning dt = 0.8 * criticalDt kept up to date)."""
+    engines = [ForceResetter(), GridCollider(verletDist=verletDist)]
+    if timeStepper is not None:
+        engines.append(GlobalStiffnessTimeStepper(safety=timeStepper))
+    engines += [
+        InteractionLoop([Ig2_Disk_Disk_ScGeom2D(), Ig2_Wall_Disk_ScGeom2D()],
+                        [Ip2_FrictMat_FrictMat_FrictPhys()],
+                        [Law2_ScGeom2D_FrictPhys_CundallStrack()]),
+        NewtonIntegrator(damping=damping, gravity=tuple(gravity)),
+    ]
+    return engines
+
+
+def _f64(a, name):
+    a = _np.ascontiguousarray(a, dtype=_np.float64).ravel()
+    if not _np.all(_np.isfinite(a)):
+        bad = int(_np.flatnonzero(~_np.isfinite(a))[0])
+        raise ValueError(f"{name}[{bad}] = {a[bad]!r}: must be a finite number")
+    return a
+
+
+CONTACT_COLUMNS = ("a", "b", "x", "y", "nx", "ny", "fn", "fs", "fx", "fy", "kn", "ks")
+WALL_CONTACT_COLUMNS = ("wall", "disk", "x", "y", "nx", "ny", "fn", "fs", "fx", "fy", "kn")
+
+
+class Scene(_rf.Scene):
+    """A 2D DEM scene (YADE's Scene/Omega): materials, bodies (free disks and clumps), walls,
+    interactions, engines and time. Disk ids and body ids are separate: a free disk is one
+    body with one disk, a clump one body with several member disks."""
+
+    # ---- building
+    def appendClumped(self, centres, radii, material):
+        """YADE's appendClumped: returns (bodyId, [diskIds])."""
+        c = _np.asarray(centres, dtype=float).reshape(-1, 2)
+        b = self.addClump(list(c[:, 0]), list(c[:, 1]), [float(r) for r in radii], material)
+        first, n = self.bodyMembers(b)
+        return b, list(range(first, first + n))
+
+    def addDisks(self, x, y, r, material):
+        """Many free disks at once; returns their body ids (int array)."""
+        x, y, r = _f64(x, "x"), _f64(y, "y"), _f64(r, "r")
+        ids = self._addBodies(x, y, r, _np.full(x.size, -1.0), int(material))
+        return _np.frombuffer(ids, dtype=_np.float64).astype(_np.int64)
+
+    def addClumps(self, x, y, r, clump, material):
+        """Many clumps at once: disks with equal consecutive labels in ``clump`` form one
+        clump (label < 0: a free disk). Returns the body ids."""
+        x, y, r, lab = _f64(x, "x"), _f64(y, "y"), _f64(r, "r"), _f64(clump, "clump")
+        ids = self._addBodies(x, y, r, lab, int(material))
+        return _np.frombuffer(ids, dtype=_np.float64).astype(_np.int64)
+
+    # ---- numpy views (copies)
+    def _disk(self, name):
+        return _np.frombuffer(self._diskArray(name), dtype=_np.float64)
+
+    def _body(self, name):
+        return _np.frombuffer(self._bodyArray(name), dtype=_np.float64)
+
+    def diskPositions(self):
+        return _np.column_stack([self._disk("x"), self._disk("y")])
+
+    def diskRadii(self):
+        return self._disk("r").copy()
+
+    def diskBodies(self):
+        return self._disk("body").astype(_np.int64)
+
+    def diskMaterials(self):
+        return self._disk("material").astype(_np.int64)
+
+    def bodyPositions(self):
+        return _np.column_stack([self._body("x"), self._body("y")])
+
+    def bodyOrientations(self):
+        return self._body("theta").copy()
+
+    def bodyVelocities(self):
+        return _np.column_stack([self._body("vx"), self._body("vy")])
+
+    def bodyAngularVelocities(self):
+        return self._body("omega").copy()
+
+    def bodyForces(self):
+        return _np.column_stack([self._body("fx"), self._body("fy")])
+
+    def bodyTorques(self):
+        return self._body("torque").copy()
+
+    def bodyMasses(self):
+        return self._body("mass").copy()
+
+    def bodyInertias(self):
+        return self._body("inertia").copy()
+
+    def bodyNDisks(self):
+        return self._body("nDisks").astype(_np.int64)
+
+    def bodyGrains(self):
+        return self._body("grain").astype(_np.int64)
+
+    def wallForces(self):
+        return _np.array([self.wallForce(w) for w in range(self.nWalls)], dtype=float).reshape(-1, 2)
+
+    def contacts(self, all=False):
+        """Disk-disk contacts as a dict of arrays: a, b (disk ids), x, y (contact point),
+        nx, ny (normal a->b), fn, fs (normal and shear force), fx, fy (force on b), kn, ks.
+        Only touching pairs unless all=True (then potential pairs too)."""
+        t = _np.frombuffer(self._contactTable(bool(all)), dtype=_np.float64).reshape(-1, len(CONTACT_COLUMNS))
+        out = {k: t[:, i].copy() for i, k in enumerate(CONTACT_COLUMNS)}
+        out["a"] = out["a"].astype(_np.int64)
+        out["b"] = out["b"].astype(_np.int64)
+        return out
+
+    def wallContacts(self, all=False):
+        """Wall-disk contacts: wall, disk, x, y, nx, ny, fn, fs, fx, fy (force on the disk), kn."""
+        t = _np.frombuffer(self._wallContactTable(bool(all)), dtype=_np.float64).reshape(-1, len(WALL_CONTACT_COLUMNS))
+        out = {k: t[:, i].copy() for i, k in enumerate(WALL_CONTACT_COLUMNS)}
+        out["wall"] = out["wall"].astype(_np.int64)
+        out["disk"] = out["disk"].astype(_np.int64)
+        return out
+
+    def totalEnergy(self):
+        """Kinetic + elastic + dissipated - external work (constant in an exact integration)."""
+        e = self.energy()
+        return e["kinetic"] + e["elastic"] + e["damping"] + e["friction"] - e["gravityWork"] - e["wallWork"]
+
+
+def box(S, xmin, ymin, xmax, ymax, material):
+    """Four walls around [xmin, xmax] x [ymin, ymax], normals inwards; returns the wall ids
+    (left, right, bottom, top)."""
+    return (S.addWall(xmin, 0.0, 1.0, 0.0, material), S.addWall(xmax, 0.0, -1.0, 0.0, material),
+            S.addWall(0.0, ymin, 0.0, 1.0, material), S.addWall(0.0, ymax, 0.0, -1.0, material))
+
+
+def repoRoot():
+    """The checkout this package was loaded from."""
+    return _os.path.dirname(_os.path.dirname(_os.path.dirname(_os.path.abspath(__file__))))
