@@ -1,0 +1,32 @@
+// Small helpers shared by the C++ tests: a scene with the standard engine list.
+#pragma once
+#include <memory>
+#include "core/Engines.hpp"
+#include "core/Scene.hpp"
+#include "dem/InteractionLoop.hpp"
+#include "dem/NewtonIntegrator.hpp"
+
+namespace rockfill::test {
+
+inline std::shared_ptr<NewtonIntegrator> standardEngines(Scene& s, double damping, Vec2 gravity = Vec2()) {
+    auto loop = std::make_shared<InteractionLoop>();
+    loop->geomFunctors = {FunctorKind::Ig2_Disk_Disk_ScGeom2D, FunctorKind::Ig2_Wall_Disk_ScGeom2D};
+    loop->physFunctors = {FunctorKind::Ip2_FrictMat_FrictMat_FrictPhys};
+    loop->lawFunctors = {FunctorKind::Law2_ScGeom2D_FrictPhys_CundallStrack};
+    auto newton = std::make_shared<NewtonIntegrator>();
+    newton->damping = damping;
+    newton->gravity = gravity;
+    s.engines = {std::make_shared<ForceResetter>(), std::make_shared<GridCollider>(), loop, newton};
+    return newton;
+}
+
+inline FrictMat frictMat(double density, double kn, double ks, double mu) {
+    FrictMat m;
+    m.density = density;
+    m.kn = kn;
+    m.ks = ks;
+    m.mu = mu;
+    return m;
+}
+
+}  // namespace rockfill::test
