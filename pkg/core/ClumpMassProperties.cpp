@@ -12,10 +12,10 @@ MassProperties clumpMassProperties(const std::vector<Vec2>& c, const std::vector
         throw InputError("clump members: centres (" + str(c.size()) + "), radii (" + str(n) +
                          ") and densities (" + str(rho.size()) + ") must have equal lengths");
     for (std::size_t i = 0; i < n; ++i) {
-        requireFinite("clump member centre x", c[i].x);
-        requireFinite("clump member centre y", c[i].y);
-        requirePositive("clump member radius", r[i]);
-        requirePositive("clump member density", rho[i]);
+        requireFinite("disk centre x", c[i].x);
+        requireFinite("disk centre y", c[i].y);
+        requirePositive("disk radius", r[i]);
+        requirePositive("disk density", rho[i]);
     }
     // Pairwise overlap check; clumps are small (tens of members), so O(n^2) is fine.
     for (std::size_t i = 0; i < n; ++i)

@@ -10,6 +10,7 @@
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+#include "../core/ClumpMassProperties.hpp"
 #include "../core/Engines.hpp"
 #include "../core/Error.hpp"
 #include "../core/Scene.hpp"
@@ -67,25 +68,34 @@ py::object addBodies(Scene& s, py::object xs, py::object ys, py::object rs, py::
     if (y.size() != x.size() || r.size() != x.size() || l.size() != x.size())
         throw InputError("addBodies: x, y, r and clump must have equal lengths (got " + str(x.size()) + ", " +
                          str(y.size()) + ", " + str(r.size()) + ", " + str(l.size()) + ")");
-    std::vector<double> ids;
-    std::size_t i = 0;
-    while (i < x.size()) {
+    // Validate every group first, then add: a bad disk leaves the scene untouched.
+    std::vector<std::pair<std::size_t, std::size_t>> groups;
+    for (std::size_t i = 0; i < x.size();) {
         std::size_t j = i + 1;
         if (l[i] >= 0)
             while (j < x.size() && l[j] == l[i]) ++j;
-        std::vector<Vec2> c;
-        std::vector<double> rr;
+        groups.emplace_back(i, j);
+        i = j;
+    }
+    s.checkMaterial(mat);
+    const double rho = s.materials[mat].density;
+    std::vector<std::vector<Vec2>> centres(groups.size());
+    std::vector<std::vector<double>> radii(groups.size());
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+        const auto [i, j] = groups[g];
         for (std::size_t k = i; k < j; ++k) {
-            c.emplace_back(x[k], y[k]);
-            rr.push_back(r[k]);
+            centres[g].emplace_back(x[k], y[k]);
+            radii[g].push_back(r[k]);
         }
         try {
-            ids.push_back(s.addClump(c, rr, mat));
+            clumpMassProperties(centres[g], radii[g], std::vector<double>(j - i, rho));
         } catch (const InputError& e) {
             throw InputError("disk " + str(i) + (j - i > 1 ? " (clump label " + str(l[i]) + ")" : "") + ": " + e.what());
         }
-        i = j;
     }
+    std::vector<double> ids;
+    ids.reserve(groups.size());
+    for (std::size_t g = 0; g < groups.size(); ++g) ids.push_back(s.addClump(centres[g], radii[g], mat));
     return bytesOf(ids);
 }
 

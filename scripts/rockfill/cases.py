@@ -148,9 +148,10 @@ def _overlapping_pairs(x, y, r, tol=0.0):
     return i[hit], j[hit], d[hit], dx[hit], dy[hit]
 
 
-def _relax_no_overlap(x, y, r, width, height, max_iter=20000, gap=1e-6):
-    """Push overlapping disks apart (pure geometry) until no pair overlaps and all disks lie
-    inside the box. ``gap`` is the clearance asked for, relative to the smallest radius."""
+def _relax_no_overlap(x, y, r, width, height, max_iter=20000, gap=1e-3):
+    """Push overlapping disks apart (pure geometry) until no pair is closer than ``gap``
+    (relative to the smallest radius) and all disks lie inside the box. Each overlapping pair
+    is pushed apart to 10 gaps (an overshoot that speeds up convergence)."""
     x = x.copy()
     y = y.copy()
     clear = gap * float(np.min(r))
@@ -161,18 +162,15 @@ def _relax_no_overlap(x, y, r, width, height, max_iter=20000, gap=1e-6):
         if len(i) == 0:
             return x, y, it
         d = np.maximum(d, 1e-12 * float(np.min(r)))
-        push = 0.5 * (r[i] + r[j] + 2.0 * clear - d) / d
+        push = 0.5 * (r[i] + r[j] + 10.0 * clear - d) / d
         mx = np.zeros_like(x)
         my = np.zeros_like(y)
         np.add.at(mx, i, -push * dx)
         np.add.at(my, i, -push * dy)
         np.add.at(mx, j, push * dx)
         np.add.at(my, j, push * dy)
-        # a disk in several overlaps moves by the mean of its pushes (keeps it stable)
-        cnt = np.bincount(np.concatenate((i, j)), minlength=len(x)).astype(float)
-        cnt = np.maximum(cnt, 1.0)
-        x += mx / np.sqrt(cnt)
-        y += my / np.sqrt(cnt)
+        x += mx
+        y += my
     raise ValueError("placement: could not remove overlaps after %d iterations "
                      "(packing fraction too high?)" % max_iter)
 
@@ -208,7 +206,7 @@ def two_disk_collision(r=0.01, density=2052.0, kn=5e8, v=0.5, steps=None, dt=Non
                       steps, record_every, [0, 1], vx=[v, -v])
 
 
-def confined_compression(n=200, seed=0, rmin=0.005, ratio=1.5, packing=0.78, density=2052.0,
+def confined_compression(n=200, seed=0, rmin=0.005, ratio=1.5, packing=0.75, density=2052.0,
                          kn=5e8, ks=5e8, mu=0.5, wall_kn=5e8, wall_ks=5e8, wall_mu=0.0,
                          strain=0.02, steps=50000, record_every=500, damping=0.7):
     """About ``n`` free disks (radii uniform in [rmin, ratio*rmin]) in a square box of four

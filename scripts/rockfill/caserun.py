@@ -1,0 +1,101 @@
+"""Run an engine-neutral case (docs/case-format.md) with the rockfill engine.
+
+The stock-YADE counterpart is ``yade_case.py``; both return the same columns, so the two
+engines can be compared on identical input.
+"""
+import time as _time
+
+import numpy as np
+
+import rockfill as rf
+
+
+def build_scene(case):
+    """A rockfill Scene set up from a case dict (bodies, walls, engines, dt)."""
+    S = rf.Scene()
+    m = case["material"]
+    mat = S.addMaterial(rf.FrictMat(density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"]))
+    d = case["disks"]
+    x, y, r = (np.asarray(d[k], dtype=float) for k in ("x", "y", "r"))
+    clump = np.asarray(d.get("clump", [-1] * len(r)), dtype=float)
+    # Group members of a clump together (the engine wants a clump's disks consecutive).
+    order = _clump_order(clump)
+    bodies = S.addClumps(x[order], y[order], r[order], _relabel(clump[order]), mat)
+    disk_body = S.diskBodies()
+    disk_of_input = np.empty(len(r), dtype=np.int64)
+    disk_of_input[order] = np.arange(len(r))
+    vx = np.asarray(d.get("vx", np.zeros(len(r))), dtype=float)
+    vy = np.asarray(d.get("vy", np.zeros(len(r))), dtype=float)
+    om = np.asarray(d.get("omega", np.zeros(len(r))), dtype=float)
+    seen = set()
+    for i in order:  # first member's value sets the clump's velocity
+        b = int(disk_body[disk_of_input[i]])
+        if b in seen:
+            continue
+        seen.add(b)
+        if vx[i] or vy[i] or om[i]:
+            S.setBodyVelocity(b, float(vx[i]), float(vy[i]), float(om[i]))
+    walls = []
+    for w in case.get("walls", []):
+        wm = S.addMaterial(rf.FrictMat(density=m["density"], kn=w["kn"], ks=w["ks"], mu=w["mu"]))
+        wid = S.addWall(float(w["point"][0]), float(w["point"][1]), float(w["normal"][0]), float(w["normal"][1]), wm)
+        v = w.get("velocity", [0.0, 0.0])
+        S.setWallVelocity(wid, float(v[0]), float(v[1]))
+        walls.append(wid)
+    S.engines = rf.defaultEngines(damping=float(case.get("damping", 0.0)),
+                                  gravity=tuple(case.get("gravity", (0.0, 0.0))),
+                                  verletDist=float(case.get("verletDist", -0.5)))
+    S.dt = float(case["dt"])
+    return S, disk_of_input, bodies
+
+
+def _clump_order(clump):
+    free = np.flatnonzero(clump < 0)
+    clumped = np.flatnonzero(clump >= 0)
+    clumped = clumped[np.argsort(clump[clumped], kind="stable")]
+    return np.concatenate([clumped, free]).astype(np.int64)
+
+
+def _relabel(sorted_labels):
+    """Consecutive labels; free disks (< 0) stay free."""
+    return np.where(sorted_labels < 0, -1.0, sorted_labels)
+
+
+def run_case_rockfill(case, steps=None):
+    """Run the case; returns a dict of numpy columns (step, time, wall forces, tracked bodies)
+    as in docs/case-format.md, plus 'wall_seconds'."""
+    S, disk_of_input, _ = build_scene(case)
+    nsteps = int(case["steps"] if steps is None else steps)
+    every = int(case.get("record_every", 1))
+    track = [int(j) for j in case.get("track", [])]
+    track_body = [int(S.diskBody(int(disk_of_input[j]))) for j in track]
+    rows = []
+
+    def record():
+        row = [S.iter, S.time]
+        for w in range(S.nWalls):
+            row += list(S.wallForce(w))
+        if track_body:
+            p, v = S.bodyPositions(), S.bodyVelocities()
+            for b in track_body:
+                row += [p[b, 0], p[b, 1], v[b, 0], v[b, 1]]
+        rows.append(row)
+
+    t0 = _time.perf_counter()
+    record()
+    done = 0
+    while done < nsteps:
+        n = min(every, nsteps - done)
+        S.run(n)
+        done += n
+        record()
+    elapsed = _time.perf_counter() - t0
+    cols = ["step", "time"]
+    for w in range(S.nWalls):
+        cols += [f"wall{w}_fx", f"wall{w}_fy"]
+    for j in track:
+        cols += [f"body{j}_x", f"body{j}_y", f"body{j}_vx", f"body{j}_vy"]
+    a = np.array(rows, dtype=float)
+    out = {c: a[:, i] for i, c in enumerate(cols)}
+    out["wall_seconds"] = elapsed
+    return out

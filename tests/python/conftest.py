@@ -1,0 +1,22 @@
+import os
+import shutil
+import sys
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCRIPTS = os.path.join(REPO, "scripts")
+if SCRIPTS not in sys.path:
+    sys.path.insert(0, SCRIPTS)
+
+
+def yade_executable():
+    return shutil.which("yade-double")
+
+
+@pytest.fixture
+def yade():
+    exe = yade_executable()
+    if exe is None:
+        pytest.skip("stock YADE (yade-double) is not installed: cross-check skipped; install it with apt-get install yade")
+    return exe
