@@ -258,39 +258,14 @@ def _hex_sites(side, spacing, margin):
     return np.concatenate(pts) if pts else np.zeros((0, 2))
 
 
-def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spacing=4.6,
-                     density=2052.0, kn=5e8, ks=5e8, mu=0.5, wall_kn=5e8, wall_ks=5e8,
-                     wall_mu=0.5, damping=0.7, wall_speed=0.05, steps=10000,
-                     record_every=100, gravity=(0.0, 0.0), rmax=None):
-    """``round(n_clumps*scale)`` clumps of four equal touching disks (compact rhombus) in a
-    square box of side ``box*sqrt(scale)`` with four walls, the top wall moving down at
-    ``wall_speed``.
-
-    ``scale`` keeps the grain size and grows the box with the count (benchmark variants);
-    changing ``n_clumps`` alone keeps the box and changes the grain size. The member radius of
-    each clump is uniform in [rmax/(1+spread), rmax]. Clumps sit on a hexagonal lattice of
-    centroids (spacing ``spacing*rmax``, small jitter) with random orientations; orientations
-    are redrawn until no two clumps overlap (O(N): only lattice neighbours can touch).
-    Pass ``rmax`` to fix the grain size, otherwise it is chosen so the clumps fill the box.
-    dt = 0.2*sqrt(m_min/kn) with m_min the smallest member disk's mass.
-    """
-    rng = np.random.default_rng(seed)
-    n = int(round(n_clumps * scale))
-    if n < 1:
-        raise ValueError("clumped_specimen: n_clumps*scale must be >= 1, got %r" % (n,))
-    side = float(box) * math.sqrt(scale)
-    jitter = 0.3                       # lattice jitter amplitude / rmax
-    if 2.0 * _RHOMBUS_REACH > math.sqrt(3.0) * spacing - 2.0 * math.sqrt(2.0) * jitter:
-        raise ValueError("clumped_specimen: spacing=%r too small for the lattice-neighbour "
-                         "overlap check" % (spacing,))
-    if spacing < 4.0 + 2.0 * jitter:
-        raise ValueError("clumped_specimen: spacing=%r too dense (>= %.2f needed)"
-                         % (spacing, 4.0 + 2.0 * jitter))
-    want = int(math.ceil(n * 1.04)) + 2
+def _place_rhombi(rng, n, want, side, spacing, spread, jitter, rmax):
+    """Rhombus clumps on a jittered hexagonal lattice of centroids with random orientations,
+    redrawn until no two overlap. Returns (rmax, sites, radii, angles, jitter, good sites)."""
     if rmax is None:
         # the largest grain size whose lattice holds `want` sites
-        lo, hi = 1e-9 * side, side
-        for _ in range(80):
+        est = side / (spacing * math.sqrt(0.5 * math.sqrt(3.0) * want))
+        lo, hi = 0.3 * est, 1.5 * est
+        for _ in range(50):
             mid = math.sqrt(lo * hi)
             cnt = len(_hex_sites(side, spacing * mid, (2.0 + jitter) * mid))
             if cnt >= want:
@@ -348,9 +323,57 @@ def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spac
         jit[k] = rng.uniform(-jitter, jitter, size=(len(k), 2)) * rmax
     alive &= ~bad
     good = np.nonzero(alive)[0]
+    return rmax, sites, rad, theta, jit, good
+
+
+def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spacing=4.6,
+                     density=2052.0, kn=5e8, ks=5e8, mu=0.5, wall_kn=5e8, wall_ks=5e8,
+                     wall_mu=0.5, damping=0.7, wall_speed=0.05, steps=10000,
+                     record_every=100, gravity=(0.0, 0.0), rmax=None):
+    """``round(n_clumps*scale)`` clumps of four equal touching disks (compact rhombus) in a
+    square box of side ``box*sqrt(scale)`` with four walls, the top wall moving down at
+    ``wall_speed``.
+
+    ``scale`` keeps the grain size and grows the box with the count (benchmark variants);
+    changing ``n_clumps`` alone keeps the box and changes the grain size. The member radius of
+    each clump is uniform in [rmax/(1+spread), rmax]. Clumps sit on a hexagonal lattice of
+    centroids (spacing ``spacing*rmax``, small jitter) with random orientations; orientations
+    are redrawn until no two clumps overlap (O(N): only lattice neighbours can touch).
+    Pass ``rmax`` to fix the grain size, otherwise it is chosen so the clumps fill the box.
+    dt = 0.2*sqrt(m_min/kn) with m_min the smallest member disk's mass.
+    """
+    rng = np.random.default_rng(seed)
+    n = int(round(n_clumps * scale))
+    if n < 1:
+        raise ValueError("clumped_specimen: n_clumps*scale must be >= 1, got %r" % (n,))
+    side = float(box) * math.sqrt(scale)
+    jitter = 0.3                       # lattice jitter amplitude / rmax
+    if 2.0 * _RHOMBUS_REACH > math.sqrt(3.0) * spacing - 2.0 * math.sqrt(2.0) * jitter:
+        raise ValueError("clumped_specimen: spacing=%r too small for the lattice-neighbour "
+                         "overlap check" % (spacing,))
+    fixed_rmax = rmax
+    extra = 1.04
+    for _attempt in range(6):
+        want = int(math.ceil(n * extra)) + 2
+        rmax, sites, rad, theta, jit, good = _place_rhombi(rng, n, want, side, spacing,
+                                                           spread, jitter, fixed_rmax)
+        if len(good) >= n or fixed_rmax is not None:
+            break
+        extra *= 1.02 * n / max(len(good), 1)
     if len(good) < n:
         raise ValueError("clumped_specimen: only %d of %d clumps placed (spacing=%r too "
                          "small?)" % (len(good), n, spacing))
+    rmin = rmax / (1.0 + spread)
+
+    def members(idx):
+        c = np.cos(theta[idx])[:, None]
+        s = np.sin(theta[idx])[:, None]
+        lx = _RHOMBUS[None, :, 0] * rad[idx, None]
+        ly = _RHOMBUS[None, :, 1] * rad[idx, None]
+        mx = sites[idx, 0, None] + jit[idx, 0, None] + c * lx - s * ly
+        my = sites[idx, 1, None] + jit[idx, 1, None] + s * lx + c * ly
+        return mx, my
+
     chosen = np.sort(rng.choice(good, size=n, replace=False))
     mx, my = members(chosen)
     x = mx.ravel()

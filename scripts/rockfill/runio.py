@@ -1,0 +1,95 @@
+"""Run outputs: atomic file writes, the run manifest (parameters, seed, code version) and a
+terminal progress bar. Kept out of the C++ core."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+from . import __version__, repoRoot
+
+
+def atomic_write_bytes(path, data):
+    """Write to a temporary file in the same folder, then rename: an interrupted run never
+    leaves a half-written file."""
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path, text):
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_savefig(fig, path, **kw):
+    import io
+    buf = io.BytesIO()
+    fig.savefig(buf, format=os.path.splitext(path)[1][1:] or "png", **kw)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def code_version():
+    """rockfill version plus the git commit of the checkout (and '+dirty' if modified)."""
+    try:
+        root = repoRoot()
+        rev = subprocess.run(["git", "-C", root, "rev-parse", "--short=12", "HEAD"], capture_output=True,
+                             text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        if rev:
+            return f"{__version__}+g{rev}" + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return __version__
+
+
+def write_manifest(outdir, params, seed, extra=None):
+    m = {"code_version": code_version(), "seed": seed, "parameters": params,
+         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+         "python": sys.version.split()[0]}
+    if extra:
+        m.update(extra)
+    atomic_write_text(os.path.join(outdir, "manifest.json"), json.dumps(m, indent=2, sort_keys=True) + "\n")
+    return m
+
+
+class Progress:
+    """A one-line progress bar on stderr with an ETA; silent when stderr is not a terminal
+    unless force=True (then it prints a line every ~10 %)."""
+
+    def __init__(self, total, label="", force=False, stream=None):
+        self.total, self.label = max(1, int(total)), label
+        self.stream = stream or sys.stderr
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self.force = force
+        self.t0 = time.perf_counter()
+        self.last_decile = -1
+
+    def update(self, done, note=""):
+        frac = min(1.0, done / self.total)
+        el = time.perf_counter() - self.t0
+        eta = el / frac - el if frac > 0 else float("nan")
+        if self.tty:
+            bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+            self.stream.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  ETA {eta:6.1f} s  {note}   ")
+            self.stream.flush()
+        elif self.force and int(10 * frac) != self.last_decile:
+            self.last_decile = int(10 * frac)
+            self.stream.write(f"{self.label} {100 * frac:5.1f}%  ETA {eta:6.1f} s  {note}\n")
+            self.stream.flush()
+
+    def close(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
