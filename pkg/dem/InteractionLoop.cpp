@@ -65,7 +65,7 @@ void InteractionLoop::computeForces(Scene& s) {
     };
 
     // 1. Disk-disk contacts: each writes only its own record, so this is race-free.
-#pragma omp parallel for schedule(static) if (nc > 4096)
+#pragma omp parallel for schedule(static) if (nc > 1024)
     for (long c = 0; c < nc; ++c) {
         DiskContact& k = C[c];
         ScGeom2D g;
@@ -91,7 +91,7 @@ void InteractionLoop::computeForces(Scene& s) {
     // 2. Wall-disk contacts.
     const long nw = long(s.wallContacts.size());
     WallContact* W = s.wallContacts.data();
-#pragma omp parallel for schedule(static) if (nw > 4096)
+#pragma omp parallel for schedule(static) if (nw > 1024)
     for (long c = 0; c < nw; ++c) {
         WallContact& k = W[c];
         const Wall& wall = s.walls[k.wall];
@@ -119,7 +119,7 @@ void InteractionLoop::computeForces(Scene& s) {
     const long nb = long(B.size());
     const int* start = s.bodyContactStart.data();
     const int* entry = s.bodyContactEntry.data();
-#pragma omp parallel for schedule(static) if (nb > 2048)
+#pragma omp parallel for schedule(static) if (nb > 256)
     for (long b = 0; b < nb; ++b) {
         double fx = 0.0, fy = 0.0, tq = 0.0;
         const Vec2 centre(B.x[b], B.y[b]);

@@ -32,7 +32,7 @@ void NewtonIntegrator::integrate(Scene& s) {
     const double dt = s.dt(), a = damping, gx = gravity.x, gy = gravity.y;
     const long nb = long(B.size());
     double dampWork = 0.0, gravWork = 0.0;
-#pragma omp parallel for schedule(static) reduction(+ : dampWork, gravWork) if (nb > 2048)
+#pragma omp parallel for schedule(static) reduction(+ : dampWork, gravWork) if (nb > 256)
     for (long b = 0; b < nb; ++b) {
         const double m = B.mass[b];
         const std::uint8_t blk = B.blocked[b];

@@ -206,9 +206,9 @@ def two_disk_collision(r=0.01, density=2052.0, kn=5e8, v=0.5, steps=None, dt=Non
                       steps, record_every, [0, 1], vx=[v, -v])
 
 
-def confined_compression(n=200, seed=0, rmin=0.005, ratio=1.5, packing=0.75, density=2052.0,
+def confined_compression(n=200, seed=0, rmin=0.005, ratio=1.5, packing=0.78, density=2052.0,
                          kn=5e8, ks=5e8, mu=0.5, wall_kn=5e8, wall_ks=5e8, wall_mu=0.0,
-                         strain=0.02, steps=50000, record_every=500, damping=0.7):
+                         strain=0.03, steps=50000, record_every=500, damping=0.7):
     """About ``n`` free disks (radii uniform in [rmin, ratio*rmin]) in a square box of four
     walls (left, right, bottom, top), the top wall moving down at constant speed.
 
@@ -329,7 +329,7 @@ def _place_rhombi(rng, n, want, side, spacing, spread, jitter, rmax):
 def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spacing=4.6,
                      density=2052.0, kn=5e8, ks=5e8, mu=0.5, wall_kn=5e8, wall_ks=5e8,
                      wall_mu=0.5, damping=0.7, wall_speed=0.05, steps=10000,
-                     record_every=100, gravity=(0.0, 0.0), rmax=None):
+                     record_every=100, gravity=(0.0, 0.0), rmax=None, v_init=0.0):
     """``round(n_clumps*scale)`` clumps of four equal touching disks (compact rhombus) in a
     square box of side ``box*sqrt(scale)`` with four walls, the top wall moving down at
     ``wall_speed``.
@@ -340,6 +340,9 @@ def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spac
     centroids (spacing ``spacing*rmax``, small jitter) with random orientations; orientations
     are redrawn until no two clumps overlap (O(N): only lattice neighbours can touch).
     Pass ``rmax`` to fix the grain size, otherwise it is chosen so the clumps fill the box.
+    ``v_init`` > 0 gives every clump a random initial velocity of that magnitude (uniform
+    direction, drawn after the placement, so the geometry does not depend on it): the
+    placement leaves gaps, so without it no contact exists in the first steps.
     dt = 0.2*sqrt(m_min/kn) with m_min the smallest member disk's mass.
     """
     rng = np.random.default_rng(seed)
@@ -363,7 +366,6 @@ def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spac
     if len(good) < n:
         raise ValueError("clumped_specimen: only %d of %d clumps placed (spacing=%r too "
                          "small?)" % (len(good), n, spacing))
-    rmin = rmax / (1.0 + spread)
 
     def members(idx):
         c = np.cos(theta[idx])[:, None]
@@ -385,8 +387,13 @@ def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spac
     walls = _box_walls(side, side, wall_kn, wall_ks, wall_mu,
                        top_velocity=(0.0, -float(wall_speed)))
     material = {"density": density, "kn": kn, "ks": ks, "mu": mu}
+    vx = vy = None
+    if v_init:
+        phi = rng.uniform(0.0, 2.0 * math.pi, size=n)
+        vx = np.repeat(float(v_init) * np.cos(phi), 4)
+        vy = np.repeat(float(v_init) * np.sin(phi), 4)
     return _make_case(x, y, r, clump, material, walls, dt, damping, gravity, steps,
-                      record_every, [0])
+                      record_every, [0], vx=vx, vy=vy)
 
 
 # ----------------------------------------------------------------------------------------
@@ -546,6 +553,7 @@ def save_case(case, path):
         with os.fdopen(fd, "w") as f:
             json.dump(case, f, indent=1)
             f.write("\n")
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

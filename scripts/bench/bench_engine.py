@@ -1,0 +1,111 @@
+#!/usr/bin/python3
+"""Engine benchmark: our engine against stock YADE on the same dense clumped specimen, in one run.
+
+    /usr/bin/python3 scripts/bench/bench_engine.py [--clumps 1500] [--steps 2000] [--out out/bench]
+        [--no-yade] [--no-scaling]
+
+1. Builds ~6000 disks in ~1500 clumps of 4 hex sub-disks in a 0.5 m box (cases.clumped_specimen),
+   packs it densely with our engine (prepare.py) and saves it as a case.
+2. Times that case with our engine (1 and 2 threads) and with stock YADE (yade-double -j1,
+   scripts/bench/yade_bench.py: spheres with blockedDOFs='zXY', FrictMat, the same stiffnesses,
+   friction, damping, walls and dt), and prints steps/s, disk-steps/s and the ratio.
+3. Cost per disk-step of our engine at about 1k, 10k and 100k disks (specimens deposited under
+   gravity the same way).
+Writes bench.json (and the specimen) to --out.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+
+import rockfill as rf  # noqa: E402
+from rockfill import caserun, cases, runio  # noqa: E402
+
+import prepare  # noqa: E402
+
+
+def time_ours(case, steps, threads, warmup=200, repeats=3):
+    rf.setNumThreads(threads)
+    S, _, _ = caserun.build_scene(case)
+    S.run(warmup)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        S.run(steps)
+        best = min(best, time.perf_counter() - t0)
+    return {"steps_per_s": steps / best, "disk_steps_per_s": steps * S.nDisks / best, "n_disks": S.nDisks,
+            "n_bodies": S.nBodies, "touching_contacts": int(len(S.contacts()["a"])), "threads": threads}
+
+
+def time_yade(case_path, steps):
+    exe = "yade-double"
+    with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, "yade.json")
+        cmd = [exe, "-n", "-j1", "-x", os.path.join(HERE, "yade_bench.py"), "--case", case_path,
+               "--steps", str(steps), "--out", out]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+        if r.returncode != 0 or not os.path.exists(out):
+            raise RuntimeError(f"stock YADE benchmark failed ({r.returncode}):\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}")
+        with open(out) as f:
+            return json.load(f)
+
+
+def main(argv):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--clumps", type=int, default=1500)
+    p.add_argument("--steps", type=int, default=2000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out/bench")
+    p.add_argument("--no-yade", action="store_true")
+    p.add_argument("--no-scaling", action="store_true")
+    a = p.parse_args(argv)
+    os.makedirs(a.out, exist_ok=True)
+    res = {"machine": {"nproc": os.cpu_count(), "uname": " ".join(os.uname())}, "code_version": runio.code_version()}
+
+    print(f"preparing a dense specimen of {a.clumps} clumps ...", flush=True)
+    case = prepare.dense_case(n_clumps=a.clumps, seed=a.seed, bench_steps=a.steps)
+    case_path = os.path.join(a.out, "specimen_case.json")
+    cases.save_case(case, case_path)
+
+    ours1 = time_ours(case, a.steps, 1)
+    ours2 = time_ours(case, a.steps, 2)
+    res["ours_1thread"], res["ours_2threads"] = ours1, ours2
+    print(f"rockfill, 1 thread : {ours1['steps_per_s']:9.1f} steps/s  {ours1['disk_steps_per_s'] / 1e6:7.2f} M disk-steps/s"
+          f"  ({ours1['n_disks']} disks, {ours1['n_bodies']} bodies, {ours1['touching_contacts']} contacts)")
+    print(f"rockfill, 2 threads: {ours2['steps_per_s']:9.1f} steps/s  speed-up {ours2['steps_per_s'] / ours1['steps_per_s']:.2f}x")
+    if not a.no_yade:
+        y = time_yade(case_path, a.steps)
+        res["yade_1thread"] = y
+        ratio = ours1["steps_per_s"] / y["steps_per_s"]
+        res["ratio_ours_over_yade_1thread"] = ratio
+        print(f"stock YADE, 1 thread: {y['steps_per_s']:9.1f} steps/s  {y['disk_steps_per_s'] / 1e6:7.2f} M disk-steps/s"
+              f"  ({y.get('n_interactions', '?')} interactions)")
+        print(f"ratio rockfill / YADE (1 thread each, same specimen, same run): {ratio:.1f}x")
+
+    if not a.no_scaling:
+        res["scaling"] = []
+        for n_disks in (1000, 10000, 100000):
+            scale = n_disks / (4.0 * a.clumps)
+            c = prepare.deposited_case(n_clumps=a.clumps, scale=scale, seed=a.seed, bench_steps=500)
+            t = time_ours(c, 500, 1, warmup=50, repeats=2)
+            ns = 1e9 / t["disk_steps_per_s"]
+            res["scaling"].append({"n_disks": t["n_disks"], "ns_per_disk_step": ns, "steps_per_s": t["steps_per_s"],
+                                   "touching_contacts": t["touching_contacts"]})
+            print(f"scaling: {t['n_disks']:7d} disks  {ns:6.1f} ns per disk-step (1 thread)", flush=True)
+        s = res["scaling"]
+        res["cost_ratio_100k_over_1k"] = s[-1]["ns_per_disk_step"] / s[0]["ns_per_disk_step"]
+        print(f"cost per disk-step, 100k / 1k: {res['cost_ratio_100k_over_1k']:.2f}")
+    runio.atomic_write_text(os.path.join(a.out, "bench.json"), json.dumps(res, indent=2) + "\n")
+    print(f"wrote {a.out}/bench.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

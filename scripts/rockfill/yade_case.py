@@ -1,0 +1,376 @@
+"""Run a ``rockfill-case/1`` case (docs/case-format.md) in stock YADE 2023.02a.
+
+Import this only inside ``yade-double``. It imports no other rockfill module, so it can be
+loaded by file path without ``rockfill/__init__.py``.
+
+How the case maps onto YADE:
+
+- Disks are YADE spheres centred in the plane z = 0, held there with ``blockedDOFs='zXY'``
+  (on the clump body for clumps). Masses and inertias are set by hand to the unit-thickness
+  disk values, m = rho*pi*r^2 and I = m r^2/2; a clump gets the members' sum plus the
+  parallel-axis terms about the 2D centre of mass (all three inertia components set to that
+  value, which makes the tensor isotropic, so the clump's principal frame does not matter).
+- Contacts: FrictMat + Ip2_FrictMat_FrictMat_FrictPhys + Law2_ScGeom_FrictPhys_CundallStrack.
+  The contact stiffnesses are given to the Ip2 functor as MatchMakers keyed by material id
+  (one material for all disks, one per wall), holding the case's series values
+  ``kA*kB/(kA+kB)``. YADE's own Young-modulus rule ``2*E1*R1*E2*R2/(E1*R1+E2*R2)`` cannot
+  reproduce a constant wall stiffness: Ig2_Wall_Sphere_ScGeom sets refR1 = refR2 = the
+  sphere's radius, so a disk-wall stiffness would scale with each disk's radius. The
+  stiffness of every contact is checked against the case at run time.
+- Friction: ``frictionAngle = atan(mu)``; YADE takes the smaller angle of the pair, i.e.
+  ``min(muA, muB)``.
+- Walls are YADE ``Wall`` bodies (utils.wall; axis-aligned normals only) moving at constant
+  ``state.vel`` with all DOFs blocked; Ig2_Wall_Sphere_ScGeom.
+- NewtonIntegrator(damping=case damping, gravity) with YADE's defaults otherwise (local
+  non-viscous damping, dampGravity=True); fixed O.dt = case dt.
+
+Recording: a PyRunner placed between the InteractionLoop and the NewtonIntegrator fires at
+iterations 0, record_every, 2*record_every, ... <= steps. Row ``step = k`` therefore holds
+the positions after k steps (time k*dt), the wall forces computed from those positions
+(``O.forces.f(wall)``, which is the force the disks exert on the wall), and the velocities
+as YADE stores them at that moment (those of the last update, i.e. leapfrog mid-step
+velocities v(k-1/2); the initial velocity at k = 0).
+"""
+
+import math
+import time
+
+import numpy as np
+
+from yade import utils
+from yade.wrapper import (
+    ForceResetter,
+    FrictMat,
+    Ig2_Sphere_Sphere_ScGeom,
+    Ig2_Wall_Sphere_ScGeom,
+    InsertionSortCollider,
+    InteractionLoop,
+    Ip2_FrictMat_FrictMat_FrictPhys,
+    Law2_ScGeom_FrictPhys_CundallStrack,
+    MatchMaker,
+    NewtonIntegrator,
+    Omega,
+    PyRunner,
+    Bo1_Sphere_Aabb,
+    Bo1_Wall_Aabb,
+)
+
+O = Omega()
+
+FORMAT = "rockfill-case/1"
+REL_TOL = 1e-9
+
+__all__ = ["build_scene", "run_case_yade", "time_steps", "check_contacts", "columns",
+           "scene_stats", "series"]
+
+
+def series(ka, kb):
+    ka = float(ka)
+    kb = float(kb)
+    s = ka + kb
+    return 0.0 if s == 0.0 else ka * kb / s
+
+
+def columns(case):
+    """Output column names, in order (docs/case-format.md)."""
+    cols = ["step", "time"]
+    for i in range(len(case.get("walls", []))):
+        cols += ["wall%d_fx" % i, "wall%d_fy" % i]
+    for j in case.get("track", []):
+        cols += ["body%d_x" % j, "body%d_y" % j, "body%d_vx" % j, "body%d_vy" % j]
+    return cols
+
+
+class Scene(object):
+    """What build_scene made: body ids and the contact values expected from the case."""
+
+    def __init__(self):
+        self.disk_body = []        # case disk index -> YADE body id moving it (sphere or clump)
+        self.sphere_ids = []       # case disk index -> YADE sphere id
+        self.wall_ids = []         # case wall index -> YADE body id
+        self.kind = {}             # YADE sphere/wall id -> ('disk', None) / ('wall', i)
+        self.expect = {}           # ('disk', None) or ('wall', i) -> (kn, ks, tan_phi)
+        self.verified = {}         # same keys -> number of interactions checked
+        self.n_clumps = 0
+        self.rmin = None
+
+
+def _check_case(case):
+    if case.get("format") != FORMAT:
+        raise ValueError("case: format = %r: must be %r" % (case.get("format"), FORMAT))
+    for key in ("x", "y", "r", "clump"):
+        if key not in case["disks"]:
+            raise ValueError("case: disks.%s: missing" % key)
+    n = len(case["disks"]["x"])
+    for key in ("x", "y", "r", "clump", "vx", "vy", "omega"):
+        if key in case["disks"] and len(case["disks"][key]) != n:
+            raise ValueError("case: disks.%s (length) = %d: differs from disks.x (%d)"
+                             % (key, len(case["disks"][key]), n))
+    for k, r in enumerate(case["disks"]["r"]):
+        if not r > 0:
+            raise ValueError("case: disks.r[%d] = %r: radius must be > 0" % (k, r))
+
+
+def _wall_axis_sense(normal, w):
+    nx, ny = float(normal[0]), float(normal[1])
+    if abs(abs(nx) - 1.0) < 1e-12 and abs(ny) < 1e-12:
+        return 0, (1 if nx > 0 else -1)
+    if abs(abs(ny) - 1.0) < 1e-12 and abs(nx) < 1e-12:
+        return 1, (1 if ny > 0 else -1)
+    raise ValueError("case: walls[%d].normal = %r: YADE Wall needs an axis-aligned normal"
+                     % (w, list(normal)))
+
+
+def build_scene(case, verlet_dist=None, record=None):
+    """Reset YADE's scene and build the case in it. ``verlet_dist`` (m) defaults to
+    0.2 * smallest radius. ``record``: optional callable run by a PyRunner every
+    record_every steps (from iteration 0) between the InteractionLoop and the Newton
+    integrator. Returns a Scene."""
+    _check_case(case)
+    O.reset()
+    sc = Scene()
+    disks = case["disks"]
+    n = len(disks["x"])
+    xs = [float(v) for v in disks["x"]]
+    ys = [float(v) for v in disks["y"]]
+    rs = [float(v) for v in disks["r"]]
+    cl = [int(v) for v in disks["clump"]]
+    vx = [float(v) for v in disks.get("vx", [0.0] * n)]
+    vy = [float(v) for v in disks.get("vy", [0.0] * n)]
+    om = [float(v) for v in disks.get("omega", [0.0] * n)]
+    mat = case["material"]
+    rho = float(mat["density"])
+    kd, ksd, mud = float(mat["kn"]), float(mat["ks"]), float(mat["mu"])
+    rmin = min(rs)
+    sc.rmin = rmin
+
+    # Materials. young/poisson are what YADE's own rule would need for two disks of radius
+    # rmin; the MatchMakers below override them for every pair, so they do not matter.
+    def frict(k, kss, mu, dens, label):
+        return FrictMat(young=k / (2.0 * rmin), poisson=(kss / k if k > 0 else 0.0),
+                        frictionAngle=math.atan(mu), density=dens, label=label)
+
+    dmat = O.materials.append(frict(kd, ksd, mud, rho, "rf_disk"))
+    kn_m = [(dmat, dmat, series(kd, kd))]
+    ks_m = [(dmat, dmat, series(ksd, ksd))]
+    sc.expect[("disk", None)] = (series(kd, kd), series(ksd, ksd), mud)
+    wmats = []
+    for w, wall in enumerate(case.get("walls", [])):
+        kw, ksw, muw = float(wall["kn"]), float(wall["ks"]), float(wall["mu"])
+        wm = O.materials.append(frict(kw, ksw, muw, rho, "rf_wall%d" % w))
+        wmats.append(wm)
+        kn_m.append((dmat, wm, series(kd, kw)))
+        ks_m.append((dmat, wm, series(ksd, ksw)))
+        sc.expect[("wall", w)] = (series(kd, kw), series(ksd, ksw), min(mud, muw))
+
+    sc.disk_body = [None] * n
+    sc.sphere_ids = [None] * n
+
+    # free disks
+    for k in range(n):
+        if cl[k] != -1:
+            continue
+        b = utils.sphere((xs[k], ys[k], 0.0), rs[k], material=dmat)
+        m = rho * math.pi * rs[k] ** 2
+        b.state.mass = m
+        I = 0.5 * m * rs[k] ** 2
+        b.state.inertia = (I, I, I)
+        b.state.blockedDOFs = "zXY"
+        b.state.vel = (vx[k], vy[k], 0.0)
+        b.state.angVel = (0.0, 0.0, om[k])
+        bid = O.bodies.append(b)
+        sc.disk_body[k] = bid
+        sc.sphere_ids[k] = bid
+        sc.kind[bid] = ("disk", None)
+
+    # clumps, in order of first appearance of their label
+    groups = {}
+    order = []
+    for k in range(n):
+        if cl[k] == -1:
+            continue
+        if cl[k] not in groups:
+            groups[cl[k]] = []
+            order.append(cl[k])
+        groups[cl[k]].append(k)
+    # YADE computes a clump's mass and centre from the members' 3D volumes and material
+    # density; members get a density rho*3/(4r) so that 4/3 pi r^3 * that = rho pi r^2,
+    # which makes YADE's centre of mass the 2D one. Members are switched to the disk material
+    # right after (mass is overridden anyway).
+    dens_mat = {}
+    disk_material = O.materials[dmat]
+    for lab in order:
+        idx = groups[lab]
+        spheres = []
+        for k in idx:
+            if rs[k] not in dens_mat:
+                dens_mat[rs[k]] = O.materials.append(
+                    frict(kd, ksd, mud, rho * 3.0 / (4.0 * rs[k]), "rf_clumpdens"))
+            spheres.append(utils.sphere((xs[k], ys[k], 0.0), rs[k],
+                                        material=dens_mat[rs[k]]))
+        cid, mids = O.bodies.appendClumped(spheres, discretization=0)
+        c = O.bodies[cid]
+        ms = [rho * math.pi * rs[k] ** 2 for k in idx]
+        M = sum(ms)
+        cx = sum(m * xs[k] for m, k in zip(ms, idx)) / M
+        cy = sum(m * ys[k] for m, k in zip(ms, idx)) / M
+        Iz = sum(m * (0.5 * rs[k] ** 2 + (xs[k] - cx) ** 2 + (ys[k] - cy) ** 2)
+                 for m, k in zip(ms, idx))
+        p = c.state.pos
+        if math.hypot(p[0] - cx, p[1] - cy) > 1e-9 * max(rs[k] for k in idx) or \
+                abs(p[2]) > 1e-12:
+            raise RuntimeError("clump %r: YADE put its centre at %r, the 2D centre of mass is "
+                               "(%r, %r)" % (lab, p, cx, cy))
+        if abs(c.state.mass - M) > 1e-9 * M:
+            raise RuntimeError("clump %r: YADE mass %r, expected %r" % (lab, c.state.mass, M))
+        c.state.mass = M
+        c.state.inertia = (Iz, Iz, Iz)
+        c.state.blockedDOFs = "zXY"
+        k0 = idx[0]
+        c.state.vel = (vx[k0], vy[k0], 0.0)
+        c.state.angVel = (0.0, 0.0, om[k0])
+        for k, mid in zip(idx, mids):
+            O.bodies[mid].material = disk_material
+            sc.disk_body[k] = cid
+            sc.sphere_ids[k] = mid
+            sc.kind[mid] = ("disk", None)
+        sc.n_clumps += 1
+
+    # walls
+    for w, wall in enumerate(case.get("walls", [])):
+        axis, sense = _wall_axis_sense(wall["normal"], w)
+        pt = wall["point"]
+        b = utils.wall((float(pt[0]), float(pt[1]), 0.0), axis=axis, sense=sense,
+                       material=wmats[w])
+        b.state.blockedDOFs = "xyzXYZ"
+        vel = wall.get("velocity", [0.0, 0.0])
+        b.state.vel = (float(vel[0]), float(vel[1]), 0.0)
+        wid = O.bodies.append(b)
+        sc.wall_ids.append(wid)
+        sc.kind[wid] = ("wall", w)
+
+    ip2 = Ip2_FrictMat_FrictMat_FrictPhys(kn=MatchMaker(matches=kn_m, algo="val",
+                                                        val=float("nan")),
+                                          ks=MatchMaker(matches=ks_m, algo="val",
+                                                        val=float("nan")))
+    vd = 0.2 * rmin if verlet_dist is None else float(verlet_dist)
+    engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=vd),
+        InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()], [ip2],
+                        [Law2_ScGeom_FrictPhys_CundallStrack()]),
+    ]
+    if record is not None:
+        import __main__
+        __main__._rockfill_yade_record = record
+        engines.append(PyRunner(command="_rockfill_yade_record()",
+                                iterPeriod=int(case["record_every"]), initRun=True))
+    g = case.get("gravity", [0.0, 0.0])
+    engines.append(NewtonIntegrator(damping=float(case.get("damping", 0.0)),
+                                    gravity=(float(g[0]), float(g[1]), 0.0)))
+    O.engines = engines
+    O.dt = float(case["dt"])
+    return sc
+
+
+def _close(a, b):
+    return abs(a - b) <= REL_TOL * max(abs(b), 1e-300)
+
+
+def check_contacts(sc):
+    """Compare kn, ks and tan(friction angle) of every real interaction with the case's
+    values; raise RuntimeError on a mismatch (> 1e-9 relative). Returns how many were
+    checked."""
+    count = 0
+    for i in O.interactions:
+        if not i.isReal:
+            continue
+        ka = sc.kind.get(i.id1)
+        kb = sc.kind.get(i.id2)
+        if ka is None or kb is None:
+            raise RuntimeError("interaction %d-%d between unknown bodies" % (i.id1, i.id2))
+        if ka[0] == "wall" and kb[0] == "wall":
+            raise RuntimeError("wall-wall interaction %d-%d" % (i.id1, i.id2))
+        key = ka if ka[0] == "wall" else kb
+        kn, ks, tphi = sc.expect[key]
+        ph = i.phys
+        for name, got, want in (("kn", ph.kn, kn), ("ks", ph.ks, ks),
+                                ("tan(frictionAngle)", ph.tangensOfFrictionAngle, tphi)):
+            if not _close(got, want):
+                raise RuntimeError("interaction %d-%d (%s): %s = %r, case wants %r"
+                                   % (i.id1, i.id2, key[0], name, got, want))
+        sc.verified[key] = sc.verified.get(key, 0) + 1
+        count += 1
+    return count
+
+
+def scene_stats():
+    return {"n_bodies": len(O.bodies),
+            "n_interactions": int(O.interactions.countReal()),
+            "n_interactions_all": len(O.interactions)}
+
+
+def run_case_yade(case, steps=None, verlet_dist=None, info=None):
+    """Run the case in YADE; return {column: numpy array} (docs/case-format.md).
+
+    ``steps`` overrides case["steps"]. ``info`` (a dict, optional) receives: wall_s,
+    n_checked (contacts whose stiffness was verified), verified (per kind), n_interactions
+    (real ones at the end), n_clumps, steps."""
+    nsteps = int(case["steps"] if steps is None else steps)
+    re = int(case["record_every"])
+    cols = columns(case)
+    rows = []
+    state = {"checked": 0, "kinds_seen": set()}
+    holder = {}
+
+    def record():
+        sc = holder["sc"]
+        it = O.iter
+        if it % re != 0 or it > nsteps:
+            return
+        row = [float(it), it * O.dt]
+        for wid in sc.wall_ids:
+            f = O.forces.f(wid, True)
+            row += [f[0], f[1]]
+        for j in case.get("track", []):
+            b = O.bodies[sc.disk_body[j]]
+            p, v = b.state.pos, b.state.vel
+            row += [p[0], p[1], v[0], v[1]]
+        rows.append(row)
+        # verify the contact law values until each contact kind present has been seen,
+        # and once more at the end
+        if len(state["kinds_seen"]) < len(sc.expect) or it + re > nsteps:
+            state["checked"] += check_contacts(sc)
+            state["kinds_seen"] = set(sc.verified)
+
+    t0 = time.perf_counter()
+    sc = build_scene(case, verlet_dist=verlet_dist, record=record)
+    holder["sc"] = sc
+    if nsteps > 0:
+        O.run(nsteps, True)
+    if nsteps % re == 0:
+        O.step()             # fires the recorder at iteration == nsteps
+    wall_s = time.perf_counter() - t0
+    arr = np.array(rows, dtype=float).reshape(-1, len(cols))
+    out = {}
+    for c, name in enumerate(cols):
+        out[name] = arr[:, c].astype(np.int64) if name == "step" else arr[:, c].copy()
+    if info is not None:
+        info.update({"wall_s": wall_s, "n_checked": state["checked"],
+                     "verified": {("%s%s" % (k[0], "" if k[1] is None else k[1])): v
+                                  for k, v in sc.verified.items()},
+                     "n_interactions": int(O.interactions.countReal()),
+                     "n_clumps": sc.n_clumps, "steps": nsteps})
+    return out
+
+
+def time_steps(case, nsteps, warmup=200, verlet_dist=None):
+    """Build the case (no recorder), run ``warmup`` steps, then time ``nsteps`` steps;
+    returns seconds. The scene stays loaded (see scene_stats())."""
+    sc = build_scene(case, verlet_dist=verlet_dist)
+    if warmup > 0:
+        O.run(int(warmup), True)
+        check_contacts(sc)
+    t0 = time.perf_counter()
+    O.run(int(nsteps), True)
+    return time.perf_counter() - t0
