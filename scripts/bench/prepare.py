@@ -13,22 +13,7 @@ from rockfill import caserun, cases  # noqa: E402
 
 
 def _export(S, case, bench_steps, top_velocity):
-    """The scene's current state as a case (same walls and materials, bodies at rest)."""
-    import numpy as np
-    xy = S.diskPositions()
-    body = S.diskBodies()
-    nd = S.bodyNDisks()
-    out = dict(case)
-    out["disks"] = {"x": xy[:, 0].tolist(), "y": xy[:, 1].tolist(), "r": S.diskRadii().tolist(),
-                    "clump": [int(c) for c in np.where(nd[body] > 1, body, -1)]}
-    walls = []
-    for i, w in enumerate(case["walls"]):
-        w = dict(w)
-        w["point"] = list(S.wallPoint(i))
-        w["velocity"] = list(top_velocity) if i == 3 else [0.0, 0.0]
-        walls.append(w)
-    out["walls"] = walls
-    out["steps"] = bench_steps
+    out = caserun.scene_to_case(S, case, bench_steps, {3: top_velocity})
     out["record_every"] = bench_steps
     return out
 

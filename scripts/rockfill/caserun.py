@@ -61,6 +61,29 @@ def _relabel(sorted_labels):
     return np.where(sorted_labels < 0, -1.0, sorted_labels)
 
 
+def scene_to_case(S, case, steps, wall_velocities=None):
+    """The scene's current state as a case: same materials and walls (at their current
+    positions), bodies at rest, clumps kept. ``wall_velocities`` maps wall index -> (vx, vy);
+    other walls are at rest."""
+    xy = S.diskPositions()
+    body = S.diskBodies()
+    nd = S.bodyNDisks()
+    out = dict(case)
+    out["disks"] = {"x": xy[:, 0].tolist(), "y": xy[:, 1].tolist(), "r": S.diskRadii().tolist(),
+                    "clump": [int(c) for c in np.where(nd[body] > 1, body, -1)]}
+    wv = wall_velocities or {}
+    walls = []
+    for i, w in enumerate(case.get("walls", [])):
+        w = dict(w)
+        w["point"] = [float(v) for v in S.wallPoint(i)]
+        w["velocity"] = [float(v) for v in wv.get(i, (0.0, 0.0))]
+        walls.append(w)
+    out["walls"] = walls
+    out["steps"] = int(steps)
+    out["record_every"] = min(int(case.get("record_every", steps)), int(steps))
+    return out
+
+
 def run_case_rockfill(case, steps=None):
     """Run the case; returns a dict of numpy columns (step, time, wall forces, tracked bodies)
     as in docs/case-format.md, plus 'wall_seconds'."""
