@@ -9,6 +9,8 @@
 namespace rockfill {
 
 double VerletGrid::margin(const Scene& s) const {
+    if (!std::isfinite(verletDist) || verletDist == 0.0)
+        throw InputError("GridCollider.verletDist = " + str(verletDist) + ": must be finite and non-zero");
     if (verletDist > 0.0) return verletDist;
     const auto& r = s.disks.r;
     if (r.empty()) return 0.0;

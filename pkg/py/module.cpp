@@ -3,6 +3,7 @@
 // so no Python loop over bodies is ever needed.
 #include <Python.h>
 #include <boost/python.hpp>
+#include <cmath>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -306,6 +307,31 @@ void setGravity(NewtonIntegrator& n, py::object g) {
     n.gravity = Vec2(gx, gy);
 }
 
+// Engine attributes are checked when set, so a bad value fails at the line that sets it.
+double getDamping(NewtonIntegrator& n) { return n.damping; }
+void setDamping(NewtonIntegrator& n, double v) {
+    requireRange("NewtonIntegrator.damping", v, 0.0, 1.0);
+    n.damping = v;
+}
+double getVerlet(GridCollider& c) { return c.verletDist; }
+void setVerlet(GridCollider& c, double v) {
+    if (!std::isfinite(v) || v == 0.0)
+        throw InputError("GridCollider.verletDist = " + str(v) +
+                         ": must be finite and non-zero (> 0: margin in m; < 0: fraction of the mean radius)");
+    c.verletDist = v;
+}
+double getSafety(GlobalStiffnessTimeStepper& t) { return t.safety; }
+void setSafety(GlobalStiffnessTimeStepper& t, double v) {
+    if (!(std::isfinite(v) && v > 0.0 && v <= 1.0))
+        throw InputError("GlobalStiffnessTimeStepper.safety = " + str(v) + ": allowed range is (0, 1]");
+    t.safety = v;
+}
+long getInterval(GlobalStiffnessTimeStepper& t) { return t.interval; }
+void setInterval(GlobalStiffnessTimeStepper& t, long v) {
+    if (v < 1) throw InputError("GlobalStiffnessTimeStepper.interval = " + str(v) + ": must be >= 1");
+    t.interval = v;
+}
+
 void setNumThreads(int n) {
     if (n < 1) throw InputError("number of threads = " + str(n) + ": must be >= 1");
 #ifdef _OPENMP
@@ -343,17 +369,20 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .add_property("className", &Engine::className);
     py::class_<ForceResetter, py::bases<Engine>, std::shared_ptr<ForceResetter>, boost::noncopyable>("ForceResetter");
     py::class_<GridCollider, py::bases<Engine>, std::shared_ptr<GridCollider>, boost::noncopyable>("GridCollider")
-        .def_readwrite("verletDist", &GridCollider::verletDist);
+        .add_property("verletDist", getVerlet, setVerlet);
     py::class_<GlobalStiffnessTimeStepper, py::bases<Engine>, std::shared_ptr<GlobalStiffnessTimeStepper>, boost::noncopyable>(
         "GlobalStiffnessTimeStepper")
-        .def_readwrite("safety", &GlobalStiffnessTimeStepper::safety)
-        .def_readwrite("interval", &GlobalStiffnessTimeStepper::interval);
+        .add_property("safety", getSafety, setSafety)
+        .add_property("interval", getInterval, setInterval);
     py::class_<NewtonIntegrator, py::bases<Engine>, std::shared_ptr<NewtonIntegrator>, boost::noncopyable>("NewtonIntegrator")
-        .def_readwrite("damping", &NewtonIntegrator::damping)
+        .add_property("damping", getDamping, setDamping)
         .add_property("gravity", getGravity, setGravity);
     py::class_<PyRunner, py::bases<Engine>, std::shared_ptr<PyRunner>, boost::noncopyable>("PyRunner")
         .def_readwrite("command", &PyRunner::command)
-        .def_readwrite("iterPeriod", &PyRunner::iterPeriod);
+        .add_property("iterPeriod", +[](PyRunner& r) { return r.iterPeriod; }, +[](PyRunner& r, long v) {
+            if (v < 1) throw InputError("PyRunner.iterPeriod = " + str(v) + ": must be >= 1");
+            r.iterPeriod = v;
+        });
     py::class_<InteractionLoop, py::bases<Engine>, std::shared_ptr<InteractionLoop>, boost::noncopyable>("InteractionLoop", py::no_init)
         .def("__init__", py::make_constructor(makeLoop))
         .def("checkDispatch", &InteractionLoop::checkDispatch);

@@ -157,3 +157,25 @@ def test_timestepper_follows_stiffening():
     S.dt = 1e-9
     S.run(2)
     assert S.dt == pytest.approx(0.5 * S.criticalDt())
+
+
+@pytest.mark.parametrize("make,field,value", [
+    (rf.NewtonIntegrator, "damping", 1.5), (rf.NewtonIntegrator, "damping", -0.1),
+    (rf.NewtonIntegrator, "damping", float("nan")), (rf.GridCollider, "verletDist", 0.0),
+    (rf.GridCollider, "verletDist", float("nan")), (rf.GlobalStiffnessTimeStepper, "safety", 0.0),
+    (rf.GlobalStiffnessTimeStepper, "safety", 1.2), (rf.GlobalStiffnessTimeStepper, "interval", 0),
+    (rf.PyRunner, "iterPeriod", 0)])
+def test_bad_engine_attribute_named(make, field, value):
+    with pytest.raises(ValueError, match=f"{field} = "):
+        make(**{field: value})
+
+
+def test_bad_wall_normal_and_gravity():
+    S = rf.Scene()
+    m = S.addMaterial(rf.FrictMat())
+    with pytest.raises(ValueError, match="wall normal"):
+        S.addWall(0.0, 0.0, 0.0, 0.0, m)
+    with pytest.raises(ValueError, match="gravity"):
+        rf.NewtonIntegrator(gravity=(float("nan"), 0.0))
+    with pytest.raises(ValueError, match="number of steps"):
+        S.run(-1)
