@@ -5,7 +5,6 @@ the study's 0.01 m/s, so both engines time the same dense state."""
 import os
 import sys
 
-import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 

@@ -8,39 +8,16 @@ n_interactions, ...}; n_interactions counts real contacts at the end.
 """
 
 import argparse
-import importlib.util
 import json
 import os
 import sys
-import tempfile
 
+# yade-double runs scripts with exec (__file__ is the launcher); sys.argv[0] is this script.
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
 
-def _script_path():
-    """This script's path: yade-double runs scripts with exec, where __file__ is the
-    yade-double launcher, so take sys.argv[0] when it names this script."""
-    cand = [sys.argv[0] if sys.argv else "", globals().get("__file__", "")]
-    for c in cand:
-        if c and os.path.basename(c) == "yade_bench.py":
-            return os.path.abspath(c)
-    raise RuntimeError("cannot locate yade_bench.py (sys.argv[0]=%r)" % (cand[0],))
-
-
-_SCRIPTS = os.path.dirname(os.path.dirname(_script_path()))
-_PKG = os.path.join(_SCRIPTS, "rockfill")
-if _SCRIPTS not in sys.path:
-    sys.path.insert(0, _SCRIPTS)
-
-
-def _load(name, filename):
-    """Load a rockfill module by file path, so rockfill/__init__.py need not import."""
-    full = "rockfill." + name
-    if full in sys.modules:
-        return sys.modules[full]
-    spec = importlib.util.spec_from_file_location("_rockfill_file_" + name,
-                                                  os.path.join(_PKG, filename))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from rockfill import cases, yade_case  # noqa: E402
+from rockfill.atomic import atomic_write_text  # noqa: E402
+from rockfill.yadeentry import run_main  # noqa: E402
 
 
 def main(argv):
@@ -60,8 +37,6 @@ def main(argv):
                     help="random initial clump speed (m/s), 0 = at rest as in the case")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    cases = _load("cases", "cases.py")
-    yc = _load("yade_case", "yade_case.py")
     import time
     t0 = time.perf_counter()
     if args.case:
@@ -72,14 +47,14 @@ def main(argv):
     t_case = time.perf_counter() - t0
     rmin = min(case["disks"]["r"])
     t0 = time.perf_counter()
-    secs = yc.time_steps(case, args.steps, warmup=args.warmup, verlet_dist=args.verlet * rmin)
+    secs = yade_case.time_steps(case, args.steps, warmup=args.warmup, verlet_dist=args.verlet * rmin)
     t_total = time.perf_counter() - t0
-    st = yc.scene_stats()
+    st = yade_case.scene_stats()
     n_disks = len(case["disks"]["x"])
     n_clumps = len(set(c for c in case["disks"]["clump"] if c >= 0))
     sps = args.steps / secs if secs > 0 else float("inf")
     try:
-        threads = int(yc.O.numThreads)
+        threads = int(yade_case.O.numThreads)
     except Exception:
         threads = None
     res = {
@@ -105,12 +80,7 @@ def main(argv):
     }
     text = json.dumps(res, indent=1)
     if args.out:
-        d = os.path.dirname(os.path.abspath(args.out))
-        fd, tmp = tempfile.mkstemp(prefix=".yade-bench-", suffix=".json.tmp", dir=d)
-        with os.fdopen(fd, "w") as f:
-            f.write(text + "\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, args.out)
+        atomic_write_text(args.out, text + "\n")
     print("yade_bench: %d clumps / %d disks, %d steps in %.3f s: %.1f steps/s, %.3g disk-steps/s, "
           "%d contacts" % (n_clumps, n_disks, args.steps, secs, sps, sps * n_disks,
                            st["n_interactions"]))
@@ -118,17 +88,4 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    try:
-        main(sys.argv[1:])
-    except SystemExit as e:
-        code = e.code if isinstance(e.code, int) else 1
-        sys.stdout.flush()
-        os._exit(code)
-    except BaseException:
-        import traceback
-        traceback.print_exc()
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(1)
-    sys.stdout.flush()
-    os._exit(0)
+    run_main(main)

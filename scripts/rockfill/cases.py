@@ -1,7 +1,6 @@
 """Case builders for the engine-neutral ``rockfill-case/1`` format (docs/case-format.md).
 
-Pure numpy: this module must import without yade and without any compiled module, and it
-imports no other rockfill module (it can be loaded by file path).
+Pure numpy: no engine code, no yade.
 
 Every builder returns a plain, JSON-serialisable dict (lists of Python floats/ints), fully
 determined by its arguments (``seed`` included).
@@ -10,9 +9,10 @@ determined by its arguments (``seed`` included).
 import json
 import math
 import os
-import tempfile
 
 import numpy as np
+
+from .atomic import atomic_write_text
 
 FORMAT = "rockfill-case/1"
 
@@ -546,19 +546,7 @@ def save_case(case, path):
     """Validate and write a case as JSON (atomically: temp file + os.replace)."""
     case = _jsonable(case)
     validate_case(case)
-    path = os.fspath(path)
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".case-", suffix=".json.tmp", dir=d)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(case, f, indent=1)
-            f.write("\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_text(path, json.dumps(case, indent=1) + "\n")
 
 
 def load_case(path):

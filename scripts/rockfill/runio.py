@@ -4,32 +4,10 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 
 from . import __version__, repoRoot
-
-
-def atomic_write_bytes(path, data):
-    """Write to a temporary file in the same folder, then rename: an interrupted run never
-    leaves a half-written file."""
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path, text):
-    atomic_write_bytes(path, text.encode("utf-8"))
+from .atomic import atomic_write_bytes, atomic_write_text  # noqa: F401 (re-exported)
 
 
 def atomic_savefig(fig, path, **kw):
