@@ -1,10 +1,9 @@
-"""A dense clumped specimen for the benchmarks, made with our engine from cases.clumped_specimen:
-the top and right walls move in until the mean wall stress reaches a target, then the
-packing relaxes. The result is written as a new case (same format) with the top wall moving at
-the study's 0.01 m/s, so both engines time the same dense state."""
+"""Dense clumped specimens for the benchmarks, made with our engine from cases.clumped_specimen
+(which places clumps apart, without contacts): frictionless deposition under a strong
+artificial gravity, then (dense_case) a slow servo of the top wall to a target stress. The
+state is written back as a case, so that both engines time the same dense packing."""
 import os
 import sys
-
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 

@@ -240,6 +240,17 @@ _RHOMBUS = np.array([[-1.5, -0.5 * math.sqrt(3.0)],
 _RHOMBUS_REACH = 1.0 + math.sqrt(3.0)       # bounding-circle radius of the clump / r
 
 
+def _rhombus_members(sites, jit, theta, rad, idx):
+    """Member centres (k, 4) x and y of the rhombus clumps at lattice sites idx."""
+    c = np.cos(theta[idx])[:, None]
+    s = np.sin(theta[idx])[:, None]
+    lx = _RHOMBUS[None, :, 0] * rad[idx, None]
+    ly = _RHOMBUS[None, :, 1] * rad[idx, None]
+    mx = sites[idx, 0, None] + jit[idx, 0, None] + c * lx - s * ly
+    my = sites[idx, 1, None] + jit[idx, 1, None] + s * lx + c * ly
+    return mx, my
+
+
 def _hex_sites(side, spacing, margin):
     """Hexagonal lattice points (rows along x) inside [margin, side-margin]^2."""
     dy = spacing * math.sqrt(3.0) / 2.0
@@ -293,13 +304,7 @@ def _place_rhombi(rng, n, want, side, spacing, spread, jitter, rmax):
     pi_, pj_ = pi_[near], pj_[near]
 
     def members(idx):
-        c = np.cos(theta[idx])[:, None]
-        s = np.sin(theta[idx])[:, None]
-        lx = _RHOMBUS[None, :, 0] * rad[idx, None]
-        ly = _RHOMBUS[None, :, 1] * rad[idx, None]
-        mx = sites[idx, 0, None] + jit[idx, 0, None] + c * lx - s * ly
-        my = sites[idx, 1, None] + jit[idx, 1, None] + s * lx + c * ly
-        return mx, my                                   # (k, 4) each
+        return _rhombus_members(sites, jit, theta, rad, idx)
 
     alive = np.ones(ns, dtype=bool)
     bad = np.ones(ns, dtype=bool)
@@ -368,13 +373,7 @@ def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spac
                          "small?)" % (len(good), n, spacing))
 
     def members(idx):
-        c = np.cos(theta[idx])[:, None]
-        s = np.sin(theta[idx])[:, None]
-        lx = _RHOMBUS[None, :, 0] * rad[idx, None]
-        ly = _RHOMBUS[None, :, 1] * rad[idx, None]
-        mx = sites[idx, 0, None] + jit[idx, 0, None] + c * lx - s * ly
-        my = sites[idx, 1, None] + jit[idx, 1, None] + s * lx + c * ly
-        return mx, my
+        return _rhombus_members(sites, jit, theta, rad, idx)
 
     chosen = np.sort(rng.choice(good, size=n, replace=False))
     mx, my = members(chosen)

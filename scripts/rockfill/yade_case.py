@@ -37,6 +37,8 @@ import time
 
 import numpy as np
 
+from .cases import series
+
 from yade import utils
 from yade.wrapper import (
     ForceResetter,
@@ -62,13 +64,6 @@ REL_TOL = 1e-9
 
 __all__ = ["build_scene", "run_case_yade", "time_steps", "check_contacts", "columns",
            "scene_stats", "series"]
-
-
-def series(ka, kb):
-    ka = float(ka)
-    kb = float(kb)
-    s = ka + kb
-    return 0.0 if s == 0.0 else ka * kb / s
 
 
 def columns(case):
