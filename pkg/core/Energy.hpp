@@ -9,6 +9,7 @@ struct EnergyTotals {
     double frictionDissipated = 0.0; // J, Coulomb slip at contacts
     double gravityWork = 0.0;        // J, work of gravity on the bodies
     double wallWork = 0.0;           // J, work of moving walls on the bodies
+    double bondBreakage = 0.0;       // J, elastic energy released by broken bonds
 };
 
 }  // namespace rockfill

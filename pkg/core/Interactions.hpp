@@ -12,6 +12,7 @@ struct DiskContact {
     FrictPhys phys;
     double fn = 0.0, fs = 0.0;   // normal and shear force components (fs: state)
     Vec2 normal, point, force;   // force on b; a receives -force
+    double rolling = 0.0;        // E5 rolling moment on b (a receives -rolling)
     double slip = 0.0;           // Coulomb dissipation this step (energy tracking)
     std::uint8_t touching = 0;
 };
@@ -21,6 +22,7 @@ struct WallContact {
     FrictPhys phys;
     double fn = 0.0, fs = 0.0;
     Vec2 point, force;           // force on the disk; the wall receives -force
+    double rolling = 0.0;        // E5 rolling moment on the disk
     double slip = 0.0;
     std::uint8_t touching = 0;
 };
@@ -31,6 +33,7 @@ struct Wall {
     Vec2 point, normal, velocity;
     int material = 0;
     Vec2 force;
+    bool lateral = false;        // a side wall (E4 side-wall friction applies to it)
 };
 
 }  // namespace rockfill

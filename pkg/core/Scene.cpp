@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include "../dem/Ip2_FrictMat_FrictMat_FrictPhys.hpp"
+#include "../dem/Law2_ScGeom2D_BondedClumpPhys_ParallelBond.hpp"
 #include "../dem/Law2_ScGeom2D_FrictPhys_CundallStrack.hpp"
 #include "ClumpMassProperties.hpp"
 #include "Error.hpp"
@@ -10,7 +11,7 @@
 namespace rockfill {
 
 // ---------------------------------------------------------------- building
-int Scene::addMaterial(const FrictMat& m) {
+int Scene::addMaterial(const Material& m) {
     m.validate();
     materials.push_back(m);
     return int(materials.size()) - 1;
@@ -30,16 +31,16 @@ void Scene::checkWall(int w) const {
         throw IndexError("wall id = " + str(w) + ": no such wall; valid ids are 0.." + str(int(walls.size()) - 1));
 }
 
-const FrictMat& Scene::material(int id) const {
+const Material& Scene::material(int id) const {
     checkMaterial(id);
     return materials[id];
 }
 
-void Scene::setMaterial(int id, const FrictMat& m) {
+void Scene::setMaterial(int id, const Material& m) {
     checkMaterial(id);
     m.validate();
     if (m.density != materials[id].density)
-        throw InputError("FrictMat.density = " + str(m.density) + ": the density of material " + str(id) +
+        throw InputError(m.field("density") + " = " + str(m.density) + ": the density of material " + str(id) +
                          " cannot change once bodies use it (their masses are fixed); it is " +
                          str(materials[id].density));
     materials[id] = m;
@@ -133,6 +134,12 @@ void Scene::setWallVelocity(int w, Vec2 v) {
     walls[w].velocity = v;
 }
 
+void Scene::setWallLateral(int w, bool lateral) {
+    checkWall(w);
+    walls[w].lateral = lateral;
+    physDirty = true;
+}
+
 void Scene::setWallPoint(int w, Vec2 p) {
     checkWall(w);
     requireFinite("wall point x", p.x);
@@ -150,11 +157,21 @@ void Scene::updateMemberPositions(std::size_t b) {
 }
 
 // ---------------------------------------------------------------- physics of pairs
+// Both material types make the same frictional contact physics (BondedClumpMat's contact part
+// is a FrictMat); E4 replaces the friction of contacts with lateral walls.
+FrictPhys Scene::diskPairPhys(int a, int b) const {
+    return Ip2_FrictMat_FrictMat_FrictPhys::go(materials[disks.material[a]], materials[disks.material[b]]);
+}
+
+FrictPhys Scene::wallPairPhys(int w, int d) const {
+    FrictPhys p = Ip2_FrictMat_FrictMat_FrictPhys::go(materials[walls[w].material], materials[disks.material[d]]);
+    if (effects.e4() && walls[w].lateral) p.mu = effects.sideWallFriction;
+    return p;
+}
+
 void Scene::refreshPhys() {
-    for (auto& k : contacts)
-        k.phys = Ip2_FrictMat_FrictMat_FrictPhys::go(materials[disks.material[k.a]], materials[disks.material[k.b]]);
-    for (auto& k : wallContacts)
-        k.phys = Ip2_FrictMat_FrictMat_FrictPhys::go(materials[walls[k.wall].material], materials[disks.material[k.disk]]);
+    for (auto& k : contacts) k.phys = diskPairPhys(k.a, k.b);
+    for (auto& k : wallContacts) k.phys = wallPairPhys(k.wall, k.disk);
     physDirty = false;
 }
 
@@ -183,6 +200,29 @@ double Scene::criticalDt() {
         const Vec2 n = walls[k.wall].normal;
         const Vec2 point = Vec2(disks.x[k.disk], disks.y[k.disk]) - n * disks.r[k.disk];
         add(disks.body[k.disk], k.phys, point, n);
+        if (effects.e5()) kr[disks.body[k.disk]] += effects.rollingStiffness * k.phys.ks * disks.r[k.disk] * disks.r[k.disk];
+    }
+    if (effects.e5())
+        for (const auto& k : contacts) {
+            const double reff = disks.r[k.a] * disks.r[k.b] / (disks.r[k.a] + disks.r[k.b]);
+            const double krr = effects.rollingStiffness * k.phys.ks * reff * reff;
+            kr[disks.body[k.a]] += krr;
+            kr[disks.body[k.b]] += krr;
+        }
+    // Bonds: translational springs kn A, ks A at the bond point, and the bending spring kn I.
+    for (const auto& k : bonds) {
+        if (!k.intact) continue;
+        const Vec2 pa(disks.x[k.a], disks.y[k.a]), pb(disks.x[k.b], disks.y[k.b]);
+        Vec2 n = pb - pa;
+        n = n * (1.0 / norm(n));
+        const Vec2 point = pa + n * disks.r[k.a];
+        FrictPhys p;
+        p.kn = k.kn * k.area;
+        p.ks = k.ks * k.area;
+        add(disks.body[k.a], p, point, n);
+        add(disks.body[k.b], p, point, n);
+        kr[disks.body[k.a]] += k.kn * k.inertia;
+        kr[disks.body[k.b]] += k.kn * k.inertia;
     }
     double dtc = std::numeric_limits<double>::infinity();
     for (std::size_t b = 0; b < nb; ++b) {
@@ -190,7 +230,7 @@ double Scene::criticalDt() {
         if (ktb == 0.0) {
             // No potential contact yet: assume one contact with a body of its own material (the
             // step is checked again at every rebuild of the pair list).
-            const FrictMat& m = materials[disks.material[bodies.firstDisk[b]]];
+            const Material& m = materials[disks.material[bodies.firstDisk[b]]];
             const FrictPhys p = Ip2_FrictMat_FrictMat_FrictPhys::go(m, m);
             const double R = bodies.boundRadius[b];
             ktb = std::max(p.kn, p.ks);
@@ -256,6 +296,8 @@ double Scene::kineticEnergy() const {
 
 double Scene::elasticEnergy() const {
     double e = 0.0;
+    for (const auto& k : bonds)
+        if (k.intact) e += Law2_ScGeom2D_BondedClumpPhys_ParallelBond::elasticEnergy(k);
     for (const auto& k : contacts)
         if (k.touching) e += Law2_ScGeom2D_FrictPhys_CundallStrack::elasticEnergy(k.phys, k.fn, k.fs);
     for (const auto& k : wallContacts)

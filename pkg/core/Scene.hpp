@@ -3,6 +3,10 @@
 #include <functional>
 #include <memory>
 #include <vector>
+#include "../dem/Effects.hpp"
+#include "../dem/FrictPhys.hpp"
+#include "../dem/ParallelBond.hpp"
+#include "../dem/Suction.hpp"
 #include "Bodies.hpp"
 #include "Energy.hpp"
 #include "Engine.hpp"
@@ -15,9 +19,9 @@ namespace rockfill {
 class Scene {
 public:
     // --- building ---------------------------------------------------------------------
-    int addMaterial(const FrictMat& m);
-    void setMaterial(int id, const FrictMat& m);
-    const FrictMat& material(int id) const;
+    int addMaterial(const Material& m);
+    void setMaterial(int id, const Material& m);
+    const Material& material(int id) const;
     // A free disk; returns its rigid-body id. Its disk id is disks.size()-1.
     int addDisk(Vec2 centre, double radius, int material);
     // A rigid clump of member disks; returns the body id. Members get consecutive disk ids.
@@ -28,6 +32,7 @@ public:
     void setBodyGrain(int body, int grain);
     void setWallVelocity(int wall, Vec2 v);
     void setWallPoint(int wall, Vec2 p);
+    void setWallLateral(int wall, bool lateral);
 
     // --- running ----------------------------------------------------------------------
     std::vector<std::shared_ptr<Engine>> engines;
@@ -46,14 +51,53 @@ public:
     double time = 0.0;
     long iter = 0;
 
+    // --- bonded clumps (pkg/dem/BondedClumps.cpp) -----------------------------------------
+    // Bonds every pair of BondedClumpMat disks of different bodies of the same grain whose gap
+    // is below tolerance * min(rA, rB); returns the number of new bonds.
+    int bondGrains(double tolerance);
+    // Changes all bonds at once (negative: leave unchanged). Stiffness only when no suction map.
+    void setBondProperties(double kn, double ks, double tensile, double shear);
+    std::vector<ParallelBond> bonds;
+    std::vector<int> bondBodyStart, bondBodyEntry;   // body -> bonds (2k + side), like contacts
+    std::vector<BondBreakEvent> breakEvents;
+    long intactBonds() const;
+    // Fragment label of every body: connected components of bodies through intact bonds.
+    std::vector<int> fragmentLabels() const;
+
+    // Suction [Pa] is a scene state; changing it updates every bond's stiffness (when a map
+    // is set) and is logged. Forces already stored in bonds and contacts are kept (incremental).
+    double suction() const { return suction_; }
+    void setSuction(double psi);
+    void setSuctionMap(const SuctionStiffnessMap& m);
+    void clearSuctionMap();
+    bool hasSuctionMap = false;
+    SuctionStiffnessMap suctionMap;
+    std::vector<SuctionChange> suctionLog;
+
+    EffectParams effects;
+    void setEffects(const EffectParams& e);
+    // Strengths of a bond now (E1, E3; and E2 damage for the tensile one).
+    double bondTensileStrength(const ParallelBond& k) const;
+    double bondShearStrength(const ParallelBond& k) const;
+    // E2: advance lab time by dtLab, accumulating damage at the current bond stresses; bonds
+    // whose damaged strength falls below their stress break (logged). Returns how many broke.
+    int advanceLabTime(double dtLab);
+    double labTime = 0.0;   // s, advanced by hold stages; separate from the mechanical time
+    int stage = 0;          // protocol stage label, copied into events
+    void recordBreaks();    // moves this step's breaks into breakEvents (in bond order)
+
+    // Contact physics of a pair, including E4 on lateral walls.
+    FrictPhys diskPairPhys(int diskA, int diskB) const;
+    FrictPhys wallPairPhys(int wall, int disk) const;
+
     // --- energy -------------------------------------------------------------------------
     bool trackEnergy = false;
-    EnergyTotals energy;
+    EnergyTotals energy;   // bond breakage energy in energy.bondBreakage
     double kineticEnergy() const;
     double elasticEnergy() const;
 
     // --- data (public for the kernels and the bindings; see Bodies.hpp) -------------------
-    std::vector<FrictMat> materials;
+    std::vector<Material> materials;
     DiskArrays disks;
     RigidBodyArrays bodies;
     std::vector<Wall> walls;
@@ -74,7 +118,10 @@ public:
     void updateMemberPositions(std::size_t body);
 
 private:
+    void buildBondIndex();
+    void refreshBondStrengthFactors();
     double dt_ = 1e-8;
+    double suction_ = 0.0;
 };
 
 }  // namespace rockfill

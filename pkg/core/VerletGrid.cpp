@@ -2,7 +2,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include "../dem/Ip2_FrictMat_FrictMat_FrictPhys.hpp"
 #include "Error.hpp"
 #include "Scene.hpp"
 
@@ -121,7 +120,7 @@ void VerletGrid::rebuild(Scene& s) {
             if (o < old.size() && old[o].a == k.a && old[o].b == k.b ) {
                 k = old[o];
             } else {
-                k.phys = Ip2_FrictMat_FrictMat_FrictPhys::go(s.materials[D.material[k.a]], s.materials[D.material[k.b]]);
+                k.phys = s.diskPairPhys(k.a, k.b);
             }
         }
         s.contacts.swap(fresh);
@@ -150,7 +149,7 @@ void VerletGrid::rebuild(Scene& s) {
             if (o < old.size() && old[o].wall == k.wall && old[o].disk == k.disk ) {
                 k = old[o];
             } else {
-                k.phys = Ip2_FrictMat_FrictMat_FrictPhys::go(s.materials[s.walls[k.wall].material], s.materials[D.material[k.disk]]);
+                k.phys = s.wallPairPhys(k.wall, k.disk);
             }
         }
         s.wallContacts.swap(wfresh);

@@ -17,6 +17,15 @@ struct Ig2_Disk_Disk_ScGeom2D {
         g.contactPoint = a + g.normal * (ra - 0.5 * g.penetration);
         return true;
     }
+    // Geometry whether or not the disks overlap (a bond holds them across a gap):
+    // penetration < 0 is the gap. The centres must not coincide.
+    static inline void always(Vec2 a, double ra, Vec2 b, double rb, ScGeom2D& g) {
+        const Vec2 d = b - a;
+        const double dist = std::sqrt(dot(d, d));
+        g.penetration = ra + rb - dist;
+        g.normal = d * (1.0 / dist);
+        g.contactPoint = a + g.normal * (ra - 0.5 * g.penetration);
+    }
 };
 
 }  // namespace rockfill

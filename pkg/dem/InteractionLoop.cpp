@@ -2,8 +2,10 @@
 #include <algorithm>
 #include "../core/Error.hpp"
 #include "../core/Scene.hpp"
+#include "Effects.hpp"
 #include "Ig2_Disk_Disk_ScGeom2D.hpp"
 #include "Ig2_Wall_Disk_ScGeom2D.hpp"
+#include "Law2_ScGeom2D_BondedClumpPhys_ParallelBond.hpp"
 #include "Law2_ScGeom2D_FrictPhys_CundallStrack.hpp"
 
 namespace rockfill {
@@ -13,7 +15,10 @@ const char* functorName(FunctorKind k) {
         case FunctorKind::Ig2_Disk_Disk_ScGeom2D: return "Ig2_Disk_Disk_ScGeom2D";
         case FunctorKind::Ig2_Wall_Disk_ScGeom2D: return "Ig2_Wall_Disk_ScGeom2D";
         case FunctorKind::Ip2_FrictMat_FrictMat_FrictPhys: return "Ip2_FrictMat_FrictMat_FrictPhys";
+        case FunctorKind::Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys:
+            return "Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys";
         case FunctorKind::Law2_ScGeom2D_FrictPhys_CundallStrack: return "Law2_ScGeom2D_FrictPhys_CundallStrack";
+        case FunctorKind::Law2_ScGeom2D_BondedClumpPhys_ParallelBond: return "Law2_ScGeom2D_BondedClumpPhys_ParallelBond";
     }
     return "?";
 }
@@ -23,46 +28,67 @@ bool InteractionLoop::has(const std::vector<FunctorKind>& v, FunctorKind k) cons
 }
 
 void InteractionLoop::checkDispatch(const Scene& s) const {
+    const bool anyDisk = s.disks.size() > 0;
     if (s.disks.size() > 1 && !has(geomFunctors, FunctorKind::Ig2_Disk_Disk_ScGeom2D))
         throw InputError("InteractionLoop: no Ig2 functor handles the pair (Disk, Disk); add Ig2_Disk_Disk_ScGeom2D()");
-    if (!s.walls.empty() && s.disks.size() > 0 && !has(geomFunctors, FunctorKind::Ig2_Wall_Disk_ScGeom2D))
+    if (!s.walls.empty() && anyDisk && !has(geomFunctors, FunctorKind::Ig2_Wall_Disk_ScGeom2D))
         throw InputError("InteractionLoop: no Ig2 functor handles the pair (Wall, Disk); add Ig2_Wall_Disk_ScGeom2D()");
-    // Every material in the scene is a FrictMat for now; the pair (FrictMat, FrictMat) needs
-    // its Ip2, and the FrictPhys it makes needs its Law2.
-    if (s.disks.size() > 0 && !has(physFunctors, FunctorKind::Ip2_FrictMat_FrictMat_FrictPhys))
+    // As in YADE, a BondedClumpMat is a FrictMat too: FrictMat's Ip2 handles any pair with a
+    // FrictMat side (walls, free disks); two BondedClumpMat disks need their own Ip2.
+    bool frict = false, bonded = false;
+    for (std::size_t d = 0; d < s.disks.size(); ++d) {
+        const MaterialType t = s.materials[s.disks.material[d]].type;
+        frict |= t == MaterialType::FrictMat;
+        bonded |= t == MaterialType::BondedClumpMat;
+    }
+    for (const auto& w : s.walls) frict |= s.materials[w.material].type == MaterialType::FrictMat;
+    if (anyDisk && frict && !has(physFunctors, FunctorKind::Ip2_FrictMat_FrictMat_FrictPhys))
         throw InputError("InteractionLoop: no Ip2 functor handles the pair (FrictMat, FrictMat); add Ip2_FrictMat_FrictMat_FrictPhys()");
-    if (s.disks.size() > 0 && !has(lawFunctors, FunctorKind::Law2_ScGeom2D_FrictPhys_CundallStrack))
+    if (bonded && !has(physFunctors, FunctorKind::Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys))
+        throw InputError("InteractionLoop: no Ip2 functor handles the pair (BondedClumpMat, BondedClumpMat); "
+                         "add Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys()");
+    if (anyDisk && !has(lawFunctors, FunctorKind::Law2_ScGeom2D_FrictPhys_CundallStrack))
         throw InputError("InteractionLoop: no Law2 functor handles (ScGeom2D, FrictPhys); add Law2_ScGeom2D_FrictPhys_CundallStrack()");
+    if (!s.bonds.empty() && !has(lawFunctors, FunctorKind::Law2_ScGeom2D_BondedClumpPhys_ParallelBond))
+        throw InputError("InteractionLoop: no Law2 functor handles (ScGeom2D, BondedClumpPhys); "
+                         "add Law2_ScGeom2D_BondedClumpPhys_ParallelBond()");
 }
 
 void InteractionLoop::action(Scene& s) {
-    if (checkedBodies_ != s.bodies.size() || checkedWalls_ != s.walls.size()) {
+    if (checkedBodies_ != s.bodies.size() || checkedWalls_ != s.walls.size() || checkedBonds_ != s.bonds.size()) {
         checkDispatch(s);
         checkedBodies_ = s.bodies.size();
         checkedWalls_ = s.walls.size();
+        checkedBonds_ = s.bonds.size();
     }
     if (s.physDirty) {
         s.refreshPhys();
         s.checkDtAfterPairsChanged();
     }
+    const bool rolling = s.effects.e5();
     if (s.trackEnergy)
-        computeForces<true>(s);
+        rolling ? contactForces<true, true>(s) : contactForces<true, false>(s);
     else
-        computeForces<false>(s);
+        rolling ? contactForces<false, true>(s) : contactForces<false, false>(s);
+    if (!s.bonds.empty()) bondForces(s);
+    sumBodyForces(s);
 }
 
-template <bool Energy>
-void InteractionLoop::computeForces(Scene& s) {
+namespace {
+// Velocity of body b's material point at p (members move with their clump).
+inline Vec2 pointVelocity(const RigidBodyArrays& B, int b, Vec2 p) {
+    return Vec2(B.vx[b], B.vy[b]) + crossW(B.omega[b], p - Vec2(B.x[b], B.y[b]));
+}
+}  // namespace
+
+template <bool Energy, bool Rolling>
+void InteractionLoop::contactForces(Scene& s) {
     const double dt = s.dt();
     const DiskArrays& D = s.disks;
-    RigidBodyArrays& B = s.bodies;
+    const RigidBodyArrays& B = s.bodies;
+    const double eta = s.effects.rollingCoefficient, beta = s.effects.rollingStiffness;
     const long nc = long(s.contacts.size());
     DiskContact* C = s.contacts.data();
-
-    // Velocity of body b's material point at p (members move with their clump).
-    auto pointVel = [&](int b, Vec2 p) {
-        return Vec2(B.vx[b], B.vy[b]) + crossW(B.omega[b], p - Vec2(B.x[b], B.y[b]));
-    };
 
     // 1. Disk-disk contacts: each writes only its own record, so this is race-free.
 #pragma omp parallel for schedule(static) if (nc > 1024)
@@ -71,13 +97,13 @@ void InteractionLoop::computeForces(Scene& s) {
         ScGeom2D g;
         if (!Ig2_Disk_Disk_ScGeom2D::go(Vec2(D.x[k.a], D.y[k.a]), D.r[k.a], Vec2(D.x[k.b], D.y[k.b]), D.r[k.b], g)) {
             k.touching = 0;
-            k.fn = k.fs = 0.0;  // contact lost: the shear history goes with it
+            k.fn = k.fs = k.rolling = 0.0;  // contact lost: its history goes with it
             k.force = Vec2();
             k.slip = 0.0;
             continue;
         }
         const int ba = D.body[k.a], bb = D.body[k.b];
-        const Vec2 rel = pointVel(bb, g.contactPoint) - pointVel(ba, g.contactPoint);
+        const Vec2 rel = pointVelocity(B, bb, g.contactPoint) - pointVelocity(B, ba, g.contactPoint);
         const ContactForce f = Law2_ScGeom2D_FrictPhys_CundallStrack::go(g, k.phys, rel, k.fs, dt);
         k.touching = 1;
         k.fn = f.fn;
@@ -85,7 +111,13 @@ void InteractionLoop::computeForces(Scene& s) {
         k.normal = g.normal;
         k.point = g.contactPoint;
         k.force = f.onB;
-        if (Energy) k.slip = f.slipDissipation;
+        double slip = f.slipDissipation;
+        if (Rolling) {
+            const double reff = D.r[k.a] * D.r[k.b] / (D.r[k.a] + D.r[k.b]);
+            k.rolling = rollingMoment(k.rolling, beta * k.phys.ks * reff * reff, eta * reff * f.fn,
+                                      (B.omega[bb] - B.omega[ba]) * dt, slip);
+        }
+        if (Energy) k.slip = slip;
     }
 
     // 2. Wall-disk contacts.
@@ -98,57 +130,26 @@ void InteractionLoop::computeForces(Scene& s) {
         ScGeom2D g;
         if (!Ig2_Wall_Disk_ScGeom2D::go(wall.point, wall.normal, Vec2(D.x[k.disk], D.y[k.disk]), D.r[k.disk], g)) {
             k.touching = 0;
-            k.fn = k.fs = 0.0;
+            k.fn = k.fs = k.rolling = 0.0;
             k.force = Vec2();
             k.slip = 0.0;
             continue;
         }
         const int b = D.body[k.disk];
-        const Vec2 rel = pointVel(b, g.contactPoint) - wall.velocity;
+        const Vec2 rel = pointVelocity(B, b, g.contactPoint) - wall.velocity;
         const ContactForce f = Law2_ScGeom2D_FrictPhys_CundallStrack::go(g, k.phys, rel, k.fs, dt);
         k.touching = 1;
         k.fn = f.fn;
         k.fs = f.fs;
         k.point = g.contactPoint;
         k.force = f.onB;
-        if (Energy) k.slip = f.slipDissipation;
-    }
-
-    // 3. Per-body sums in a fixed order (CSR built by the collider): the result does not depend
-    //    on the number of threads.
-    const long nb = long(B.size());
-    const int* start = s.bodyContactStart.data();
-    const int* entry = s.bodyContactEntry.data();
-#pragma omp parallel for schedule(static) if (nb > 256)
-    for (long b = 0; b < nb; ++b) {
-        double fx = 0.0, fy = 0.0, tq = 0.0;
-        const Vec2 centre(B.x[b], B.y[b]);
-        for (int e = start[b]; e < start[b + 1]; ++e) {
-            const int code = entry[e];
-            Vec2 f, p;
-            if (code >= 0) {
-                const DiskContact& k = C[code >> 1];
-                if (!k.touching) continue;
-                f = (code & 1) ? k.force : k.force * -1.0;
-                p = k.point;
-            } else {
-                const WallContact& k = W[-code - 1];
-                if (!k.touching) continue;
-                f = k.force;
-                p = k.point;
-            }
-            fx += f.x;
-            fy += f.y;
-            tq += cross(p - centre, f);
+        double slip = f.slipDissipation;
+        if (Rolling) {
+            const double reff = D.r[k.disk];
+            k.rolling = rollingMoment(k.rolling, beta * k.phys.ks * reff * reff, eta * reff * f.fn, B.omega[b] * dt, slip);
         }
-        B.fx[b] += fx;
-        B.fy[b] += fy;
-        B.torque[b] += tq;
+        if (Energy) k.slip = slip;
     }
-
-    // 4. Walls receive the reaction (serial: walls are few, order fixed).
-    for (long c = 0; c < nw; ++c)
-        if (W[c].touching) s.walls[W[c].wall].force -= W[c].force;
 
     if (Energy) {
         double slip = 0.0;
@@ -156,6 +157,95 @@ void InteractionLoop::computeForces(Scene& s) {
         for (long c = 0; c < nw; ++c) slip += W[c].slip;
         s.energy.frictionDissipated += slip;
     }
+}
+
+// 3. Parallel bonds (in parallel with the contacts of the same pairs).
+void InteractionLoop::bondForces(Scene& s) {
+    const double dt = s.dt();
+    const DiskArrays& D = s.disks;
+    const RigidBodyArrays& B = s.bodies;
+    const long n = long(s.bonds.size());
+    ParallelBond* K = s.bonds.data();
+    long broke = 0;
+#pragma omp parallel for schedule(static) reduction(+ : broke) if (n > 1024)
+    for (long i = 0; i < n; ++i) {
+        ParallelBond& k = K[i];
+        if (!k.intact) continue;
+        ScGeom2D g;
+        Ig2_Disk_Disk_ScGeom2D::always(Vec2(D.x[k.a], D.y[k.a]), D.r[k.a], Vec2(D.x[k.b], D.y[k.b]), D.r[k.b], g);
+        const int ba = D.body[k.a], bb = D.body[k.b];
+        const Vec2 rel = pointVelocity(B, bb, g.contactPoint) - pointVelocity(B, ba, g.contactPoint);
+        k.point = g.contactPoint;
+        const BondBreakMode mode = Law2_ScGeom2D_BondedClumpPhys_ParallelBond::go(
+            k, g.normal, dot(rel, g.normal), dot(rel, g.tangent()), B.omega[bb] - B.omega[ba], dt,
+            s.bondTensileStrength(k), s.bondShearStrength(k));
+        if (mode != NotBroken) {
+            k.intact = 0;
+            k.brokeNow = mode;
+            ++broke;
+        }
+    }
+    if (broke) s.recordBreaks();
+}
+
+// 4. Per-body sums in a fixed order (CSR indices built with the pair and bond lists): the
+//    result does not depend on the number of threads.
+void InteractionLoop::sumBodyForces(Scene& s) {
+    RigidBodyArrays& B = s.bodies;
+    const DiskContact* C = s.contacts.data();
+    const WallContact* W = s.wallContacts.data();
+    const ParallelBond* K = s.bonds.data();
+    const long nb = long(B.size());
+    const int* start = s.bodyContactStart.data();
+    const int* entry = s.bodyContactEntry.data();
+    const bool withBonds = !s.bonds.empty();
+    const int* bstart = withBonds ? s.bondBodyStart.data() : nullptr;
+    const int* bentry = withBonds ? s.bondBodyEntry.data() : nullptr;
+#pragma omp parallel for schedule(static) if (nb > 256)
+    for (long b = 0; b < nb; ++b) {
+        double fx = 0.0, fy = 0.0, tq = 0.0;
+        const Vec2 centre(B.x[b], B.y[b]);
+        for (int e = start[b]; e < start[b + 1]; ++e) {
+            const int code = entry[e];
+            Vec2 f, p;
+            double m;
+            if (code >= 0) {
+                const DiskContact& k = C[code >> 1];
+                if (!k.touching) continue;
+                const double sign = (code & 1) ? 1.0 : -1.0;
+                f = k.force * sign;
+                m = k.rolling * sign;
+                p = k.point;
+            } else {
+                const WallContact& k = W[-code - 1];
+                if (!k.touching) continue;
+                f = k.force;
+                m = k.rolling;
+                p = k.point;
+            }
+            fx += f.x;
+            fy += f.y;
+            tq += cross(p - centre, f) + m;
+        }
+        if (withBonds)
+            for (int e = bstart[b]; e < bstart[b + 1]; ++e) {
+                const ParallelBond& k = K[bentry[e] >> 1];
+                if (!k.intact) continue;
+                const double sign = (bentry[e] & 1) ? 1.0 : -1.0;
+                const Vec2 f = k.force * sign;
+                fx += f.x;
+                fy += f.y;
+                tq += cross(k.point - centre, f) + k.moment * sign;
+            }
+        B.fx[b] += fx;
+        B.fy[b] += fy;
+        B.torque[b] += tq;
+    }
+
+    // Walls receive the reaction (serial: walls are few, order fixed).
+    const long nw = long(s.wallContacts.size());
+    for (long c = 0; c < nw; ++c)
+        if (W[c].touching) s.walls[W[c].wall].force -= W[c].force;
 }
 
 }  // namespace rockfill

@@ -13,7 +13,9 @@ enum class FunctorKind {
     Ig2_Disk_Disk_ScGeom2D,
     Ig2_Wall_Disk_ScGeom2D,
     Ip2_FrictMat_FrictMat_FrictPhys,
+    Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys,
     Law2_ScGeom2D_FrictPhys_CundallStrack,
+    Law2_ScGeom2D_BondedClumpPhys_ParallelBond,
 };
 const char* functorName(FunctorKind k);
 
@@ -27,9 +29,11 @@ public:
 
 private:
     bool has(const std::vector<FunctorKind>& v, FunctorKind k) const;
-    template <bool Energy>
-    void computeForces(Scene& s);
-    std::size_t checkedBodies_ = std::size_t(-1), checkedWalls_ = std::size_t(-1);
+    template <bool Energy, bool Rolling>
+    void contactForces(Scene& s);
+    void bondForces(Scene& s);
+    void sumBodyForces(Scene& s);
+    std::size_t checkedBodies_ = std::size_t(-1), checkedWalls_ = std::size_t(-1), checkedBonds_ = std::size_t(-1);
 };
 
 }  // namespace rockfill

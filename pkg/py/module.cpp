@@ -186,6 +186,77 @@ py::object wallContactTable(Scene& s, bool all) {
     return bytesOf(v);
 }
 
+// Rows of 20: a, b, grain, intact, x, y, nx, ny, fn, fs, moment, sigma, tau, kn, ks,
+// tensile, shear, strengthFactor, damage, radius.
+py::object bondTable(Scene& s) {
+    std::vector<double> v;
+    v.reserve(s.bonds.size() * 20);
+    for (const auto& k : s.bonds) {
+        const double row[20] = {double(k.a), double(k.b), double(k.grain), double(k.intact), k.point.x, k.point.y,
+                                k.normal.x, k.normal.y, k.fn, k.fs, k.moment, k.sigma, k.tau, k.kn, k.ks,
+                                k.tensile, k.shear, k.strengthFactor, k.damage, k.radius};
+        v.insert(v.end(), row, row + 20);
+    }
+    return bytesOf(v);
+}
+
+// Rows of 14: iter, time, labTime, stage, bond, a, b, grain, mode, x, y, sigma, tau, damage.
+py::object breakTable(Scene& s) {
+    std::vector<double> v;
+    v.reserve(s.breakEvents.size() * 14);
+    for (const auto& e : s.breakEvents) {
+        const double row[14] = {double(e.iter), e.time, e.labTime, double(e.stage), double(e.bond), double(e.a), double(e.b),
+                                double(e.grain), double(e.mode), e.x, e.y, e.sigma, e.tau, e.damage};
+        v.insert(v.end(), row, row + 14);
+    }
+    return bytesOf(v);
+}
+
+py::list suctionLog(Scene& s) {
+    py::list l;
+    for (const auto& c : s.suctionLog) {
+        py::dict d;
+        d["iter"] = c.iter;
+        d["time"] = c.time;
+        d["labTime"] = c.labTime;
+        d["stage"] = c.stage;
+        d["before"] = c.before;
+        d["after"] = c.after;
+        d["bondKn"] = c.bondKn;
+        l.append(d);
+    }
+    return l;
+}
+
+py::object fragmentLabels(Scene& s) {
+    const auto l = s.fragmentLabels();
+    return bytesOf(std::vector<double>(l.begin(), l.end()));
+}
+
+void setGrains(Scene& s, py::object g) {
+    const auto v = doubles(g, "grain");
+    if (v.size() != s.bodies.size())
+        throw InputError("grain: " + str(v.size()) + " labels for " + str(s.bodies.size()) + " bodies");
+    for (std::size_t i = 0; i < v.size(); ++i)
+        if (v[i] < -1 || v[i] != std::floor(v[i]))
+            throw InputError("grain[" + str(i) + "] = " + str(v[i]) + ": must be an integer >= 0, or -1 for none");
+    for (std::size_t i = 0; i < v.size(); ++i) s.bodies.grain[i] = int(v[i]);
+}
+
+EffectParams getEffects(Scene& s) { return s.effects; }
+
+SuctionStiffnessMap mapTable(py::list psi, py::list k) {
+    std::vector<double> p, q;
+    for (long i = 0; i < py::len(psi); ++i) p.push_back(py::extract<double>(psi[i]));
+    for (long i = 0; i < py::len(k); ++i) q.push_back(py::extract<double>(k[i]));
+    return SuctionStiffnessMap::table(p, q);
+}
+py::list mapPoints(SuctionStiffnessMap& m, bool suctions) {
+    py::list l;
+    for (double v : suctions ? m.psi : m.k) l.append(v);
+    return l;
+}
+
 py::dict energyDict(Scene& s) {
     py::dict d;
     d["kinetic"] = s.kineticEnergy();
@@ -194,6 +265,7 @@ py::dict energyDict(Scene& s) {
     d["friction"] = s.energy.frictionDissipated;
     d["gravityWork"] = s.energy.gravityWork;
     d["wallWork"] = s.energy.wallWork;
+    d["bondBreakage"] = s.energy.bondBreakage;
     return d;
 }
 void resetEnergy(Scene& s) { s.energy = EnergyTotals(); }
@@ -357,12 +429,51 @@ BOOST_PYTHON_MODULE(_rockfill) {
     py::def("setNumThreads", setNumThreads);
     py::def("numThreads", numThreads);
 
-    py::class_<FrictMat>("FrictMat")
-        .def_readwrite("density", &FrictMat::density)
-        .def_readwrite("kn", &FrictMat::kn)
-        .def_readwrite("ks", &FrictMat::ks)
-        .def_readwrite("mu", &FrictMat::mu)
-        .def("validate", &FrictMat::validate);
+    py::enum_<MaterialType>("MaterialType")
+        .value("FrictMat", MaterialType::FrictMat)
+        .value("BondedClumpMat", MaterialType::BondedClumpMat);
+    py::class_<Material>("Material")
+        .def_readwrite("type", &Material::type)
+        .def_readwrite("density", &Material::density)
+        .def_readwrite("kn", &Material::kn)
+        .def_readwrite("ks", &Material::ks)
+        .def_readwrite("mu", &Material::mu)
+        .add_property("bondKn", +[](Material& m) { return m.bond.kn; }, +[](Material& m, double v) { m.bond.kn = v; })
+        .add_property("bondKs", +[](Material& m) { return m.bond.ks; }, +[](Material& m, double v) { m.bond.ks = v; })
+        .add_property("bondTensile", +[](Material& m) { return m.bond.tensile; }, +[](Material& m, double v) { m.bond.tensile = v; })
+        .add_property("bondShear", +[](Material& m) { return m.bond.shear; }, +[](Material& m, double v) { m.bond.shear = v; })
+        .add_property("radiusMultiplier", +[](Material& m) { return m.bond.radiusMultiplier; },
+                      +[](Material& m, double v) { m.bond.radiusMultiplier = v; })
+        .def("validate", &Material::validate);
+
+    py::class_<EffectParams>("EffectParams")
+        .def_readwrite("weakeningLoss", &EffectParams::weakeningLoss)
+        .def_readwrite("weakeningSuction", &EffectParams::weakeningSuction)
+        .def_readwrite("corrosionRate", &EffectParams::corrosionRate)
+        .def_readwrite("corrosionExponent", &EffectParams::corrosionExponent)
+        .def_readwrite("corrosionThreshold", &EffectParams::corrosionThreshold)
+        .def_readwrite("corrosionSuction", &EffectParams::corrosionSuction)
+        .def_readwrite("weibullModulus", &EffectParams::weibullModulus)
+        .def_readwrite("weibullSize", &EffectParams::weibullSize)
+        .def_readwrite("weibullSeed", &EffectParams::weibullSeed)
+        .def_readwrite("sideWallFriction", &EffectParams::sideWallFriction)
+        .def_readwrite("rollingCoefficient", &EffectParams::rollingCoefficient)
+        .def_readwrite("rollingStiffness", &EffectParams::rollingStiffness)
+        .def("validate", &EffectParams::validate);
+    py::def("weibullStrengthFactor", +[](const EffectParams& p, long grain, double d) {
+        return weibullStrengthFactor(p, std::uint64_t(grain), d);
+    });
+
+    py::class_<SuctionStiffnessMap>("SuctionStiffnessMap", py::no_init)
+        .def("table", mapTable).staticmethod("table")
+        .def("parametric", &SuctionStiffnessMap::parametric).staticmethod("parametric")
+        .def("study", &SuctionStiffnessMap::study).staticmethod("study")
+        .def("__call__", &SuctionStiffnessMap::operator())
+        .add_property("kind", +[](SuctionStiffnessMap& m) { return m.kind == SuctionStiffnessMap::Kind::Table ? "table" : "parametric"; })
+        .add_property("suctions", +[](SuctionStiffnessMap& m) { return mapPoints(m, true); })
+        .add_property("stiffnesses", +[](SuctionStiffnessMap& m) { return mapPoints(m, false); });
+    py::def("kelvinSuction", kelvinSuction, (py::arg("relativeHumidity"), py::arg("temperature") = 293.15));
+    py::def("relativeHumidityFromSuction", relativeHumidityFromSuction, (py::arg("suction"), py::arg("temperature") = 293.15));
 
     py::class_<Engine, std::shared_ptr<Engine>, boost::noncopyable>("Engine", py::no_init)
         .def_readwrite("dead", &Engine::dead)
@@ -393,6 +504,8 @@ BOOST_PYTHON_MODULE(_rockfill) {
     RF_FUNCTOR(Ig2_Wall_Disk_ScGeom2D)
     RF_FUNCTOR(Ip2_FrictMat_FrictMat_FrictPhys)
     RF_FUNCTOR(Law2_ScGeom2D_FrictPhys_CundallStrack)
+    RF_FUNCTOR(Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys)
+    RF_FUNCTOR(Law2_ScGeom2D_BondedClumpPhys_ParallelBond)
 #undef RF_FUNCTOR
 
     py::class_<Scene, std::shared_ptr<Scene>, boost::noncopyable>("Scene")
@@ -435,5 +548,28 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .def_readwrite("iter", &Scene::iter)
         .add_property("engines", getEngines, setEngines)
         .def("run", run)
-        .def("step", stepOnce);
+        .def("step", stepOnce)
+        .def("setWallLateral", &Scene::setWallLateral)
+        .def("wallLateral", +[](Scene& s, int w) { s.checkWall(w); return s.walls[w].lateral; })
+        .def("setGrains", setGrains)
+        .def("bondGrains", &Scene::bondGrains, (py::arg("tolerance") = 0.01))
+        .def("setBondProperties", &Scene::setBondProperties,
+             (py::arg("kn") = -1.0, py::arg("ks") = -1.0, py::arg("tensile") = -1.0, py::arg("shear") = -1.0))
+        .def("_bondTable", bondTable)
+        .def("_breakTable", breakTable)
+        .def("_fragmentLabels", fragmentLabels)
+        .add_property("nBonds", +[](Scene& s) { return s.bonds.size(); })
+        .add_property("nIntactBonds", &Scene::intactBonds)
+        .add_property("nBrokenBonds", +[](Scene& s) { return long(s.bonds.size()) - s.intactBonds(); })
+        .add_property("suction", &Scene::suction, &Scene::setSuction)
+        .def("setSuction", &Scene::setSuction)
+        .def("setSuctionMap", &Scene::setSuctionMap)
+        .def("clearSuctionMap", &Scene::clearSuctionMap)
+        .add_property("hasSuctionMap", +[](Scene& s) { return s.hasSuctionMap; })
+        .def("suctionLog", suctionLog)
+        .add_property("effects", getEffects)
+        .def("setEffects", &Scene::setEffects)
+        .def("advanceLabTime", &Scene::advanceLabTime)
+        .def_readwrite("labTime", &Scene::labTime)
+        .def_readwrite("stage", &Scene::stage);
 }

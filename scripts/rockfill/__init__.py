@@ -39,16 +39,53 @@ def _apply(obj, kw):
         setattr(obj, k, v)
 
 
-class FrictMat(_rf.FrictMat):
+class FrictMat(_rf.Material):
     """Linear frictional material: density [kg/m^3], kn, ks [N/m per body], mu [-]."""
+
+    _type = _rf.MaterialType.FrictMat
+    _fields = ("density", "kn", "ks", "mu")
 
     def __init__(self, **kw):
         super().__init__()
+        self.type = self._type
+        unknown = set(kw) - set(self._fields)
+        if unknown:
+            raise AttributeError(f"{type(self).__name__} has no attribute '{sorted(unknown)[0]}' "
+                                 f"(it has {', '.join(self._fields)})")
         _apply(self, kw)
         self.validate()
 
     def __repr__(self):
-        return f"FrictMat(density={self.density!r}, kn={self.kn!r}, ks={self.ks!r}, mu={self.mu!r})"
+        return f"{type(self).__name__}(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self._fields) + ")"
+
+
+class BondedClumpMat(FrictMat):
+    """A FrictMat whose disks, in different clumps of one grain, can be joined by parallel
+    bonds: bondKn, bondKs [Pa/m] (stress per displacement), bondTensile, bondShear [Pa]
+    (strengths), radiusMultiplier [-] (bond radius = radiusMultiplier * min(rA, rB))."""
+
+    _type = _rf.MaterialType.BondedClumpMat
+    _fields = FrictMat._fields + ("bondKn", "bondKs", "bondTensile", "bondShear", "radiusMultiplier")
+
+
+def _as_material(m):
+    """A material read back from the scene, as the class the user made it with."""
+    cls = BondedClumpMat if m.type == _rf.MaterialType.BondedClumpMat else FrictMat
+    return cls(**{k: getattr(m, k) for k in cls._fields})
+
+
+EFFECT_NAMES = {
+    "E1": ("weakeningLoss", "weakeningSuction"),
+    "E2": ("corrosionRate", "corrosionExponent", "corrosionThreshold", "corrosionSuction"),
+    "E3": ("weibullModulus", "weibullSize", "weibullSeed"),
+    "E4": ("sideWallFriction",),
+    "E5": ("rollingCoefficient", "rollingStiffness"),
+}
+EFFECT_PARAMETERS = tuple(p for names in EFFECT_NAMES.values() for p in names)
+
+SuctionStiffnessMap = _rf.SuctionStiffnessMap
+kelvinSuction = _rf.kelvinSuction
+relativeHumidityFromSuction = _rf.relativeHumidityFromSuction
 
 
 def _engine(base, doc):
@@ -76,6 +113,8 @@ Ig2_Disk_Disk_ScGeom2D = _rf.Ig2_Disk_Disk_ScGeom2D
 Ig2_Wall_Disk_ScGeom2D = _rf.Ig2_Wall_Disk_ScGeom2D
 Ip2_FrictMat_FrictMat_FrictPhys = _rf.Ip2_FrictMat_FrictMat_FrictPhys
 Law2_ScGeom2D_FrictPhys_CundallStrack = _rf.Law2_ScGeom2D_FrictPhys_CundallStrack
+Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys = _rf.Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys
+Law2_ScGeom2D_BondedClumpPhys_ParallelBond = _rf.Law2_ScGeom2D_BondedClumpPhys_ParallelBond
 
 
 def defaultEngines(damping=0.7, gravity=(0.0, 0.0), verletDist=-0.5, timeStepper=None):
@@ -86,8 +125,8 @@ def defaultEngines(damping=0.7, gravity=(0.0, 0.0), verletDist=-0.5, timeStepper
         engines.append(GlobalStiffnessTimeStepper(safety=timeStepper))
     engines += [
         InteractionLoop([Ig2_Disk_Disk_ScGeom2D(), Ig2_Wall_Disk_ScGeom2D()],
-                        [Ip2_FrictMat_FrictMat_FrictPhys()],
-                        [Law2_ScGeom2D_FrictPhys_CundallStrack()]),
+                        [Ip2_FrictMat_FrictMat_FrictPhys(), Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys()],
+                        [Law2_ScGeom2D_FrictPhys_CundallStrack(), Law2_ScGeom2D_BondedClumpPhys_ParallelBond()]),
         NewtonIntegrator(damping=damping, gravity=tuple(gravity)),
     ]
     return engines
@@ -99,6 +138,19 @@ def _f64(a, name):
         bad = int(_np.flatnonzero(~_np.isfinite(a))[0])
         raise ValueError(f"{name}[{bad}] = {a[bad]!r}: must be a finite number")
     return a
+
+
+BOND_COLUMNS = ("a", "b", "grain", "intact", "x", "y", "nx", "ny", "fn", "fs", "moment", "sigma", "tau", "kn", "ks",
+                "tensile", "shear", "strengthFactor", "damage", "radius")
+BREAK_COLUMNS = ("iter", "time", "labTime", "stage", "bond", "a", "b", "grain", "mode", "x", "y", "sigma", "tau",
+                 "damage")
+BREAK_MODES = {1: "tension", 2: "shear"}
+_INT_COLUMNS = {"a", "b", "grain", "intact", "iter", "stage", "bond", "mode", "wall", "disk"}
+
+
+def _table(raw, columns):
+    t = _np.frombuffer(raw, dtype=_np.float64).reshape(-1, len(columns))
+    return {k: (t[:, i].astype(_np.int64) if k in _INT_COLUMNS else t[:, i].copy()) for i, k in enumerate(columns)}
 
 
 CONTACT_COLUMNS = ("a", "b", "x", "y", "nx", "ny", "fn", "fs", "fx", "fy", "kn", "ks")
@@ -187,19 +239,64 @@ class Scene(_rf.Scene):
         """Disk-disk contacts as a dict of arrays: a, b (disk ids), x, y (contact point),
         nx, ny (normal a->b), fn, fs (normal and shear force), fx, fy (force on b), kn, ks.
         Only touching pairs unless all=True (then potential pairs too)."""
-        t = _np.frombuffer(self._contactTable(bool(all)), dtype=_np.float64).reshape(-1, len(CONTACT_COLUMNS))
-        out = {k: t[:, i].copy() for i, k in enumerate(CONTACT_COLUMNS)}
-        out["a"] = out["a"].astype(_np.int64)
-        out["b"] = out["b"].astype(_np.int64)
-        return out
+        return _table(self._contactTable(bool(all)), CONTACT_COLUMNS)
 
     def wallContacts(self, all=False):
         """Wall-disk contacts: wall, disk, x, y, nx, ny, fn, fs, fx, fy (force on the disk), kn."""
-        t = _np.frombuffer(self._wallContactTable(bool(all)), dtype=_np.float64).reshape(-1, len(WALL_CONTACT_COLUMNS))
-        out = {k: t[:, i].copy() for i, k in enumerate(WALL_CONTACT_COLUMNS)}
-        out["wall"] = out["wall"].astype(_np.int64)
-        out["disk"] = out["disk"].astype(_np.int64)
-        return out
+        return _table(self._wallContactTable(bool(all)), WALL_CONTACT_COLUMNS)
+
+    # ---- materials
+    def getMaterial(self, mid):
+        return _as_material(self.material(mid))
+
+    # ---- bonded clumps
+    def bonds(self):
+        """All parallel bonds (intact and broken) as a dict of arrays: a, b (disks), grain,
+        intact, x, y (bond point), nx, ny, fn (compression +), fs, moment, sigma, tau (peak
+        stresses), kn, ks [Pa/m], tensile, shear [Pa], strengthFactor (E3), damage (E2), radius."""
+        return _table(self._bondTable(), BOND_COLUMNS)
+
+    def breakEvents(self):
+        """The bond-break log: iter, time, labTime, stage, bond, a, b, grain, mode (1 tension,
+        2 shear), x, y, sigma, tau, damage: one row per break, in order."""
+        return _table(self._breakTable(), BREAK_COLUMNS)
+
+    def fragmentLabels(self):
+        """Fragment label of every body: connected components of bodies through intact bonds."""
+        return _np.frombuffer(self._fragmentLabels(), dtype=_np.float64).astype(_np.int64)
+
+    def fragments(self):
+        """One row per fragment (bodies of a grain still joined by intact bonds): label, grain,
+        nClumps, area [m^2] and equivalent diameter [m] (sqrt(4 area / pi))."""
+        lab = self.fragmentLabels()
+        grain = self.bodyGrains()
+        disk_area = _np.pi * self.diskRadii() ** 2
+        body_area = _np.bincount(self.diskBodies(), weights=disk_area, minlength=self.nBodies)
+        n = int(lab.max()) + 1 if lab.size else 0
+        area = _np.bincount(lab, weights=body_area, minlength=n)
+        count = _np.bincount(lab, minlength=n)
+        first = _np.full(n, -1, dtype=_np.int64)
+        first[lab[::-1]] = _np.arange(lab.size)[::-1]
+        return {"label": _np.arange(n), "grain": grain[first] if n else first, "nClumps": count, "area": area,
+                "diameter": _np.sqrt(4 * area / _np.pi)}
+
+    def setRelativeHumidity(self, rh, temperature=293.15):
+        """Set the suction from a relative humidity (a fraction in (0, 1]) by Kelvin's law."""
+        self.setSuction(kelvinSuction(rh, temperature))
+
+    def setEffect(self, **kw):
+        """Switch candidate effects on or off by parameter name (docs/effects.md), e.g.
+        S.setEffect(weakeningLoss=0.3). Unknown names and out-of-range values raise."""
+        e = self.effects
+        for k, v in kw.items():
+            if k not in EFFECT_PARAMETERS:
+                raise ValueError(f"unknown effect parameter '{k}'; known: {', '.join(EFFECT_PARAMETERS)}")
+            setattr(e, k, v)
+        self.setEffects(e)
+
+    def effectValues(self):
+        e = self.effects
+        return {k: getattr(e, k) for k in EFFECT_PARAMETERS}
 
     def totalEnergy(self):
         """Kinetic + elastic + dissipated - external work (constant in an exact integration)."""

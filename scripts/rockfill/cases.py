@@ -22,6 +22,7 @@ __all__ = [
     "two_disk_collision",
     "confined_compression",
     "clumped_specimen",
+    "bonded_pair_tension",
     "validate_case",
     "save_case",
     "load_case",
@@ -64,7 +65,7 @@ def _box_walls(width, height, kn, ks, mu, top_velocity=(0.0, 0.0)):
 
 
 def _make_case(x, y, r, clump, material, walls, dt, damping, gravity, steps, record_every,
-               track, vx=None, vy=None, omega=None):
+               track, vx=None, vy=None, omega=None, fixed=None, bonds=None):
     n = len(r)
     z = [0.0] * n
     case = {
@@ -84,6 +85,10 @@ def _make_case(x, y, r, clump, material, walls, dt, damping, gravity, steps, rec
         "record_every": int(record_every),
         "track": [int(t) for t in track],
     }
+    if fixed is not None:
+        case["disks"]["fixed"] = [bool(f) for f in fixed]
+    if bonds is not None:
+        case["bonds"] = bonds
     validate_case(case)
     return case
 
@@ -395,6 +400,55 @@ def clumped_specimen(n_clumps=1500, seed=0, box=0.5, scale=1.0, spread=0.2, spac
                       record_every, [0], vx=vx, vy=vy)
 
 
+def bonded_pair_tension(r=0.01, density=2052.0, bond_kn=1e8, bond_ks=None,
+                        normal_strength=1000.0, shear_strength=None, pull_speed=0.01,
+                        steps=None, dt=None, load_steps=1000, kn=5e8, ks=5e8, mu=0.5,
+                        moment=False, record_every=1):
+    """Two equal free disks touching (gap 0) on the x axis, joined by one bond, pulled apart.
+
+    Disk 0 (at x = -r) is fixed at rest; disk 1 (at x = +r) is fixed too and moves in +x at
+    the constant ``pull_speed`` (``fixed``: prescribed velocity, rotation blocked). The bond's
+    normal force therefore grows linearly, ``F = bond_kn * pull_speed * t``, until it exceeds
+    ``normal_strength`` at ``t_break = normal_strength / (bond_kn * pull_speed)``.
+
+    ``bond_ks`` defaults to ``bond_kn``, ``shear_strength`` to ``normal_strength`` (no shear
+    arises). ``kn``, ``ks``, ``mu``: the ordinary (unbonded) contact material, unused while
+    the bond holds. dt defaults to ``t_break / (n + 0.5)`` with ``n = load_steps`` (raised, if
+    needed, so that dt <= 0.02*pi*sqrt(m*/k) for the stiffer of the bond and the ordinary
+    contact), so the last step before the break carries ``n/(n+0.5)`` of the strength and no
+    step lands on the strength itself; steps defaults to about 1.5 times the steps to the
+    break. No walls, damping or gravity; both disks tracked; every step recorded by default.
+    """
+    r = float(r)
+    bond_kn = float(bond_kn)
+    normal_strength = float(normal_strength)
+    pull_speed = float(pull_speed)
+    if not bond_kn > 0:
+        raise ValueError("bonded_pair_tension: bond_kn = %r: must be > 0" % (bond_kn,))
+    if not normal_strength > 0:
+        raise ValueError("bonded_pair_tension: normal_strength = %r: must be > 0"
+                         % (normal_strength,))
+    if not pull_speed > 0:
+        raise ValueError("bonded_pair_tension: pull_speed = %r: must be > 0" % (pull_speed,))
+    bond_ks = bond_kn if bond_ks is None else float(bond_ks)
+    shear_strength = normal_strength if shear_strength is None else float(shear_strength)
+    t_break = normal_strength / (bond_kn * pull_speed)
+    if dt is None:
+        m = density * math.pi * r * r
+        dt_stable = 0.02 * math.pi * math.sqrt(0.5 * m / max(bond_kn, series(kn, kn)))
+        n_load = max(int(load_steps), int(math.ceil(t_break / dt_stable)))
+        dt = t_break / (n_load + 0.5)
+    if steps is None:
+        steps = int(math.ceil(1.5 * t_break / dt)) + 1
+    material = {"density": density, "kn": kn, "ks": ks, "mu": mu}
+    bonds = {"pairs": [[0, 1]], "kn": bond_kn, "ks": bond_ks,
+             "normal_strength": normal_strength, "shear_strength": shear_strength,
+             "moment": bool(moment)}
+    return _make_case([-r, r], [0.0, 0.0], [r, r], [-1, -1], material, [], dt, 0.0,
+                      (0.0, 0.0), steps, record_every, [0, 1], vx=[0.0, pull_speed],
+                      fixed=[True, True], bonds=bonds)
+
+
 # ----------------------------------------------------------------------------------------
 # validation and I/O
 # ----------------------------------------------------------------------------------------
@@ -440,6 +494,78 @@ def _vec2(field, v):
     return [_num("%s[%d]" % (field, k), v[k]) for k in range(2)]
 
 
+def _bool(field, v):
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)) and v in (0, 1):
+        return bool(v)
+    _bad(field, v, "must be true or false")
+
+
+def _validate_fixed(disks, n, cl):
+    fx = disks["fixed"]
+    if not isinstance(fx, (list, tuple)):
+        _bad("disks.fixed", fx, "must be a list")
+    if len(fx) != n:
+        _bad("disks.fixed (length)", len(fx), "length differs from disks.x (%d)" % n)
+    flags = [_bool("disks.fixed[%d]" % k, v) for k, v in enumerate(fx)]
+    first = {}
+    for k, lab in enumerate(cl):
+        lab = int(lab)
+        if lab < 0:
+            continue
+        if lab not in first:
+            first[lab] = k
+        elif flags[k] != flags[first[lab]]:
+            _bad("disks.fixed[%d]" % k, fx[k], "differs from disks.fixed[%d] = %r of the same "
+                 "clump %d (a clump is fixed as a whole)" % (first[lab], fx[first[lab]], lab))
+
+
+_BOND_KEYS = ("pairs", "kn", "ks", "normal_strength", "shear_strength", "moment", "kr")
+
+
+def _validate_bonds(bonds, n, cl):
+    if not isinstance(bonds, dict):
+        _bad("bonds", bonds, "must be a dict")
+    for key in bonds:
+        if key not in _BOND_KEYS:
+            _bad("bonds." + str(key), bonds[key], "unknown key (known: %s)" % ", ".join(_BOND_KEYS))
+    for key in ("pairs", "kn", "ks", "normal_strength", "shear_strength"):
+        if key not in bonds:
+            _bad("bonds." + key, None, "missing")
+    _num("bonds.kn", bonds["kn"], lo=0.0, lo_open=True)
+    _num("bonds.ks", bonds["ks"], lo=0.0)
+    _num("bonds.normal_strength", bonds["normal_strength"], lo=0.0)
+    _num("bonds.shear_strength", bonds["shear_strength"], lo=0.0)
+    moment = _bool("bonds.moment", bonds.get("moment", False))
+    if "kr" in bonds:
+        _num("bonds.kr", bonds["kr"], lo=0.0)
+        if not moment:
+            _bad("bonds.kr", bonds["kr"], "given while bonds.moment is false (no moments)")
+    pairs = bonds["pairs"]
+    if not isinstance(pairs, (list, tuple)):
+        _bad("bonds.pairs", pairs, "must be a list of [i, j]")
+    seen = {}
+    for b, pr in enumerate(pairs):
+        f = "bonds.pairs[%d]" % b
+        if not isinstance(pr, (list, tuple)) or len(pr) != 2:
+            _bad(f, pr, "must be a pair [i, j] of disk indices")
+        i = _int(f + "[0]", pr[0], lo=0)
+        j = _int(f + "[1]", pr[1], lo=0)
+        for k, d in ((0, i), (1, j)):
+            if d >= n:
+                _bad("%s[%d]" % (f, k), d, "no such disk (there are %d)" % n)
+        if i == j:
+            _bad(f, pr, "bonds a disk to itself")
+        if int(cl[i]) >= 0 and int(cl[i]) == int(cl[j]):
+            _bad(f, pr, "both disks are in clump %d (members of one clump cannot be bonded)"
+                 % int(cl[i]))
+        key = (min(i, j), max(i, j))
+        if key in seen:
+            _bad(f, pr, "duplicate of bonds.pairs[%d] = %r" % (seen[key], pairs[seen[key]]))
+        seen[key] = b
+
+
 def validate_case(case):
     """Check a case dict; raise ValueError naming the offending field and value."""
     if not isinstance(case, dict):
@@ -483,6 +609,10 @@ def validate_case(case):
     if np.any(cl < -1):
         k = int(np.nonzero(cl < -1)[0][0])
         _bad("disks.clump[%d]" % k, disks["clump"][k], "must be -1 or a label >= 0")
+    if "fixed" in disks:
+        _validate_fixed(disks, n, cl)
+    if "bonds" in case:
+        _validate_bonds(case["bonds"], n, cl)
     mat = case.get("material")
     if not isinstance(mat, dict):
         _bad("material", mat, "must be a dict")

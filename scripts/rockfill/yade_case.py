@@ -23,6 +23,36 @@ How the case maps onto YADE:
   ``state.vel`` with all DOFs blocked; Ig2_Wall_Sphere_ScGeom.
 - NewtonIntegrator(damping=case damping, gravity) with YADE's defaults otherwise (local
   non-viscous damping, dampGravity=True); fixed O.dt = case dt.
+- ``disks.fixed`` (optional): a fixed disk (or clump) gets ``blockedDOFs='xyzXYZ'`` and keeps
+  its initial velocity for the whole run.
+
+Cases with ``bonds`` (docs/case-format.md, "Bonds") use YADE's stock cohesion instead:
+
+- Disks get CohFrictMat, one material per distinct radius R with ``young = kn/(2R)``,
+  ``poisson = ks/kn`` (and density 3 rho/(4R), see the clumps below), so that YADE's own rule
+  ``kn = 2 E1R1 E2R2/(E1R1+E2R2)``, ``ks = 2 E1R1v1 E2R2v2/(E1R1v1+E2R2v2)`` gives the case's
+  series values for every unbonded disk-disk contact. Ig2_Sphere_Sphere_ScGeom6D,
+  Ip2_CohFrictMat_CohFrictMat_CohFrictPhys (setCohesionNow/OnNewContacts off: nothing is
+  bonded by YADE), Law2_ScGeom6D_CohFrictPhys_CohesionMoment. Walls keep FrictMat; YADE's
+  dispatcher sends CohFrictMat x FrictMat to Ip2_FrictMat_FrictMat_FrictPhys (MatchMakers
+  keyed by (radius material, wall material)) and ScGeom x FrictPhys to
+  Law2_ScGeom_FrictPhys_CundallStrack, as without bonds.
+- Each bonded pair is one interaction created at t = 0 with ``utils.createInteraction``;
+  its CohFrictPhys is then edited directly: kn, ks = the bond's, normalAdhesion =
+  normal_strength, shearAdhesion = shear_strength (forces; no normalCohesion or MatchMaker
+  is involved), cohesionBroken = False, fragile = True, cohesionDisablesFriction = True (the
+  shear limit of an intact bond is shear_strength alone, not plus mu*Fn), unp = the
+  penetration depth at t = 0 (YADE's normal force is kn*(penetration - unp): the bond starts
+  unloaded), momentRotationLaw = bonds.moment (with kr = bonds.kr or 2*ks*R1*R2).
+  cohesionDisablesFriction = True also marks an interaction as a bond's: ordinary contacts
+  are created with False.
+- Tension beyond normalAdhesion: the law erases the interaction (it stays in the container,
+  not real, until the collider drops it; a later contact of the pair is an ordinary one).
+  Shear beyond shearAdhesion: cohesionBroken = True, adhesions 0, the interaction lives on as
+  a frictional contact with the bond's kn, ks (and unp) until the disks separate.
+- Bonds are scanned at every recorded row (and every ``bond_check_every`` steps if given);
+  a break is reported at the first scan that sees it: mode "tension" if the interaction is
+  gone, "shear" if it is there with cohesionBroken.
 
 Recording: a PyRunner placed between the InteractionLoop and the NewtonIntegrator fires at
 iterations 0, record_every, 2*record_every, ... <= steps. Row ``step = k`` therefore holds
@@ -37,10 +67,14 @@ import time
 
 import numpy as np
 
-from .cases import series
+from .cases import series, validate_case
 
 from yade import utils
 from yade.wrapper import (
+    CohFrictMat,
+    Ig2_Sphere_Sphere_ScGeom6D,
+    Ip2_CohFrictMat_CohFrictMat_CohFrictPhys,
+    Law2_ScGeom6D_CohFrictPhys_CohesionMoment,
     ForceResetter,
     FrictMat,
     Ig2_Sphere_Sphere_ScGeom,
@@ -63,7 +97,7 @@ FORMAT = "rockfill-case/1"
 REL_TOL = 1e-9
 
 __all__ = ["build_scene", "run_case_yade", "time_steps", "check_contacts", "columns",
-           "scene_stats", "series"]
+           "scene_stats", "series", "scan_bonds"]
 
 
 def columns(case):
@@ -73,6 +107,8 @@ def columns(case):
         cols += ["wall%d_fx" % i, "wall%d_fy" % i]
     for j in case.get("track", []):
         cols += ["body%d_x" % j, "body%d_y" % j, "body%d_vx" % j, "body%d_vy" % j]
+    if "bonds" in case:
+        cols.append("intact_bonds")
     return cols
 
 
@@ -88,6 +124,23 @@ class Scene(object):
         self.verified = {}         # same keys -> number of interactions checked
         self.n_clumps = 0
         self.rmin = None
+        # bonds (cases with "bonds" only)
+        self.bonded = False        # the CohFrictMat set-up is in use
+        self.bond_ids = []         # bond index -> (sphere id, sphere id)
+        self.bond_pairs = []       # bond index -> [disk i, disk j] as in the case
+        self.bond_pen0 = []        # bond index -> penetration depth at t = 0 (= unp)
+        self.bond_of = {}          # (smaller sphere id, larger) -> bond index
+        self.bond_expect = None    # dict of the bonded phys values
+        self.bond_state = []       # bond index -> "intact" / "shear" (contact left) / "gone"
+        self.bond_live = []        # indices whose state is not "gone"
+        self.n_intact = 0
+        self.breaks = []           # dicts: bond, pair, step, intact_step, mode
+        self.last_scan = None      # iteration of the last scan_bonds
+
+
+def _is_bond_phys(ph):
+    """A bond's CohFrictPhys (ordinary contacts have cohesionDisablesFriction False)."""
+    return bool(getattr(ph, "cohesionDisablesFriction", False))
 
 
 def _check_case(case):
@@ -104,6 +157,8 @@ def _check_case(case):
     for k, r in enumerate(case["disks"]["r"]):
         if not r > 0:
             raise ValueError("case: disks.r[%d] = %r: radius must be > 0" % (k, r))
+    if "bonds" in case or "fixed" in case["disks"]:
+        validate_case(case)
 
 
 def _wall_axis_sense(normal, w):

@@ -8,7 +8,7 @@ namespace rockfill::test {
 
 // n disks on a jittered square lattice of spacing 2.2 rmax inside walls; radii in [0.8, 1] rmax;
 // random velocities of magnitude up to vmax. Returns the wall ids (left, right, bottom, top).
-inline void packingInBox(Scene& s, int n, double rmax, double vmax, const FrictMat& m, unsigned seed) {
+inline void packingInBox(Scene& s, int n, double rmax, double vmax, const Material& m, unsigned seed) {
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     const int mat = s.addMaterial(m);

@@ -20,8 +20,8 @@ inline std::shared_ptr<NewtonIntegrator> standardEngines(Scene& s, double dampin
     return newton;
 }
 
-inline FrictMat frictMat(double density, double kn, double ks, double mu) {
-    FrictMat m;
+inline Material frictMat(double density, double kn, double ks, double mu) {
+    Material m;
     m.density = density;
     m.kn = kn;
     m.ks = ks;
