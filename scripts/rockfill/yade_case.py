@@ -171,11 +171,12 @@ def _wall_axis_sense(normal, w):
                      % (w, list(normal)))
 
 
-def build_scene(case, verlet_dist=None, record=None):
+def build_scene(case, verlet_dist=None, record=None, bond_check_every=None):
     """Reset YADE's scene and build the case in it. ``verlet_dist`` (m) defaults to
     0.2 * smallest radius. ``record``: optional callable run by a PyRunner every
     record_every steps (from iteration 0) between the InteractionLoop and the Newton
-    integrator. Returns a Scene."""
+    integrator. ``bond_check_every`` (cases with bonds): also run scan_bonds every so many
+    steps (from iteration 0), just before the recorder. Returns a Scene."""
     _check_case(case)
     O.reset()
     sc = Scene()
@@ -188,11 +189,14 @@ def build_scene(case, verlet_dist=None, record=None):
     vx = [float(v) for v in disks.get("vx", [0.0] * n)]
     vy = [float(v) for v in disks.get("vy", [0.0] * n)]
     om = [float(v) for v in disks.get("omega", [0.0] * n)]
+    fixed = [bool(v) for v in disks.get("fixed", [False] * n)]
     mat = case["material"]
     rho = float(mat["density"])
     kd, ksd, mud = float(mat["kn"]), float(mat["ks"]), float(mat["mu"])
     rmin = min(rs)
     sc.rmin = rmin
+    bonds = case.get("bonds")
+    sc.bonded = bonds is not None
 
     # Materials. young/poisson are what YADE's own rule would need for two disks of radius
     # rmin; the MatchMakers below override them for every pair, so they do not matter.
@@ -200,17 +204,53 @@ def build_scene(case, verlet_dist=None, record=None):
         return FrictMat(young=k / (2.0 * rmin), poisson=(kss / k if k > 0 else 0.0),
                         frictionAngle=math.atan(mu), density=dens, label=label)
 
-    dmat = O.materials.append(frict(kd, ksd, mud, rho, "rf_disk"))
-    kn_m = [(dmat, dmat, series(kd, kd))]
-    ks_m = [(dmat, dmat, series(ksd, ksd))]
+    # clump_mat(r): the material a clump member of radius r is created with (its density,
+    # rho*3/(4r), makes YADE's clump centre of mass the 2D one); disk_mat(r): the material
+    # a disk of radius r ends with.
+    if not sc.bonded:
+        dmat = O.materials.append(frict(kd, ksd, mud, rho, "rf_disk"))
+        disk_mats = [dmat]
+        dens_mat = {}
+
+        def clump_mat(r):
+            if r not in dens_mat:
+                dens_mat[r] = O.materials.append(
+                    frict(kd, ksd, mud, rho * 3.0 / (4.0 * r), "rf_clumpdens"))
+            return dens_mat[r]
+
+        def disk_mat(r):
+            return dmat
+    else:
+        # one CohFrictMat per radius, young*R = kn/2, poisson = ks/kn: YADE's rule then gives
+        # the series values kn/2, ks/2 for any two disks
+        coh_mat = {}
+
+        def disk_mat(r):
+            if r not in coh_mat:
+                coh_mat[r] = O.materials.append(CohFrictMat(
+                    young=kd / (2.0 * r), poisson=ksd / kd, frictionAngle=math.atan(mud),
+                    density=rho * 3.0 / (4.0 * r), isCohesive=True, fragile=True,
+                    momentRotationLaw=False, label="rf_disk_coh"))
+            return coh_mat[r]
+
+        clump_mat = disk_mat
+        for r in sorted(set(rs)):
+            disk_mat(r)
+        disk_mats = [coh_mat[r] for r in sorted(coh_mat)]
+    kn_m = []
+    ks_m = []
+    if not sc.bonded:
+        kn_m.append((dmat, dmat, series(kd, kd)))
+        ks_m.append((dmat, dmat, series(ksd, ksd)))
     sc.expect[("disk", None)] = (series(kd, kd), series(ksd, ksd), mud)
     wmats = []
     for w, wall in enumerate(case.get("walls", [])):
         kw, ksw, muw = float(wall["kn"]), float(wall["ks"]), float(wall["mu"])
         wm = O.materials.append(frict(kw, ksw, muw, rho, "rf_wall%d" % w))
         wmats.append(wm)
-        kn_m.append((dmat, wm, series(kd, kw)))
-        ks_m.append((dmat, wm, series(ksd, ksw)))
+        for dm in disk_mats:
+            kn_m.append((dm, wm, series(kd, kw)))
+            ks_m.append((dm, wm, series(ksd, ksw)))
         sc.expect[("wall", w)] = (series(kd, kw), series(ksd, ksw), min(mud, muw))
 
     sc.disk_body = [None] * n
@@ -220,12 +260,12 @@ def build_scene(case, verlet_dist=None, record=None):
     for k in range(n):
         if cl[k] != -1:
             continue
-        b = utils.sphere((xs[k], ys[k], 0.0), rs[k], material=dmat)
+        b = utils.sphere((xs[k], ys[k], 0.0), rs[k], material=disk_mat(rs[k]))
         m = rho * math.pi * rs[k] ** 2
         b.state.mass = m
         I = 0.5 * m * rs[k] ** 2
         b.state.inertia = (I, I, I)
-        b.state.blockedDOFs = "zXY"
+        b.state.blockedDOFs = "xyzXYZ" if fixed[k] else "zXY"
         b.state.vel = (vx[k], vy[k], 0.0)
         b.state.angVel = (0.0, 0.0, om[k])
         bid = O.bodies.append(b)
@@ -247,17 +287,12 @@ def build_scene(case, verlet_dist=None, record=None):
     # density; members get a density rho*3/(4r) so that 4/3 pi r^3 * that = rho pi r^2,
     # which makes YADE's centre of mass the 2D one. Members are switched to the disk material
     # right after (mass is overridden anyway).
-    dens_mat = {}
-    disk_material = O.materials[dmat]
     for lab in order:
         idx = groups[lab]
         spheres = []
         for k in idx:
-            if rs[k] not in dens_mat:
-                dens_mat[rs[k]] = O.materials.append(
-                    frict(kd, ksd, mud, rho * 3.0 / (4.0 * rs[k]), "rf_clumpdens"))
             spheres.append(utils.sphere((xs[k], ys[k], 0.0), rs[k],
-                                        material=dens_mat[rs[k]]))
+                                        material=clump_mat(rs[k])))
         cid, mids = O.bodies.appendClumped(spheres, discretization=0)
         c = O.bodies[cid]
         ms = [rho * math.pi * rs[k] ** 2 for k in idx]
@@ -275,12 +310,12 @@ def build_scene(case, verlet_dist=None, record=None):
             raise RuntimeError("clump %r: YADE mass %r, expected %r" % (lab, c.state.mass, M))
         c.state.mass = M
         c.state.inertia = (Iz, Iz, Iz)
-        c.state.blockedDOFs = "zXY"
         k0 = idx[0]
+        c.state.blockedDOFs = "xyzXYZ" if fixed[k0] else "zXY"
         c.state.vel = (vx[k0], vy[k0], 0.0)
         c.state.angVel = (0.0, 0.0, om[k0])
         for k, mid in zip(idx, mids):
-            O.bodies[mid].material = disk_material
+            O.bodies[mid].material = O.materials[disk_mat(rs[k])]
             sc.disk_body[k] = cid
             sc.sphere_ids[k] = mid
             sc.kind[mid] = ("disk", None)
@@ -304,14 +339,26 @@ def build_scene(case, verlet_dist=None, record=None):
                                           ks=MatchMaker(matches=ks_m, algo="val",
                                                         val=float("nan")))
     vd = 0.2 * rmin if verlet_dist is None else float(verlet_dist)
+    if not sc.bonded:
+        loop = InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()], [ip2],
+                               [Law2_ScGeom_FrictPhys_CundallStrack()])
+    else:
+        loop = InteractionLoop(
+            [Ig2_Sphere_Sphere_ScGeom6D(), Ig2_Wall_Sphere_ScGeom()],
+            [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=False,
+                                                     setCohesionOnNewContacts=False), ip2],
+            [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(), Law2_ScGeom_FrictPhys_CundallStrack()])
     engines = [
         ForceResetter(),
         InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=vd),
-        InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()], [ip2],
-                        [Law2_ScGeom_FrictPhys_CundallStrack()]),
+        loop,
     ]
+    import __main__
+    if sc.bonded and bond_check_every:
+        __main__._rockfill_yade_bondscan = lambda: scan_bonds(sc)
+        engines.append(PyRunner(command="_rockfill_yade_bondscan()",
+                                iterPeriod=int(bond_check_every), initRun=True))
     if record is not None:
-        import __main__
         __main__._rockfill_yade_record = record
         engines.append(PyRunner(command="_rockfill_yade_record()",
                                 iterPeriod=int(case["record_every"]), initRun=True))
@@ -320,17 +367,111 @@ def build_scene(case, verlet_dist=None, record=None):
                                     gravity=(float(g[0]), float(g[1]), 0.0)))
     O.engines = engines
     O.dt = float(case["dt"])
+    if sc.bonded:
+        _make_bonds(sc, bonds, rs)
     return sc
+
+
+def _make_bonds(sc, bonds, rs):
+    """Create one cohesive interaction per bonded pair and set its CohFrictPhys."""
+    kb, ksb = float(bonds["kn"]), float(bonds["ks"])
+    sn, ss = float(bonds["normal_strength"]), float(bonds["shear_strength"])
+    moment = bool(bonds.get("moment", False))
+    sc.bond_expect = {"kn": kb, "ks": ksb, "normalAdhesion": sn, "shearAdhesion": ss,
+                      "moment": moment, "kr": bonds.get("kr")}
+    for b, (i, j) in enumerate(bonds["pairs"]):
+        i, j = int(i), int(j)
+        a, c = sc.sphere_ids[i], sc.sphere_ids[j]
+        I = utils.createInteraction(a, c)
+        ph = I.phys
+        if type(ph).__name__ != "CohFrictPhys" or type(I.geom).__name__ != "ScGeom6D":
+            raise RuntimeError("bond %d (disks %d, %d): YADE made %s/%s, not "
+                               "ScGeom6D/CohFrictPhys" % (b, i, j, type(I.geom).__name__,
+                                                          type(ph).__name__))
+        pen0 = float(I.geom.penetrationDepth)
+        ph.kn = kb
+        ph.ks = ksb
+        ph.normalAdhesion = sn
+        ph.shearAdhesion = ss
+        ph.fragile = True
+        ph.cohesionDisablesFriction = True
+        ph.unp = pen0
+        ph.momentRotationLaw = moment
+        if moment:
+            ph.kr = float(bonds["kr"]) if "kr" in bonds else 2.0 * ksb * rs[i] * rs[j]
+        ph.cohesionBroken = False
+        sc.bond_ids.append((a, c))
+        sc.bond_pairs.append([i, j])
+        sc.bond_pen0.append(pen0)
+        sc.bond_of[(min(a, c), max(a, c))] = b
+        sc.bond_state.append("intact")
+    sc.bond_live = list(range(len(sc.bond_ids)))
+    sc.n_intact = len(sc.bond_ids)
+    if sc.bond_ids:
+        sc.expect[("bond", None)] = (kb, ksb, float(sc.expect[("disk", None)][2]))
+
+
+def scan_bonds(sc):
+    """Update the state of every bond not yet gone and log new breaks (at step O.iter).
+    Returns the number of intact bonds."""
+    it = int(O.iter)
+    if sc.last_scan == it:
+        return sc.n_intact
+    still = []
+    for b in sc.bond_live:
+        a, c = sc.bond_ids[b]
+        I = O.interactions[a, c] if O.interactions.has(a, c) else None
+        ph = I.phys if (I is not None and I.isReal) else None
+        old = sc.bond_state[b]
+        if ph is None or not _is_bond_phys(ph):
+            new = "gone"
+        elif ph.cohesionBroken:
+            new = "shear"
+        else:
+            new = "intact"
+        if new != old:
+            if old == "intact":
+                sc.n_intact -= 1
+                sc.breaks.append({"bond": b, "pair": list(sc.bond_pairs[b]), "step": it,
+                                  "intact_step": sc.last_scan,
+                                  "mode": "tension" if new == "gone" else "shear"})
+            sc.bond_state[b] = new
+        if new != "gone":
+            still.append(b)
+    sc.bond_live = still
+    sc.last_scan = it
+    return sc.n_intact
 
 
 def _close(a, b):
     return abs(a - b) <= REL_TOL * max(abs(b), 1e-300)
 
 
+def _bond_checks(sc, i, ph):
+    """(name, got, want) for a bond's CohFrictPhys."""
+    b = sc.bond_of[(min(i.id1, i.id2), max(i.id1, i.id2))]
+    e = sc.bond_expect
+    intact = not ph.cohesionBroken
+    out = [("normalAdhesion", ph.normalAdhesion, e["normalAdhesion"] if intact else 0.0),
+           ("shearAdhesion", ph.shearAdhesion, e["shearAdhesion"] if intact else 0.0),
+           ("unp", ph.unp, sc.bond_pen0[b]),
+           ("fragile", float(ph.fragile), 1.0),
+           ("momentRotationLaw", float(ph.momentRotationLaw), float(e["moment"]))]
+    if e["moment"]:
+        a, c = sc.bond_pairs[b]
+        rs = [O.bodies[sc.sphere_ids[k]].shape.radius for k in (a, c)]
+        kr = float(e["kr"]) if e["kr"] is not None else 2.0 * e["ks"] * rs[0] * rs[1]
+        out.append(("kr", ph.kr, kr))
+    return out
+
+
 def check_contacts(sc):
     """Compare kn, ks and tan(friction angle) of every real interaction with the case's
     values; raise RuntimeError on a mismatch (> 1e-9 relative). Returns how many were
-    checked."""
+    checked. In cases with bonds, a bond's interaction is checked against the bond's kn, ks
+    and also normalAdhesion / shearAdhesion (the strengths while cohesive, 0 after a shear
+    break), unp, fragile, momentRotationLaw (and kr); an ordinary disk-disk contact must
+    carry no cohesion (cohesionBroken, adhesions 0, no moment law)."""
     count = 0
     for i in O.interactions:
         if not i.isReal:
@@ -342,10 +483,21 @@ def check_contacts(sc):
         if ka[0] == "wall" and kb[0] == "wall":
             raise RuntimeError("wall-wall interaction %d-%d" % (i.id1, i.id2))
         key = ka if ka[0] == "wall" else kb
-        kn, ks, tphi = sc.expect[key]
         ph = i.phys
+        extra = ()
+        if sc.bonded and key[0] == "disk":
+            if (min(i.id1, i.id2), max(i.id1, i.id2)) in sc.bond_of and _is_bond_phys(ph):
+                key = ("bond", None)
+                extra = _bond_checks(sc, i, ph)
+            else:
+                extra = (("cohesionBroken", float(ph.cohesionBroken), 1.0),
+                         ("normalAdhesion", ph.normalAdhesion, 0.0),
+                         ("shearAdhesion", ph.shearAdhesion, 0.0),
+                         ("momentRotationLaw", float(ph.momentRotationLaw), 0.0))
+        kn, ks, tphi = sc.expect[key]
         for name, got, want in (("kn", ph.kn, kn), ("ks", ph.ks, ks),
-                                ("tan(frictionAngle)", ph.tangensOfFrictionAngle, tphi)):
+                                ("tan(frictionAngle)", ph.tangensOfFrictionAngle,
+                                 tphi)) + tuple(extra):
             if not _close(got, want):
                 raise RuntimeError("interaction %d-%d (%s): %s = %r, case wants %r"
                                    % (i.id1, i.id2, key[0], name, got, want))
