@@ -1,6 +1,10 @@
 """Run a rockfill case in stock YADE and write the output CSV (docs/case-format.md).
 
     yade-double -n -x scripts/yade_run_case.py CASE.json OUT.csv [--steps N]
+                                              [--bond-check-every K]
+
+For a case with bonds the CSV ends with an ``intact_bonds`` column and the summary line adds
+the bonds broken (with the step and mode of the first few).
 
 The CSV is written atomically (temp file in the same directory, then os.replace).
 """
@@ -17,10 +21,13 @@ from rockfill.atomic import atomic_write_text  # noqa: E402
 from rockfill.yadeentry import run_main  # noqa: E402
 
 
+INT_COLUMNS = ("step", "intact_bonds")
+
+
 def write_csv_atomic(result, cols, path):
     lines = [",".join(cols)]
     for k in range(len(result[cols[0]])):
-        lines.append(",".join("%d" % result[c][k] if c == "step" else repr(float(result[c][k])) for c in cols))
+        lines.append(",".join("%d" % result[c][k] if c in INT_COLUMNS else repr(float(result[c][k])) for c in cols))
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 
@@ -29,10 +36,13 @@ def main(argv):
     ap.add_argument("case")
     ap.add_argument("out")
     ap.add_argument("--steps", type=int, default=None, help="override case['steps']")
+    ap.add_argument("--bond-check-every", type=int, default=None, metavar="K",
+                    help="scan the bonds every K steps too (default: at recorded rows only)")
     args = ap.parse_args(argv)
     case = cases.load_case(args.case)
     info = {}
-    result = yade_case.run_case_yade(case, steps=args.steps, info=info)
+    result = yade_case.run_case_yade(case, steps=args.steps, info=info,
+                                     bond_check_every=args.bond_check_every)
     cols = yade_case.columns(case)
     write_csv_atomic(result, cols, args.out)
     last = {c: result[c][-1] for c in cols}
@@ -43,8 +53,26 @@ def main(argv):
           % (os.path.basename(args.case), args.out, len(case["disks"]["x"]), info["n_clumps"],
              info["steps"], len(result["step"]), info["wall_s"], info["n_interactions"],
              ",".join("%s:%d" % kv for kv in sorted(info["verified"].items())) or "none",
-             wf or "-"))
+             wf or "-") + bond_summary(info))
     sys.stdout.flush()
+
+
+def bond_summary(info, show=5):
+    """'' for a case without bonds; else '; bonds: ...' with the breaks."""
+    if "n_bonds" not in info:
+        return ""
+    br = info["breaks"]
+    modes = {}
+    for b in br:
+        modes[b["mode"]] = modes.get(b["mode"], 0) + 1
+    s = "; bonds: %d of %d intact, %d broken" % (info["intact_bonds"], info["n_bonds"], len(br))
+    if br:
+        s += " (%s; %s%s)" % (
+            ", ".join("%s %d" % kv for kv in sorted(modes.items())),
+            ", ".join("bond %d %s at step %d" % (b["bond"], b["mode"], b["step"])
+                      for b in br[:show]),
+            ", ..." if len(br) > show else "")
+    return s
 
 
 if __name__ == "__main__":

@@ -411,10 +411,11 @@ def _make_bonds(sc, bonds, rs):
         sc.expect[("bond", None)] = (kb, ksb, float(sc.expect[("disk", None)][2]))
 
 
-def scan_bonds(sc):
-    """Update the state of every bond not yet gone and log new breaks (at step O.iter).
-    Returns the number of intact bonds."""
-    it = int(O.iter)
+def scan_bonds(sc, it=None):
+    """Update the state of every bond not yet gone and log new breaks, as seen at step
+    ``it`` (default O.iter: called from a PyRunner after the InteractionLoop). Returns the
+    number of intact bonds."""
+    it = int(O.iter) if it is None else int(it)
     if sc.last_scan == it:
         return sc.n_intact
     still = []
@@ -512,12 +513,19 @@ def scene_stats():
             "n_interactions_all": len(O.interactions)}
 
 
-def run_case_yade(case, steps=None, verlet_dist=None, info=None):
+def run_case_yade(case, steps=None, verlet_dist=None, info=None, bond_check_every=None):
     """Run the case in YADE; return {column: numpy array} (docs/case-format.md).
 
     ``steps`` overrides case["steps"]. ``info`` (a dict, optional) receives: wall_s,
     n_checked (contacts whose stiffness was verified), verified (per kind), n_interactions
-    (real ones at the end), n_clumps, steps."""
+    (real ones at the end), n_clumps, steps; in cases with bonds also n_bonds,
+    intact_bonds (at the end), bond_states ({"intact", "shear", "gone"} -> count; "shear":
+    broken in shear, contact still there), bond_check_every, and breaks: one dict per broken
+    bond, in order, {"bond": index in bonds.pairs, "pair": [i, j], "step": first scan that
+    saw it broken, "intact_step": the scan before (it broke in (intact_step, step]),
+    "mode": "tension" (interaction erased) or "shear" (cohesionBroken, contact kept)}.
+    Bonds are scanned at every recorded row; ``bond_check_every`` (steps) adds scans in
+    between, for a finer break step."""
     nsteps = int(case["steps"] if steps is None else steps)
     re = int(case["record_every"])
     cols = columns(case)
@@ -538,6 +546,8 @@ def run_case_yade(case, steps=None, verlet_dist=None, info=None):
             b = O.bodies[sc.disk_body[j]]
             p, v = b.state.pos, b.state.vel
             row += [p[0], p[1], v[0], v[1]]
+        if sc.bonded:
+            row.append(float(scan_bonds(sc)))
         rows.append(row)
         # verify the contact law values until each contact kind present has been seen,
         # and once more at the end
@@ -546,23 +556,35 @@ def run_case_yade(case, steps=None, verlet_dist=None, info=None):
             state["kinds_seen"] = set(sc.verified)
 
     t0 = time.perf_counter()
-    sc = build_scene(case, verlet_dist=verlet_dist, record=record)
+    sc = build_scene(case, verlet_dist=verlet_dist, record=record,
+                     bond_check_every=bond_check_every)
     holder["sc"] = sc
     if nsteps > 0:
         O.run(nsteps, True)
     if nsteps % re == 0:
         O.step()             # fires the recorder at iteration == nsteps
+    elif sc.bonded:
+        scan_bonds(sc, it=nsteps - 1)   # the last contact-law pass ran at iteration nsteps-1
     wall_s = time.perf_counter() - t0
     arr = np.array(rows, dtype=float).reshape(-1, len(cols))
     out = {}
     for c, name in enumerate(cols):
-        out[name] = arr[:, c].astype(np.int64) if name == "step" else arr[:, c].copy()
+        out[name] = (arr[:, c].astype(np.int64) if name in ("step", "intact_bonds")
+                     else arr[:, c].copy())
     if info is not None:
         info.update({"wall_s": wall_s, "n_checked": state["checked"],
                      "verified": {("%s%s" % (k[0], "" if k[1] is None else k[1])): v
                                   for k, v in sc.verified.items()},
                      "n_interactions": int(O.interactions.countReal()),
                      "n_clumps": sc.n_clumps, "steps": nsteps})
+        if sc.bonded:
+            states = {"intact": 0, "shear": 0, "gone": 0}
+            for st in sc.bond_state:
+                states[st] += 1
+            info.update({"n_bonds": len(sc.bond_ids), "intact_bonds": sc.n_intact,
+                         "bond_states": states, "breaks": [dict(b) for b in sc.breaks],
+                         "bond_check_every": int(bond_check_every) if bond_check_every
+                         else re})
     return out
 
 
