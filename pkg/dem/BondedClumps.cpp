@@ -195,7 +195,7 @@ void Scene::recordBreaks() {
         breakEvents.push_back(BondBreakEvent{iter, time, labTime, stage, int(i), k.a, k.b, k.grain, k.brokeNow,
                                              k.point.x, k.point.y, k.sigma, k.tau, k.damage});
         k.brokeNow = NotBroken;
-        k.fn = k.fs = k.moment = 0.0;
+        k.fn = k.fs = k.moment = k.sigma = k.tau = 0.0;  // the event keeps the stresses at the break
         k.force = Vec2();
     }
 }
