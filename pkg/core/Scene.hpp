@@ -2,6 +2,7 @@
 #pragma once
 #include <functional>
 #include <memory>
+#include <utility>
 #include <vector>
 #include "../dem/Effects.hpp"
 #include "../dem/FrictPhys.hpp"
@@ -55,6 +56,10 @@ public:
     // Bonds every pair of BondedClumpMat disks of different bodies of the same grain whose gap
     // is below tolerance * min(rA, rB); returns the number of new bonds.
     int bondGrains(double tolerance);
+    // One bond between two given BondedClumpMat disks of different bodies (any gap); its grain
+    // is the grain of disk a's body. Returns the bond index.
+    int addBond(int diskA, int diskB);
+    void addBonds(const std::vector<std::pair<int, int>>& pairs);  // all or nothing
     // Changes all bonds at once (negative: leave unchanged). Stiffness only when no suction map.
     void setBondProperties(double kn, double ks, double tensile, double shear);
     std::vector<ParallelBond> bonds;

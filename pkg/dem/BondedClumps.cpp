@@ -69,6 +69,53 @@ int Scene::bondGrains(double tolerance) {
     return made;
 }
 
+int Scene::addBond(int da, int db) {
+    addBonds({{da, db}});
+    return int(bonds.size()) - 1;
+}
+
+void Scene::addBonds(const std::vector<std::pair<int, int>>& pairs) {
+    std::vector<std::uint64_t> keys;
+    keys.reserve(bonds.size() + pairs.size());
+    for (const auto& k : bonds) keys.push_back((std::uint64_t(k.a) << 32) | std::uint32_t(k.b));
+    std::sort(keys.begin(), keys.end());
+    std::vector<ParallelBond> fresh;
+    for (const auto& [da, db] : pairs) {
+        for (int d : {da, db})
+            if (d < 0 || d >= int(disks.size()))
+                throw IndexError("disk id = " + str(d) + ": no such disk; valid ids are 0.." + str(int(disks.size()) - 1));
+        if (disks.body[da] == disks.body[db])
+            throw InputError("bond between disks " + str(da) + " and " + str(db) + ": both belong to body " +
+                             str(disks.body[da]) + "; members of one clump are never bonded");
+        const Material& ma = materials[disks.material[da]];
+        const Material& mb = materials[disks.material[db]];
+        if (ma.type != MaterialType::BondedClumpMat || mb.type != MaterialType::BondedClumpMat)
+            throw InputError("bond between disks " + str(da) + " and " + str(db) + ": both need a BondedClumpMat material (got " +
+                             materialTypeName(ma.type) + ", " + materialTypeName(mb.type) + ")");
+        const int a = std::min(da, db), b = std::max(da, db);
+        const std::uint64_t key = (std::uint64_t(a) << 32) | std::uint32_t(b);
+        const auto it = std::lower_bound(keys.begin(), keys.end(), key);
+        if (it != keys.end() && *it == key)
+            throw InputError("bond between disks " + str(a) + " and " + str(b) + ": already exists");
+        keys.insert(it, key);
+        ParallelBond k = Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys::makeBond(
+            materials[disks.material[a]], materials[disks.material[b]], disks.r[a], disks.r[b]);
+        k.a = a;
+        k.b = b;
+        k.grain = bodies.grain[disks.body[a]];
+        if (hasSuctionMap) {
+            k.kn = suctionMap(suction_);
+            k.ks = k.kn * k.knRatio;
+        }
+        fresh.push_back(k);
+    }
+    // All pairs valid: only now does the scene change.
+    bonds.insert(bonds.end(), fresh.begin(), fresh.end());
+    refreshBondStrengthFactors();
+    buildBondIndex();
+    physDirty = true;
+}
+
 void Scene::buildBondIndex() {
     const std::size_t nb = bodies.size();
     bondBodyStart.assign(nb + 1, 0);

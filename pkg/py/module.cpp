@@ -553,6 +553,14 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .def("wallLateral", +[](Scene& s, int w) { s.checkWall(w); return s.walls[w].lateral; })
         .def("setGrains", setGrains)
         .def("bondGrains", &Scene::bondGrains, (py::arg("tolerance") = 0.01))
+        .def("addBond", &Scene::addBond)
+        .def("_addBonds", +[](Scene& s, py::object a, py::object b) {
+            const auto va = doubles(a, "a"), vb = doubles(b, "b");
+            if (va.size() != vb.size()) throw InputError("addBonds: a and b must have equal lengths");
+            std::vector<std::pair<int, int>> pairs;
+            for (std::size_t i = 0; i < va.size(); ++i) pairs.emplace_back(int(va[i]), int(vb[i]));
+            s.addBonds(pairs);
+        })
         .def("setBondProperties", &Scene::setBondProperties,
              (py::arg("kn") = -1.0, py::arg("ks") = -1.0, py::arg("tensile") = -1.0, py::arg("shear") = -1.0))
         .def("_bondTable", bondTable)

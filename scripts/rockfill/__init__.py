@@ -250,6 +250,10 @@ class Scene(_rf.Scene):
         return _as_material(self.material(mid))
 
     # ---- bonded clumps
+    def addBonds(self, a, b):
+        """Bond the given disk pairs (arrays of disk ids); all or nothing."""
+        self._addBonds(_f64(a, "a"), _f64(b, "b"))
+
     def bonds(self):
         """All parallel bonds (intact and broken) as a dict of arrays: a, b (disks), grain,
         intact, x, y (bond point), nx, ny, fn (compression +), fs, moment, sigma, tau (peak

@@ -133,3 +133,21 @@ def test_lab_time_requires_positive_increment():
     S, _ = two_grain_scene()
     with pytest.raises(ValueError, match="lab time increment"):
         S.advanceLabTime(0.0)
+
+
+def test_add_bonds_explicitly_all_or_nothing():
+    S, ids = two_grain_scene()
+    S.addBonds([0, 2], [1, 3])  # 2-3 crosses grains: explicit bonds are the caller's choice
+    assert S.nBonds == 2
+    with pytest.raises(ValueError, match="already exists"):
+        S.addBonds([4, 0], [5, 1])
+    assert S.nBonds == 2  # the valid pair 4-5 was not added either
+    with pytest.raises(IndexError, match="disk id = 99"):
+        S.addBonds([0], [99])
+    fm = S.addMaterial(rf.FrictMat())
+    S.addDisk(1.0, 1.0, 0.01, fm)
+    with pytest.raises(ValueError, match="BondedClumpMat"):
+        S.addBonds([5], [6])
+    S.appendClumped([(2.0, 2.0), (2.02, 2.0)], [0.01, 0.01], S.nMaterials - 2)
+    with pytest.raises(ValueError, match="members of one clump"):
+        S.addBonds([7], [8])
