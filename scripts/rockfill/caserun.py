@@ -14,8 +14,22 @@ def build_scene(case):
     """A rockfill Scene set up from a case dict (bodies, walls, engines, dt)."""
     S = rf.Scene()
     m = case["material"]
-    mat = S.addMaterial(rf.FrictMat(density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"]))
     d = case["disks"]
+    bonds = case.get("bonds")
+    if bonds:
+        # The case gives bond stiffness and strength as forces (per displacement); ours are
+        # stresses: divide by the bond area A = 2 lambda min(rA, rB) (exact when all bonded
+        # pairs have the same radii, e.g. a single pair).
+        lam = float(bonds.get("radius_multiplier", 0.5))
+        pa, pb = np.asarray(bonds["pairs"], dtype=np.int64).reshape(-1, 2).T
+        rr = np.asarray(d["r"], dtype=float)
+        area = float(np.mean(2 * lam * np.minimum(rr[pa], rr[pb])))
+        mat = S.addMaterial(rf.BondedClumpMat(
+            density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"], bondKn=bonds["kn"] / area,
+            bondKs=bonds["ks"] / area, bondTensile=bonds["normal_strength"] / area,
+            bondShear=bonds["shear_strength"] / area, radiusMultiplier=lam))
+    else:
+        mat = S.addMaterial(rf.FrictMat(density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"]))
     x, y, r = (np.asarray(d[k], dtype=float) for k in ("x", "y", "r"))
     clump = np.asarray(d.get("clump", [-1] * len(r)), dtype=float)
     # Group members of a clump together (the engine wants a clump's disks consecutive).
@@ -35,6 +49,11 @@ def build_scene(case):
         seen.add(b)
         if vx[i] or vy[i] or om[i]:
             S.setBodyVelocity(b, float(vx[i]), float(vy[i]), float(om[i]))
+    fixed = np.asarray(d.get("fixed", np.zeros(len(r))), dtype=bool)
+    for i in np.flatnonzero(fixed):  # prescribed motion: all DOFs blocked, velocity kept
+        S.setBodyBlocked(int(disk_body[disk_of_input[i]]), rf.BLOCK_X | rf.BLOCK_Y | rf.BLOCK_ROT)
+    if bonds:
+        S.addBonds(disk_of_input[pa], disk_of_input[pb])
     walls = []
     for w in case.get("walls", []):
         wm = S.addMaterial(rf.FrictMat(density=m["density"], kn=w["kn"], ks=w["ks"], mu=w["mu"]))
@@ -45,8 +64,18 @@ def build_scene(case):
     S.engines = rf.defaultEngines(damping=float(case.get("damping", 0.0)),
                                   gravity=tuple(case.get("gravity", (0.0, 0.0))),
                                   verletDist=float(case.get("verletDist", -0.5)))
-    S.dt = float(case["dt"])
+    if fixed.any() and np.all(fixed[_first_of_each_body(disk_body, disk_of_input)]):
+        S.setDtUnchecked(float(case["dt"]))  # every body prescribed: no critical step applies
+    else:
+        S.dt = float(case["dt"])
     return S, disk_of_input, bodies
+
+
+def _first_of_each_body(disk_body, disk_of_input):
+    """Input indices of one disk per body."""
+    body_of_input = disk_body[disk_of_input]
+    _, first = np.unique(body_of_input, return_index=True)
+    return first
 
 
 def _clump_order(clump):
@@ -102,6 +131,8 @@ def run_case_rockfill(case, steps=None):
             p, v = S.bodyPositions(), S.bodyVelocities()
             for b in track_body:
                 row += [p[b, 0], p[b, 1], v[b, 0], v[b, 1]]
+        if case.get("bonds"):
+            row.append(S.nIntactBonds)
         rows.append(row)
 
     t0 = _time.perf_counter()
@@ -118,6 +149,8 @@ def run_case_rockfill(case, steps=None):
         cols += [f"wall{w}_fx", f"wall{w}_fy"]
     for j in track:
         cols += [f"body{j}_x", f"body{j}_y", f"body{j}_vx", f"body{j}_vy"]
+    if case.get("bonds"):
+        cols.append("intact_bonds")
     a = np.array(rows, dtype=float)
     out = {c: a[:, i] for i, c in enumerate(cols)}
     out["wall_seconds"] = elapsed

@@ -88,3 +88,26 @@ def test_confined_compression_wall_force_matches_yade(yade, tmp_path):
         assert rel.max() < 0.02, w
     # The loading did something: the top-wall force grew by more than 10 %.
     assert theirs["wall3_fy"][-1] > 1.1 * theirs["wall3_fy"][1]
+
+
+def test_bonded_pair_breaks_in_tension_at_the_same_force_as_yade(yade, tmp_path):
+    """A bonded pair pulled apart: our parallel bond (sigma_c A) and YADE's CohFrictMat bond
+    (normalAdhesion = normalCohesion min(R)^2, here set to the same force) break at the same
+    step, at the force the strength gives."""
+    case = cases.bonded_pair_tension(r=0.01, bond_kn=1e8, normal_strength=1000.0, pull_speed=0.01)
+    ours = caserun.run_case_rockfill(case)
+    theirs = run_yade(yade, case, tmp_path)
+    step_ours = int(ours["step"][np.flatnonzero(ours["intact_bonds"] == 0)[0]])
+    step_yade = int(theirs["step"][np.flatnonzero(theirs["intact_bonds"] == 0)[0]])
+    assert step_ours == step_yade
+    # Force reached at the last intact step: kn * v * t; within 0.5 % of the strength.
+    peak = 1e8 * 0.01 * (step_ours - 1) * case["dt"]
+    assert peak == pytest.approx(1000.0, rel=0.005)
+    # Our bond's own force record agrees.
+    S, _, _ = caserun.build_scene(case)
+    S.run(step_ours - 1)
+    b = S.bonds()
+    assert b["intact"][0] == 1
+    assert -b["fn"][0] == pytest.approx(peak, rel=1e-9)
+    S.step()
+    assert S.breakEvents()["mode"][0] == 1  # tension
