@@ -21,6 +21,8 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
@@ -42,6 +44,23 @@ def time_ours(case, steps, threads, warmup=200, repeats=3):
         best = min(best, time.perf_counter() - t0)
     return {"steps_per_s": steps / best, "disk_steps_per_s": steps * S.nDisks / best, "n_disks": S.nDisks,
             "n_bodies": S.nBodies, "touching_contacts": int(len(S.contacts()["a"])), "threads": threads}
+
+
+def bonded_case(case, grain_cell=0.03, tolerance=0.05, bond_kn=5e8):
+    """The dense case with grains (clumps whose centroids share a cell of `grain_cell` m) and
+    a bond between every touching pair of disks of different clumps of one grain; bonds are
+    unbreakable (the benchmark times the law, not breakage) and carry moments in both engines."""
+    S, disk_of_input, _ = caserun.build_scene(case, bonded_material=True)
+    cell = np.floor(S.bodyPositions() / grain_cell).astype(np.int64)
+    S.setGrains((cell[:, 1] * (int(cell[:, 0].max()) + 1) + cell[:, 0]).astype(float))
+    S.bondGrains(tolerance)
+    b = S.bonds()
+    input_of_disk = np.empty_like(disk_of_input)
+    input_of_disk[disk_of_input] = np.arange(disk_of_input.size)
+    out = dict(case)
+    out["bonds"] = {"pairs": np.column_stack([input_of_disk[b["a"]], input_of_disk[b["b"]]]).tolist(),
+                    "kn": bond_kn, "ks": bond_kn, "normal_strength": 1e12, "shear_strength": 1e12, "moment": True}
+    return out
 
 
 def time_yade(case_path, steps):
@@ -88,6 +107,24 @@ def main(argv):
         print(f"stock YADE, 1 thread: {y['steps_per_s']:9.1f} steps/s  {y['disk_steps_per_s'] / 1e6:7.2f} M disk-steps/s"
               f"  ({y.get('n_interactions', '?')} interactions)")
         print(f"ratio rockfill / YADE (1 thread each, same specimen, same run): {ratio:.1f}x")
+
+    print("bonded specimen: grains and bonds ...", flush=True)
+    bcase = bonded_case(case)
+    bcase_path = os.path.join(a.out, "bonded_case.json")
+    cases.save_case(bcase, bcase_path)
+    b1 = time_ours(bcase, a.steps, 1)
+    b2 = time_ours(bcase, a.steps, 2)
+    b1["bonds"] = len(bcase["bonds"]["pairs"])
+    res["bonded_ours_1thread"], res["bonded_ours_2threads"] = b1, b2
+    print(f"bonded, rockfill 1 thread : {b1['steps_per_s']:9.1f} steps/s ({b1['bonds']} bonds)")
+    print(f"bonded, rockfill 2 threads: {b2['steps_per_s']:9.1f} steps/s  speed-up {b2['steps_per_s'] / b1['steps_per_s']:.2f}x")
+    if not a.no_yade:
+        yb = time_yade(bcase_path, a.steps)
+        res["bonded_yade_1thread"] = yb
+        res["bonded_ratio_ours_over_yade_1thread"] = b1["steps_per_s"] / yb["steps_per_s"]
+        print(f"bonded, stock YADE (CohFrictMat, moments on), 1 thread: {yb['steps_per_s']:9.1f} steps/s")
+        print(f"bonded ratio rockfill / YADE (1 thread each, same specimen, same run): "
+              f"{res['bonded_ratio_ours_over_yade_1thread']:.1f}x")
 
     if not a.no_scaling:
         res["scaling"] = []

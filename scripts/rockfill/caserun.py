@@ -10,8 +10,10 @@ import numpy as np
 import rockfill as rf
 
 
-def build_scene(case):
-    """A rockfill Scene set up from a case dict (bodies, walls, engines, dt)."""
+def build_scene(case, bonded_material=False):
+    """A rockfill Scene set up from a case dict (bodies, walls, engines, dt). With
+    bonded_material=True the disks get a BondedClumpMat even if the case lists no bonds (so
+    that S.bondGrains can bond them; bond properties are the material defaults)."""
     S = rf.Scene()
     m = case["material"]
     d = case["disks"]
@@ -29,7 +31,8 @@ def build_scene(case):
             bondKs=bonds["ks"] / area, bondTensile=bonds["normal_strength"] / area,
             bondShear=bonds["shear_strength"] / area, radiusMultiplier=lam))
     else:
-        mat = S.addMaterial(rf.FrictMat(density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"]))
+        cls = rf.BondedClumpMat if bonded_material else rf.FrictMat
+        mat = S.addMaterial(cls(density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"]))
     x, y, r = (np.asarray(d[k], dtype=float) for k in ("x", "y", "r"))
     clump = np.asarray(d.get("clump", [-1] * len(r)), dtype=float)
     # Group members of a clump together (the engine wants a clump's disks consecutive).
