@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 import rockfill as rf
+from rockfill import holds
 
 
 def loaded_grain(rows=10, cols=14, r=0.005, seed=1):
@@ -46,12 +47,9 @@ def test_hold_under_load_creeps_linearly_in_log_time():
     S.setEffect(corrosionRate=1.0, corrosionExponent=4.0, corrosionThreshold=0.1)
     y0 = S.bodyPositions()[platen, 1]
     broken0 = S.nBrokenBonds
-    t, rows = 1e-3, []
-    while t < 1e7:
-        S.advanceLabTime(t - S.labTime)
-        S.run(5000)  # re-equilibrate
-        rows.append((S.labTime, y0 - S.bodyPositions()[platen, 1], S.nBrokenBonds - broken0))
-        t *= 10 ** 0.25
+    rows = []
+    holds.hold(S, 1e7, first=1e-3, per_decade=4, equilibrate=lambda s: s.run(5000),
+               on_step=lambda s: rows.append((s.labTime, y0 - s.bodyPositions()[platen, 1], s.nBrokenBonds - broken0)))
     a = np.array(rows)
     settle, broken = a[:, 1], a[:, 2]
     assert broken[-1] >= 20  # delayed breaks did happen
