@@ -1,5 +1,6 @@
 #include "Engines.hpp"
 #include <algorithm>
+#include <cmath>
 #include "Error.hpp"
 
 namespace rockfill {
@@ -21,6 +22,49 @@ void GlobalStiffnessTimeStepper::action(Scene& s) {
     requireRange("GlobalStiffnessTimeStepper.safety", safety, 1e-6, 1.0);
     s.autoDtSafety = safety;
     if (s.iter % interval == 0 || s.structureDirty) s.setDtUnchecked(safety * s.criticalDt());
+}
+
+void OedometerServo::check(const Scene& s) const {
+    for (int w : {topWall, bottomWall, leftWall, rightWall}) s.checkWall(w);
+    requireNonNegative("OedometerServo.targetStress", targetStress);
+    requirePositive("OedometerServo.maxVelocity", maxVelocity);
+    requireRange("OedometerServo.gain", gain, 1e-9, 1.0);
+}
+
+double OedometerServo::width(const Scene& s) const {
+    return std::fabs(s.walls[rightWall].point.x - s.walls[leftWall].point.x);
+}
+double OedometerServo::topStress(const Scene& s) const { return s.walls[topWall].force.y / width(s); }
+double OedometerServo::bottomStress(const Scene& s) const { return -s.walls[bottomWall].force.y / width(s); }
+double OedometerServo::verticalStress(const Scene& s) const { return 0.5 * (topStress(s) + bottomStress(s)); }
+double OedometerServo::lateralStress(const Scene& s) const {
+    const double h = std::fabs(s.walls[topWall].point.y - s.walls[bottomWall].point.y);
+    return 0.5 * (s.walls[rightWall].force.x - s.walls[leftWall].force.x) / h;
+}
+
+void OedometerServo::action(Scene& s) {
+    check(s);
+    if (!active) {
+        s.setWallVelocity(topWall, Vec2());
+        s.setWallVelocity(bottomWall, Vec2());
+        return;
+    }
+    // Runs after the interaction loop: the wall forces are this step's.
+    double kTop = 0.0, kBottom = 0.0;
+    for (const auto& k : s.wallContacts) {
+        if (!k.touching) continue;
+        if (k.wall == topWall) kTop += k.phys.kn;
+        if (k.wall == bottomWall) kBottom += k.phys.kn;
+    }
+    const double w = width(s);
+    auto speed = [&](double stress, double k) {
+        // No contact yet: approach at full speed.
+        if (k <= 0.0) return stress < targetStress ? maxVelocity : -maxVelocity;
+        const double v = gain * (targetStress - stress) * w / (k * s.dt());
+        return std::max(-maxVelocity, std::min(maxVelocity, v));
+    };
+    s.setWallVelocity(topWall, Vec2(0.0, -speed(topStress(s), kTop)));
+    s.setWallVelocity(bottomWall, Vec2(0.0, speed(bottomStress(s), kBottom)));
 }
 
 }  // namespace rockfill

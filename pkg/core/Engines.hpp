@@ -31,4 +31,26 @@ public:
     std::string className() const override { return "GlobalStiffnessTimeStepper"; }
 };
 
+// Oedometer servo (SPEC 4): the top and bottom walls move together, each at a speed limited to
+// maxVelocity, driven by the error between the target vertical stress and the stress measured
+// from the contact forces on the walls (mean of top and bottom, force per width x 1 m). The gain
+// adapts to the walls' contact stiffness: v = gain * error * width / (sum kn * dt) / 2, so a
+// step never closes more than `gain` of the error.
+class OedometerServo : public Engine {
+public:
+    int topWall = -1, bottomWall = -1, leftWall = -1, rightWall = -1;
+    double targetStress = 0.0;   // Pa, compression positive
+    double maxVelocity = 0.01;   // m/s, per wall
+    double gain = 0.1;           // fraction of the stress error closed per step, (0, 1]
+    bool active = true;
+    void action(Scene& s) override;
+    std::string className() const override { return "OedometerServo"; }
+    double width(const Scene& s) const;
+    double verticalStress(const Scene& s) const;
+    double topStress(const Scene& s) const;
+    double bottomStress(const Scene& s) const;
+    double lateralStress(const Scene& s) const;
+    void check(const Scene& s) const;
+};
+
 }  // namespace rockfill

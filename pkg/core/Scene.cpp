@@ -115,6 +115,55 @@ void Scene::setBodyVelocity(int b, Vec2 v, double w) {
     bodies.omega[b] = w;
 }
 
+void Scene::setFreeDiskRadius(int d, double r) {
+    if (d < 0 || d >= int(disks.size()))
+        throw IndexError("disk id = " + str(d) + ": no such disk; valid ids are 0.." + str(int(disks.size()) - 1));
+    requirePositive("disk radius", r);
+    const int b = disks.body[d];
+    if (bodies.nDisks[b] != 1)
+        throw InputError("disk " + str(d) + " is a member of clump " + str(b) + ": only free disks can change radius");
+    const double m = diskMass(materials[disks.material[d]].density, r);
+    disks.r[d] = r;
+    bodies.mass[b] = m;
+    bodies.inertia[b] = diskInertia(m, r);
+    bodies.boundRadius[b] = r;
+    structureDirty = true;
+}
+
+double Scene::unbalancedForce() const {
+    double body = 0.0, contact = 0.0;
+    long nb = 0, nc = 0;
+    for (std::size_t b = 0; b < bodies.size(); ++b) {
+        if (bodies.blocked[b] == (BlockX | BlockY | BlockRot)) continue;
+        body += std::hypot(bodies.fx[b], bodies.fy[b]);
+        ++nb;
+    }
+    for (const auto& k : contacts)
+        if (k.touching) {
+            contact += norm(k.force);
+            ++nc;
+        }
+    for (const auto& k : wallContacts)
+        if (k.touching) {
+            contact += norm(k.force);
+            ++nc;
+        }
+    for (const auto& k : bonds)
+        if (k.intact) {
+            contact += norm(k.force);
+            ++nc;
+        }
+    if (nb == 0 || nc == 0 || contact == 0.0) return 0.0;
+    return (body / nb) / (contact / nc);
+}
+
+double Scene::coordinationNumber() const {
+    if (bodies.size() == 0) return 0.0;
+    long n = 0;
+    for (const auto& k : contacts) n += k.touching;
+    return 2.0 * double(n) / double(bodies.size());
+}
+
 void Scene::setBodyBlocked(int b, std::uint8_t mask) {
     checkBody(b);
     if (mask > 7) throw InputError("blocked DOF mask = " + str(int(mask)) + ": allowed 0..7 (x=1, y=2, rotation=4)");

@@ -31,6 +31,12 @@ public:
     void setBodyVelocity(int body, Vec2 v, double omega);
     void setBodyBlocked(int body, std::uint8_t mask);
     void setBodyGrain(int body, int grain);
+    // Radius of a free disk (a body of one disk): its mass and inertia follow (radius expansion
+    // during specimen generation). Refused for clump members.
+    void setFreeDiskRadius(int disk, double radius);
+    // YADE's unbalancedForce: mean |resultant force| on free bodies over mean |contact force|.
+    double unbalancedForce() const;
+    double coordinationNumber() const;  // 2 x touching disk-disk contacts between bodies / bodies
     void setWallVelocity(int wall, Vec2 v);
     void setWallPoint(int wall, Vec2 p);
     void setWallLateral(int wall, bool lateral);

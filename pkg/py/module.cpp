@@ -494,6 +494,29 @@ BOOST_PYTHON_MODULE(_rockfill) {
             if (v < 1) throw InputError("PyRunner.iterPeriod = " + str(v) + ": must be >= 1");
             r.iterPeriod = v;
         });
+    py::class_<OedometerServo, py::bases<Engine>, std::shared_ptr<OedometerServo>, boost::noncopyable>("OedometerServo")
+        .def_readwrite("topWall", &OedometerServo::topWall)
+        .def_readwrite("bottomWall", &OedometerServo::bottomWall)
+        .def_readwrite("leftWall", &OedometerServo::leftWall)
+        .def_readwrite("rightWall", &OedometerServo::rightWall)
+        .add_property("targetStress", +[](OedometerServo& o) { return o.targetStress; }, +[](OedometerServo& o, double v) {
+            requireNonNegative("OedometerServo.targetStress", v);
+            o.targetStress = v;
+        })
+        .add_property("maxVelocity", +[](OedometerServo& o) { return o.maxVelocity; }, +[](OedometerServo& o, double v) {
+            requirePositive("OedometerServo.maxVelocity", v);
+            o.maxVelocity = v;
+        })
+        .add_property("gain", +[](OedometerServo& o) { return o.gain; }, +[](OedometerServo& o, double v) {
+            requireRange("OedometerServo.gain", v, 1e-9, 1.0);
+            o.gain = v;
+        })
+        .def_readwrite("active", &OedometerServo::active)
+        .def("verticalStress", &OedometerServo::verticalStress)
+        .def("topStress", &OedometerServo::topStress)
+        .def("bottomStress", &OedometerServo::bottomStress)
+        .def("lateralStress", &OedometerServo::lateralStress)
+        .def("width", &OedometerServo::width);
     py::class_<InteractionLoop, py::bases<Engine>, std::shared_ptr<InteractionLoop>, boost::noncopyable>("InteractionLoop", py::no_init)
         .def("__init__", py::make_constructor(makeLoop))
         .def("checkDispatch", &InteractionLoop::checkDispatch);
@@ -552,6 +575,31 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .def("setWallLateral", &Scene::setWallLateral)
         .def("wallLateral", +[](Scene& s, int w) { s.checkWall(w); return s.walls[w].lateral; })
         .def("setGrains", setGrains)
+        .def("setFreeDiskRadius", &Scene::setFreeDiskRadius)
+        .def("unbalancedForce", &Scene::unbalancedForce)
+        .def("coordinationNumber", &Scene::coordinationNumber)
+        .def("_setBondState", +[](Scene& s, py::object fn, py::object fs, py::object m, py::object intact, py::object dmg) {
+            const auto a = doubles(fn, "fn"), b = doubles(fs, "fs"), c = doubles(m, "moment"), d = doubles(intact, "intact"),
+                       e = doubles(dmg, "damage");
+            for (const auto* v : {&a, &b, &c, &d, &e})
+                if (v->size() != s.bonds.size())
+                    throw InputError("bond state: " + str(v->size()) + " values for " + str(s.bonds.size()) + " bonds");
+            for (std::size_t i = 0; i < s.bonds.size(); ++i) {
+                requireFinite("bond fn", a[i]);
+                requireFinite("bond fs", b[i]);
+                requireFinite("bond moment", c[i]);
+                requireRange("bond damage", e[i], 0.0, 1.0);
+                if (d[i] != 0.0 && d[i] != 1.0) throw InputError("bond intact = " + str(d[i]) + ": must be 0 or 1");
+            }
+            for (std::size_t i = 0; i < s.bonds.size(); ++i) {
+                auto& k = s.bonds[i];
+                k.fn = a[i];
+                k.fs = b[i];
+                k.moment = c[i];
+                k.intact = std::uint8_t(d[i]);
+                k.damage = e[i];
+            }
+        })
         .def("bondGrains", &Scene::bondGrains, (py::arg("tolerance") = 0.01))
         .def("addBond", &Scene::addBond)
         .def("_addBonds", +[](Scene& s, py::object a, py::object b) {

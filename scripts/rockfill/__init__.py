@@ -108,6 +108,8 @@ NewtonIntegrator = _engine(_rf.NewtonIntegrator,
 GlobalStiffnessTimeStepper = _engine(_rf.GlobalStiffnessTimeStepper,
                                      "Keeps dt = safety * criticalDt, updated every interval steps and at each pair rebuild.")
 PyRunner = _engine(_rf.PyRunner, "Calls command (a callable or code string) every iterPeriod steps.")
+OedometerServo = _engine(_rf.OedometerServo,
+                         "Top and bottom walls servo-controlled to targetStress [Pa], speed <= maxVelocity [m/s].")
 InteractionLoop = _rf.InteractionLoop
 Ig2_Disk_Disk_ScGeom2D = _rf.Ig2_Disk_Disk_ScGeom2D
 Ig2_Wall_Disk_ScGeom2D = _rf.Ig2_Wall_Disk_ScGeom2D
@@ -250,6 +252,11 @@ class Scene(_rf.Scene):
         return _as_material(self.material(mid))
 
     # ---- bonded clumps
+    def setBondState(self, fn, fs, moment, intact, damage):
+        """Restore the force state of every bond (arrays in bond order), e.g. from a specimen file."""
+        self._setBondState(_f64(fn, "fn"), _f64(fs, "fs"), _f64(moment, "moment"), _f64(intact, "intact"),
+                           _f64(damage, "damage"))
+
     def addBonds(self, a, b):
         """Bond the given disk pairs (arrays of disk ids); all or nothing."""
         self._addBonds(_f64(a, "a"), _f64(b, "b"))
