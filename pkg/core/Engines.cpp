@@ -28,7 +28,7 @@ void OedometerServo::check(const Scene& s) const {
     for (int w : {topWall, bottomWall, leftWall, rightWall}) s.checkWall(w);
     requireNonNegative("OedometerServo.targetStress", targetStress);
     requirePositive("OedometerServo.maxVelocity", maxVelocity);
-    requireRange("OedometerServo.gain", gain, 1e-9, 1.0);
+    requireRange("OedometerServo.band", band, 1e-6, 10.0);
 }
 
 double OedometerServo::width(const Scene& s) const {
@@ -49,22 +49,12 @@ void OedometerServo::action(Scene& s) {
         s.setWallVelocity(bottomWall, Vec2());
         return;
     }
-    // Runs after the interaction loop: the wall forces are this step's.
-    double kTop = 0.0, kBottom = 0.0;
-    for (const auto& k : s.wallContacts) {
-        if (!k.touching) continue;
-        if (k.wall == topWall) kTop += k.phys.kn;
-        if (k.wall == bottomWall) kBottom += k.phys.kn;
-    }
-    const double w = width(s);
-    auto speed = [&](double stress, double k) {
-        // No contact yet: approach at full speed.
-        if (k <= 0.0) return stress < targetStress ? maxVelocity : -maxVelocity;
-        const double v = gain * (targetStress - stress) * w / (k * s.dt());
-        return std::max(-maxVelocity, std::min(maxVelocity, v));
-    };
-    s.setWallVelocity(topWall, Vec2(0.0, -speed(topStress(s), kTop)));
-    s.setWallVelocity(bottomWall, Vec2(0.0, speed(bottomStress(s), kBottom)));
+    // Runs after the interaction loop: the wall forces are this step's. Proportional control:
+    // full speed beyond `band` (a fraction of the target) of stress error, linear inside it.
+    const double scale = band * std::max(targetStress, 1.0);
+    auto speed = [&](double stress) { return maxVelocity * std::max(-1.0, std::min(1.0, (targetStress - stress) / scale)); };
+    s.setWallVelocity(topWall, Vec2(0.0, -speed(topStress(s))));
+    s.setWallVelocity(bottomWall, Vec2(0.0, speed(bottomStress(s))));
 }
 
 }  // namespace rockfill

@@ -32,16 +32,15 @@ public:
 };
 
 // Oedometer servo (SPEC 4): the top and bottom walls move together, each at a speed limited to
-// maxVelocity, driven by the error between the target vertical stress and the stress measured
-// from the contact forces on the walls (mean of top and bottom, force per width x 1 m). The gain
-// adapts to the walls' contact stiffness: v = gain * error * width / (sum kn * dt) / 2, so a
-// step never closes more than `gain` of the error.
+// maxVelocity, driven by the error between the target vertical stress and the stress each wall
+// measures from its contact forces (force per width x 1 m): v = maxVelocity * clamp(error /
+// (band * target), -1, 1). Lateral walls stay fixed.
 class OedometerServo : public Engine {
 public:
     int topWall = -1, bottomWall = -1, leftWall = -1, rightWall = -1;
     double targetStress = 0.0;   // Pa, compression positive
     double maxVelocity = 0.01;   // m/s, per wall
-    double gain = 0.1;           // fraction of the stress error closed per step, (0, 1]
+    double band = 0.1;           // stress error (fraction of the target) below which speed is proportional
     bool active = true;
     void action(Scene& s) override;
     std::string className() const override { return "OedometerServo"; }

@@ -507,9 +507,9 @@ BOOST_PYTHON_MODULE(_rockfill) {
             requirePositive("OedometerServo.maxVelocity", v);
             o.maxVelocity = v;
         })
-        .add_property("gain", +[](OedometerServo& o) { return o.gain; }, +[](OedometerServo& o, double v) {
-            requireRange("OedometerServo.gain", v, 1e-9, 1.0);
-            o.gain = v;
+        .add_property("band", +[](OedometerServo& o) { return o.band; }, +[](OedometerServo& o, double v) {
+            requireRange("OedometerServo.band", v, 1e-6, 10.0);
+            o.band = v;
         })
         .def_readwrite("active", &OedometerServo::active)
         .def("verticalStress", &OedometerServo::verticalStress)

@@ -1,0 +1,185 @@
+"""Study parameters (data/study.json) and protocols (data/protocols/*.json): loading with
+validation, and overrides by dotted name. Each error names the file, the field and the value."""
+import copy
+import json
+import math
+import os
+
+from . import repoRoot
+
+DATA = os.path.join(repoRoot(), "data")
+PROTOCOLS = os.path.join(DATA, "protocols")
+PHASES = ("loading", "unloading", "reloading", "wetting", "drying", "hold")
+
+
+class InputFileError(ValueError):
+    """A malformed input file: the message names the file, the place and the field."""
+
+
+def _bad(path, where, msg):
+    raise InputFileError(f"{path}: {where}: {msg}")
+
+
+def _read_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: no such file") from None
+    except json.JSONDecodeError as e:
+        raise InputFileError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, column {e.colno})") from None
+
+
+def _num(path, where, v, lo=None, hi=None, lo_open=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        _bad(path, where, f"{v!r} is not a finite number")
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        _bad(path, where, f"{v!r} out of range: must be {'>' if lo_open else '>='} {lo}")
+    if hi is not None and v > hi:
+        _bad(path, where, f"{v!r} out of range: must be <= {hi}")
+    return float(v)
+
+
+# ---------------------------------------------------------------- study parameters
+_POSITIVE = {
+    "box.height", "box.width", "grains.radius_min", "grains.radius_max", "grains.undersize", "grains.subdisk_ratio",
+    "grains.clump_size", "density", "generation.normal_stiffness", "generation.wall_stiffness",
+    "preparation.normal_stiffness", "preparation.wall_stiffness", "preparation.bond_stiffness",
+    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.stress", "test.normal_stiffness",
+    "test.wall_stiffness", "test.bond_strength", "test.radius_multiplier", "loading.wall_speed",
+    "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band"}
+_NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation.friction",
+                "preparation.shear_stiffness", "test.friction", "test.shear_stiffness", "test.wall_friction",
+                "grains.clump_size_tolerance", "loading.damping"}
+
+
+def _flat(d, prefix=""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flat(v, prefix + k + ".")
+        else:
+            yield prefix + k, v
+
+
+def validate_study(p, path="study parameters"):
+    if p.get("format") != "rockfill-study/1":
+        _bad(path, "format", f"{p.get('format')!r}: expected 'rockfill-study/1'")
+    flat = dict(_flat(p))
+    for k in sorted(_POSITIVE | _NONNEGATIVE):
+        if k not in flat:
+            _bad(path, k, "missing")
+        _num(path, k, flat[k], lo=0.0, lo_open=k in _POSITIVE)
+    if flat["grains.radius_min"] > flat["grains.radius_max"]:
+        _bad(path, "grains.radius_min", f"{flat['grains.radius_min']} > radius_max {flat['grains.radius_max']}")
+    if flat["grains.undersize"] > 1:
+        _bad(path, "grains.undersize", f"{flat['grains.undersize']}: must be in (0, 1]")
+    if flat["grains.subdisk_ratio"] > 0.5:
+        _bad(path, "grains.subdisk_ratio", f"{flat['grains.subdisk_ratio']}: must be in (0, 0.5]")
+    if flat["loading.damping"] > 1:
+        _bad(path, "loading.damping", f"{flat['loading.damping']}: must be in [0, 1]")
+    if flat["loading.servo_band"] > 10:
+        _bad(path, "loading.servo_band", f"{flat['loading.servo_band']}: must be in (0, 10]")
+    c = p["grains"].get("count")
+    if isinstance(c, bool) or not isinstance(c, int) or c < 1:
+        _bad(path, "grains.count", f"{c!r}: must be an integer >= 1")
+    if p["grains"].get("radius_distribution") not in ("log-uniform", "uniform"):
+        _bad(path, "grains.radius_distribution", f"{p['grains'].get('radius_distribution')!r}: allowed 'log-uniform', 'uniform'")
+    if p.get("bond_stiffness_units") not in ("N/m", "Pa/m"):
+        _bad(path, "bond_stiffness_units", f"{p.get('bond_stiffness_units')!r}: allowed 'N/m' (force stiffness of a bond "
+             f"of mean size, the study's printed unit) or 'Pa/m' (stress per displacement)")
+    bst = p.get("bond_stiffness_by_test", {})
+    for name, v in bst.items():
+        _num(path, f"bond_stiffness_by_test.{name}", v, lo=0.0, lo_open=True)
+    return p
+
+
+def load_study(path=None):
+    path = path or os.path.join(DATA, "study.json")
+    return validate_study(_read_json(path), path)
+
+
+def override(p, assignments):
+    """Apply 'a.b=value' overrides (value parsed as JSON, else kept as a string) to a copy."""
+    q = copy.deepcopy(p)
+    for a in assignments or []:
+        if "=" not in a:
+            raise InputFileError(f"override {a!r}: expected name=value, e.g. test.friction=0.4")
+        name, raw = a.split("=", 1)
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        node = q
+        keys = name.strip().split(".")
+        for k in keys[:-1]:
+            if not isinstance(node.get(k), dict):
+                raise InputFileError(f"override {name}: no parameter group '{k}'")
+            node = node[k]
+        if keys[-1] not in node:
+            raise InputFileError(f"override {name}: no such parameter (known in this group: {', '.join(sorted(node))})")
+        node[keys[-1]] = value
+    return validate_study(q, "parameters after overrides")
+
+
+# ---------------------------------------------------------------- protocols
+def validate_protocol(p, path="protocol"):
+    if not isinstance(p, dict):
+        _bad(path, "top level", "must be a JSON object")
+    if p.get("format") != "rockfill-protocol/1":
+        _bad(path, "format", f"{p.get('format')!r}: expected 'rockfill-protocol/1'")
+    if not isinstance(p.get("name"), str) or not p["name"]:
+        _bad(path, "name", "missing or empty")
+    init = p.get("initial")
+    if not isinstance(init, dict):
+        _bad(path, "initial", "missing (needs relative_humidity and stress)")
+    for k in ("relative_humidity", "stress"):
+        if k not in init:
+            _bad(path, f"initial.{k}", "missing")
+    _num(path, "initial.relative_humidity", init["relative_humidity"], lo=0.0, hi=1.0, lo_open=True)
+    _num(path, "initial.stress", init["stress"], lo=0.0, lo_open=True)
+    stages = p.get("stages")
+    if not isinstance(stages, list) or not stages:
+        _bad(path, "stages", "missing or empty")
+    for i, s in enumerate(stages):
+        where = f"stage {i + 1}"
+        if not isinstance(s, dict):
+            _bad(path, where, "must be an object")
+        ph = s.get("phase")
+        if ph not in PHASES:
+            _bad(path, f"{where}.phase", f"{ph!r}: allowed {', '.join(PHASES)}")
+        unknown = set(s) - {"phase", "stress", "relative_humidity", "hours", "label"}
+        if unknown:
+            _bad(path, where, f"unknown field(s) {', '.join(sorted(unknown))}")
+        if ph in ("loading", "unloading", "reloading"):
+            if "stress" not in s:
+                _bad(path, f"{where}.stress", f"missing (a {ph} stage needs a target stress in Pa)")
+            _num(path, f"{where}.stress", s["stress"], lo=0.0, lo_open=True)
+        elif "stress" in s:
+            _bad(path, f"{where}.stress", f"a {ph} stage keeps the stress; remove it")
+        if ph in ("wetting", "drying"):
+            if "relative_humidity" not in s:
+                _bad(path, f"{where}.relative_humidity", f"missing (a {ph} stage sets the humidity)")
+            _num(path, f"{where}.relative_humidity", s["relative_humidity"], lo=0.0, hi=1.0, lo_open=True)
+        elif "relative_humidity" in s:
+            _bad(path, f"{where}.relative_humidity", f"only wetting/drying stages change the humidity")
+        if ph == "hold" and "hours" not in s:
+            _bad(path, f"{where}.hours", "missing (a hold stage needs its duration)")
+        if "hours" in s:
+            _num(path, f"{where}.hours", s["hours"], lo=0.0)
+    return p
+
+
+def protocol_names():
+    return sorted(f[:-5] for f in os.listdir(PROTOCOLS) if f.endswith(".json"))
+
+
+def load_protocol(name_or_path):
+    """A protocol by name (data/protocols/NAME.json) or by path to a file in the same format."""
+    if os.path.exists(name_or_path):
+        path = name_or_path
+    else:
+        path = os.path.join(PROTOCOLS, name_or_path + ".json")
+        if not os.path.exists(path):
+            raise InputFileError(f"unknown test '{name_or_path}': known tests are {', '.join(protocol_names())} "
+                                 f"(or give the path of a protocol file)")
+    return validate_protocol(_read_json(path), path)

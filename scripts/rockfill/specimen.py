@@ -1,0 +1,354 @@
+"""The study's specimen (SPEC 4): random exo-disks, radius expansion, hexagonal sub-disk packing,
+clumps of about 10 mm, bonds within grains, equilibrium at 5 kPa with the preparation
+properties. Saved to and loaded from a versioned, checksummed file (docs/specimen-format.md).
+
+    spec = specimen.build(params.load_study(), scale=0.05, seed=1)
+    spec.save("out/specimen.npz");  spec = specimen.load("out/specimen.npz")
+    S, walls = spec.scene(params, stage="test")
+"""
+import hashlib
+import io
+import json
+import math
+import zipfile
+
+import numpy as np
+
+import rockfill as rf
+
+from .atomic import atomic_write_bytes
+from .params import InputFileError
+
+FORMAT = "rockfill-specimen/1"
+ARRAYS = ("disk_x", "disk_y", "disk_r", "disk_clump", "clump_grain", "bond_a", "bond_b", "bond_fn", "bond_fs",
+          "bond_moment", "bond_intact", "bond_damage", "wall_point")
+LEFT, RIGHT, BOTTOM, TOP = range(4)
+
+
+class PreparationError(RuntimeError):
+    """Specimen preparation did not reach its goal (the message says which and why)."""
+
+
+# ---------------------------------------------------------------- geometry helpers
+def exo_radii(p, n, rng):
+    g = p["grains"]
+    lo, hi = g["radius_min"], g["radius_max"]
+    if g["radius_distribution"] == "log-uniform":
+        r = np.exp(rng.uniform(math.log(lo), math.log(hi), n))
+    else:
+        r = rng.uniform(lo, hi, n)
+    return np.sort(r)[::-1]
+
+
+def place_without_overlap(radii, width, height, rng, attempts=20000):
+    """Random sequential placement (largest first) inside [0, W] x [0, H], no overlap."""
+    n = len(radii)
+    cell = 2 * radii.max()
+    nx, ny = int(width / cell) + 1, int(height / cell) + 1
+    grid = {}
+    xy = np.zeros((n, 2))
+    for i, r in enumerate(radii):
+        for _ in range(attempts):
+            x, y = rng.uniform(r, width - r), rng.uniform(r, height - r)
+            cx, cy = int(x / cell), int(y / cell)
+            ok = True
+            for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                    for j in grid.get((gx, gy), ()):
+                        if (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 < (radii[j] + r) ** 2:
+                            ok = False
+                            break
+                    if not ok:
+                        break
+                if not ok:
+                    break
+            if ok:
+                xy[i] = (x, y)
+                grid.setdefault((cx, cy), []).append(i)
+                break
+        else:
+            raise PreparationError(f"could not place exo-disk {i + 1} of {n} without overlap in {attempts} tries: "
+                                   f"too many grains for the box (lower grains.count or grains.undersize)")
+    return xy
+
+
+def hex_subdisks(R, ratio, angle):
+    """Centres (k, 2) of a hexagonal close packing of disks of radius ratio*R whose disks stay
+    inside the exo-disk of radius R (centre distance <= R - r), rotated by `angle`."""
+    r = ratio * R
+    reach = R - r + 1e-9 * R
+    n = int(reach / (2 * r)) + 2
+    pts = []
+    for j in range(-n, n + 1):
+        for i in range(-n, n + 1):
+            x, y = 2 * r * (i + 0.5 * j), 2 * r * (math.sqrt(3) / 2) * j
+            if x * x + y * y <= reach * reach:
+                pts.append((x, y))
+    pts = np.array(pts)
+    c, s = math.cos(angle), math.sin(angle)
+    return pts @ np.array([[c, s], [-s, c]]), r
+
+
+def group_clumps(centres, r, size, rng):
+    """Greedy clump logic: from the least-connected free sub-disk, grow a clump by the touching
+    free neighbour nearest to the clump's centroid while the largest centre-to-centre distance
+    stays <= size. Returns a clump label per sub-disk (0..)."""
+    k = len(centres)
+    d = np.linalg.norm(centres[:, None, :] - centres[None, :, :], axis=2)
+    touching = (d < 2 * r * 1.001) & ~np.eye(k, dtype=bool)
+    label = np.full(k, -1)
+    nxt = 0
+    while (label < 0).any():
+        free = np.flatnonzero(label < 0)
+        nfree = touching[np.ix_(free, free)].sum(axis=1)
+        cand = free[nfree == nfree.min()]
+        seed = int(rng.choice(cand))
+        members = [seed]
+        label[seed] = nxt
+        while True:
+            near = np.flatnonzero((label < 0) & touching[members].any(axis=0))
+            near = [j for j in near if d[j, members].max() <= size]
+            if not near:
+                break
+            cen = centres[members].mean(axis=0)
+            dist = np.array([np.linalg.norm(centres[j] - cen) for j in near])
+            best = np.flatnonzero(dist <= dist.min() * (1 + 1e-9))
+            j = int(near[int(rng.choice(best))])
+            members.append(j)
+            label[j] = nxt
+        nxt += 1
+    return label
+
+
+# ---------------------------------------------------------------- the specimen
+class Specimen:
+    """Arrays (see ARRAYS) plus a header: parameters, seed, scale, code version, statistics."""
+
+    def __init__(self, arrays, header):
+        self.a = arrays
+        self.header = header
+
+    # ---- numbers
+    @property
+    def n_disks(self):
+        return len(self.a["disk_r"])
+
+    @property
+    def n_clumps(self):
+        return len(self.a["clump_grain"])
+
+    @property
+    def n_grains(self):
+        return int(self.a["clump_grain"].max()) + 1
+
+    @property
+    def n_bonds(self):
+        return len(self.a["bond_a"])
+
+    def box(self):
+        w = self.a["wall_point"]
+        return w[LEFT, 0], w[RIGHT, 0], w[BOTTOM, 1], w[TOP, 1]
+
+    def void_ratio(self):
+        """e = (box area - solid area) / solid area, solids = total (sub-)disk area."""
+        x0, x1, y0, y1 = self.box()
+        solid = float(np.sum(np.pi * self.a["disk_r"] ** 2))
+        return ((x1 - x0) * (y1 - y0) - solid) / solid
+
+    def bond_area_ref(self, p):
+        """Reference bond area A = 2 lambda r_mean t, converting the study's bond stiffness,
+        printed in N/m, to the law's stress per displacement (docs/study-parameters.md)."""
+        return 2.0 * p["test"]["radius_multiplier"] * float(np.mean(self.a["disk_r"]))
+
+    def bond_stiffness(self, p, value):
+        """A bond stiffness of the parameter file in the law's Pa/m."""
+        return value / self.bond_area_ref(p) if p["bond_stiffness_units"] == "N/m" else value
+
+    # ---- a scene
+    def scene(self, p, stage="test", bond_stiffness=None, threads=None):
+        """A Scene of this specimen with the preparation or the test properties (materials and
+        bond strengths; bond_stiffness in the parameter file's unit); bond forces restored; walls left, right, bottom, top (lateral ones
+        marked for E4). Returns (S, wall ids)."""
+        if stage not in ("preparation", "test"):
+            raise ValueError(f"stage = {stage!r}: allowed 'preparation', 'test'")
+        if threads:
+            rf.setNumThreads(threads)
+        q = p[stage]
+        prep = p["preparation"]
+        S = rf.Scene()
+        ks = q["shear_stiffness"]
+        kb = self.bond_stiffness(p, bond_stiffness or prep["bond_stiffness"])
+        mat = S.addMaterial(rf.BondedClumpMat(
+            density=p["density"], kn=q["normal_stiffness"], ks=ks, mu=q["friction"], bondKn=kb, bondKs=kb,
+            bondTensile=q["bond_strength"], bondShear=q["bond_strength"], radiusMultiplier=q["radius_multiplier"]))
+        wall_mu = q.get("wall_friction", 0.0)
+        wmat = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["wall_stiffness"] if ks > 0 else 0.0,
+                                         mu=wall_mu))
+        a = self.a
+        S.addClumps(a["disk_x"], a["disk_y"], a["disk_r"], a["disk_clump"].astype(float), mat)
+        S.setGrains(a["clump_grain"].astype(float))
+        x0, x1, y0, y1 = self.box()
+        walls = rf.box(S, x0, y0, x1, y1, wmat)
+        S.setWallLateral(walls[LEFT], True)
+        S.setWallLateral(walls[RIGHT], True)
+        if self.n_bonds:
+            S.addBonds(a["bond_a"], a["bond_b"])
+            S.setBondState(a["bond_fn"], a["bond_fs"], a["bond_moment"], a["bond_intact"], a["bond_damage"])
+        return S, walls
+
+    # ---- file
+    def _digest(self):
+        h = hashlib.sha256()
+        for k in ARRAYS:
+            h.update(k.encode())
+            h.update(np.ascontiguousarray(self.a[k]).tobytes())
+        return h.hexdigest()
+
+    def save(self, path):
+        header = dict(self.header, format=FORMAT, sha256=self._digest())
+        buf = io.BytesIO()
+        np.savez_compressed(buf, header=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8),
+                            **{k: self.a[k] for k in ARRAYS})
+        atomic_write_bytes(path, buf.getvalue())
+
+
+def load(path):
+    """Read a specimen file; a file of another format version, truncated or altered, is refused."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            header = json.loads(bytes(z["header"]).decode())
+            arrays = {k: z[k] for k in ARRAYS}
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: no such specimen file") from None
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as e:
+        raise InputFileError(f"{path}: not a readable rockfill specimen (truncated or another kind of file): {e}") from None
+    if header.get("format") != FORMAT:
+        raise InputFileError(f"{path}: specimen format {header.get('format')!r}; this version reads {FORMAT!r} "
+                             f"(rebuild the specimen with this code)")
+    spec = Specimen(arrays, header)
+    if spec._digest() != header.get("sha256"):
+        raise InputFileError(f"{path}: checksum mismatch: the specimen's arrays do not match its header (altered file)")
+    return spec
+
+
+# ---------------------------------------------------------------- building
+def _equilibrate(S, threshold, min_steps, max_steps, chunk=500):
+    done = 0
+    while done < max_steps:
+        S.run(chunk)
+        done += chunk
+        if done >= min_steps and S.unbalancedForce() < threshold:
+            return done
+    return done
+
+
+def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None):
+    """Build the specimen (deterministic per parameters, scale and seed)."""
+    if not (scale > 0 and math.isfinite(scale)):
+        raise ValueError(f"scale = {scale!r}: must be > 0 (1 = the study's 0.5 m x 0.474 m box)")
+    say = progress or (lambda msg: None)
+    rng = np.random.default_rng(seed)
+    g = p["grains"]
+    width, height = p["box"]["width"] * math.sqrt(scale), p["box"]["height"] * math.sqrt(scale)
+    n = max(1, int(round(g["count"] * scale)))
+    R = exo_radii(p, n, rng)
+    say(f"placing {n} exo-disks at {g['undersize']:.2f} of their size")
+    xy = place_without_overlap(R * g["undersize"], width, height, rng)
+
+    # 1. Exo-disks: expand to full size and cycle to equilibrium (generation properties).
+    q = p["generation"]
+    S = rf.Scene()
+    m = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["normal_stiffness"], ks=q["shear_stiffness"], mu=q["friction"]))
+    wm = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["shear_stiffness"], mu=q["friction"]))
+    S.addDisks(xy[:, 0], xy[:, 1], R * g["undersize"], m)
+    rf.box(S, 0.0, 0.0, width, height, wm)
+    S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)
+    S.dt = 0.5 * S.criticalDt()
+    thr = p["loading"]["unbalanced_force"]
+    for k, f in enumerate(np.linspace(g["undersize"], 1.0, 11)[1:]):
+        for d in range(n):
+            S.setFreeDiskRadius(d, float(R[d] * f))
+        _equilibrate(S, thr, 500, 20000)
+        say(f"expanding exo-disks: {f:.2f}")
+    _equilibrate(S, thr, 2000, 200000)
+    exo = S.diskPositions()
+
+    # 2. Sub-disks in hexagonal close packing, grouped into clumps of about clump_size.
+    size = g["clump_size"] + g["clump_size_tolerance"]
+    xs, ys, rs, clump, clump_grain = [], [], [], [], []
+    for i in range(n):
+        c, r = hex_subdisks(R[i], g["subdisk_ratio"], rng.uniform(0, 2 * math.pi))
+        lab = group_clumps(c, r, size, rng)
+        order = np.argsort(lab, kind="stable")
+        base = len(clump_grain)
+        for j in order:
+            xs.append(exo[i, 0] + c[j, 0])
+            ys.append(exo[i, 1] + c[j, 1])
+            rs.append(r)
+            clump.append(base + lab[j])
+        clump_grain += [i] * (lab.max() + 1)
+    arrays = {"disk_x": np.array(xs), "disk_y": np.array(ys), "disk_r": np.array(rs),
+              "disk_clump": np.array(clump, dtype=np.int64), "clump_grain": np.array(clump_grain, dtype=np.int64),
+              "wall_point": np.array([[0.0, 0.0], [width, 0.0], [0.0, 0.0], [0.0, height]])}
+    for k in ("bond_a", "bond_b"):
+        arrays[k] = np.zeros(0, dtype=np.int64)
+    for k in ("bond_fn", "bond_fs", "bond_moment", "bond_intact", "bond_damage"):
+        arrays[k] = np.zeros(0)
+    header = {"seed": int(seed), "scale": float(scale), "parameters": p, "code_version": _version()}
+    spec = Specimen(arrays, header)
+    say(f"{n} grains, {spec.n_clumps} clumps, {spec.n_disks} sub-disks; bonding")
+
+    # 3. Bonds within grains, then equilibrium at the preparation stress (no bond may break).
+    S, walls = spec.scene(p, stage="preparation", bond_stiffness=bond_stiffness)
+    nb = S.bondGrains(0.01)
+    prep = p["preparation"]
+    servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
+                              rightWall=walls[RIGHT], targetStress=prep["stress"],
+                              maxVelocity=p["loading"]["wall_speed"], band=p["loading"]["servo_band"])
+    S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
+    S.dt = 0.5 * S.criticalDt()
+    tol = p["loading"]["stress_tolerance"]
+    steps = 0
+    while True:
+        S.run(1000)
+        steps += 1000
+        sv = servo.verticalStress(S)
+        if abs(sv - prep["stress"]) <= tol * prep["stress"] and S.unbalancedForce() < thr:
+            break
+        if steps > 3_000_000:
+            raise PreparationError(f"no equilibrium at {prep['stress']:.0f} Pa after {steps} steps "
+                                   f"(stress {sv:.0f} Pa, unbalanced force {S.unbalancedForce():.3g})")
+        if steps % 20000 == 0:
+            say(f"equilibrating at {prep['stress'] / 1e3:.0f} kPa: {sv / 1e3:.2f} kPa, "
+                f"unbalanced {S.unbalancedForce():.3g}")
+    if S.nBrokenBonds:
+        raise PreparationError(f"{S.nBrokenBonds} bonds broke during preparation (the study had none): "
+                               f"raise preparation.bond_strength")
+    spec = from_scene(S, walls, header)
+    spec.header.update({"n_grains": n, "n_clumps": spec.n_clumps, "n_disks": spec.n_disks, "n_bonds": nb,
+                        "preparation_steps": steps, "void_ratio": spec.void_ratio()})
+    say(f"prepared: e = {spec.void_ratio():.3f}, {nb} bonds, {steps} steps at {prep['stress'] / 1e3:.0f} kPa")
+    return spec
+
+
+def _with_servo(engines, servo):
+    """Insert the servo after the interaction loop (wall forces fresh) and before the integrator."""
+    return engines[:-1] + [servo, engines[-1]]
+
+
+def from_scene(S, walls, header):
+    """A specimen from a scene's current state (positions, clumps, grains, bonds and their forces)."""
+    xy = S.diskPositions()
+    body = S.diskBodies()
+    b = S.bonds()
+    wp = np.array([S.wallPoint(w) for w in walls])
+    arrays = {"disk_x": xy[:, 0], "disk_y": xy[:, 1], "disk_r": S.diskRadii(), "disk_clump": body,
+              "clump_grain": S.bodyGrains(), "bond_a": b["a"], "bond_b": b["b"], "bond_fn": b["fn"],
+              "bond_fs": b["fs"], "bond_moment": b["moment"], "bond_intact": b["intact"].astype(float),
+              "bond_damage": b["damage"], "wall_point": wp}
+    return Specimen(arrays, dict(header))
+
+
+def _version():
+    from .runio import code_version
+    return code_version()
