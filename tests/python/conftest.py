@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPTS = os.path.join(REPO, "scripts")
 if SCRIPTS not in sys.path:
     sys.path.insert(0, SCRIPTS)
@@ -20,3 +20,14 @@ def yade():
     if exe is None:
         pytest.skip("stock YADE (yade-double) is not installed: cross-check skipped; install it with apt-get install yade")
     return exe
+
+
+@pytest.fixture(scope="session")
+def small_specimen(tmp_path_factory):
+    """A small study specimen (scale 0.05: 16 grains, ~300 sub-disks), built once per session."""
+    from rockfill import params, specimen
+    p = params.load_study()
+    spec = specimen.build(p, scale=0.05, seed=1)
+    path = tmp_path_factory.mktemp("specimen") / "small.npz"
+    spec.save(str(path))
+    return p, spec, str(path)

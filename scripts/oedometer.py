@@ -1,0 +1,110 @@
+#!/usr/bin/python3
+"""Oedometer test of the study (DU50.1, DU50.2 with flooding, DU50.3, or a protocol file).
+
+    /usr/bin/python3 scripts/oedometer.py --test DU50.1 [--scale 0.1] [--seed 1] [--out DIR]
+    yade-double -n -x scripts/oedometer.py --test DU50.2 --scale 1 --out out/DU50.2
+
+Builds (or reuses) the hex-packed bonded specimen for the given scale and seed, runs the test's
+stages with a servo on the top and bottom walls, and writes curve.csv, curve.png, breaks.csv,
+grain_sizes.csv, force chains (CSV, VTP, PNG) and manifest.json into the output folder
+(docs/run-outputs.md). --scale 1 is the study's specimen (0.5 m x 0.474 m, 317 grains).
+"""
+import argparse
+import hashlib
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
+
+import rockfill as rf  # noqa: E402
+from rockfill import oedometer, params, specimen  # noqa: E402
+from rockfill.params import InputFileError  # noqa: E402
+
+
+def specimen_for(p, scale, seed, cache_dir, log):
+    """The specimen for these parameters, scale and seed: from the cache, else built and cached."""
+    key = hashlib.sha256(json.dumps([p, scale, seed], sort_keys=True).encode()).hexdigest()[:12]
+    path = os.path.join(cache_dir, f"specimen_scale{scale:g}_seed{seed}_{key}.npz")
+    if os.path.exists(path):
+        log(f"specimen: reusing {path}")
+        return specimen.load(path), path
+    t = time.perf_counter()
+    spec = specimen.build(p, scale=scale, seed=seed, progress=lambda m: log(f"specimen: {m}"))
+    spec.save(path)
+    log(f"specimen: built in {time.perf_counter() - t:.0f} s, saved to {path}")
+    return spec, path
+
+
+def parse_effects(items):
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise InputFileError(f"--effect {it!r}: expected name=value, e.g. --effect weakeningLoss=0.3")
+        k, v = it.split("=", 1)
+        if k not in rf.EFFECT_PARAMETERS:
+            raise InputFileError(f"--effect {k}: unknown effect parameter; known: {', '.join(rf.EFFECT_PARAMETERS)}")
+        try:
+            out[k] = int(v) if k == "weibullSeed" else float(v)
+        except ValueError:
+            raise InputFileError(f"--effect {k}={v!r}: not a number") from None
+    return out
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.split("\n")[2:]))
+    ap.add_argument("--test", default="DU50.1", help=f"test name ({', '.join(params.protocol_names())}) or a protocol file")
+    ap.add_argument("--scale", type=float, default=0.1, help="specimen area relative to the study's (default 0.1; 1 = study)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", default=None, help="output folder (default out/oedometer/TEST_scaleS_seedN)")
+    ap.add_argument("--overwrite", action="store_true", help="reuse an output folder that already holds a run")
+    ap.add_argument("--specimen", default=None, help="a saved specimen file (default: build or reuse one for scale/seed)")
+    ap.add_argument("--params", default=None, help="study parameter file (default data/study.json)")
+    ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter, e.g. --set test.friction=0.4")
+    ap.add_argument("--effect", action="append", metavar="NAME=VALUE", help="switch an effect on, e.g. --effect weakeningLoss=0.3")
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--max-stage-steps", type=int, default=2_000_000)
+    ap.add_argument("--snapshots", default=None, help="stages for force-chain snapshots, e.g. 2,6,10,11 (default: like Figure 4)")
+    ap.add_argument("--quiet", action="store_true")
+    a = ap.parse_args(argv)
+    log = (lambda m: None) if a.quiet else (lambda m: print(m, flush=True))
+    try:
+        if not (a.scale > 0):
+            ap.error(f"--scale = {a.scale}: must be > 0")
+        if a.threads is not None and a.threads < 1:
+            ap.error(f"--threads = {a.threads}: must be >= 1")
+        p = params.override(params.load_study(a.params), a.set)
+        protocol = params.load_protocol(a.test)
+        effects = parse_effects(a.effect)
+        snaps = [int(x) for x in a.snapshots.split(",")] if a.snapshots else None
+        out = a.out or os.path.join("out", "oedometer", f"{protocol['name']}_scale{a.scale:g}_seed{a.seed}")
+        if os.path.exists(os.path.join(out, "manifest.json")) and not a.overwrite:
+            ap.error(f"output folder {out} already holds a run; pass --overwrite or choose another --out")
+        if a.threads:
+            rf.setNumThreads(a.threads)
+        if a.specimen:
+            spec, spath = specimen.load(a.specimen), a.specimen
+        else:
+            spec, spath = specimen_for(p, a.scale, a.seed, os.path.join("out", "specimens"), log)
+        log(f"{protocol['name']}: {spec.n_grains} grains, {spec.n_clumps} clumps, {spec.n_disks} disks, "
+            f"{spec.n_bonds} bonds, e0 = {spec.void_ratio():.3f}")
+        t = time.perf_counter()
+        rows = oedometer.run(spec, p, protocol, out, effects=effects, snapshot_stages=snaps,
+                             max_stage_steps=a.max_stage_steps, progress=not a.quiet, specimen_path=spath, seed=a.seed,
+                             log=log)
+    except (InputFileError, ValueError) as e:
+        print(f"oedometer: error: {e}", file=sys.stderr)
+        return 2
+    s = oedometer.summary(rows, spec.n_bonds)
+    print(f"{protocol['name']} done in {time.perf_counter() - t:.0f} s: e0 {s['e0']:.4f}, e at peak {s['e_peak']:.4f} "
+          f"(strain {100 * s['eps_peak']:.2f} %), bonds broken at peak {100 * s['broken_fraction_at_peak']:.2f} %, "
+          f"broken during unloading {s['broken_during_unloading']}, irrecoverable strain {100 * s['irrecoverable_eps']:.2f} %")
+    print(f"results: {out}/curve.csv, plots: {out}/curve.png, force chains: {out}/forcechains/")
+    return 0
+
+
+if __name__ == "__main__":
+    from rockfill.yadeentry import run_main
+    run_main(main)

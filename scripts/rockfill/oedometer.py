@@ -1,0 +1,246 @@
+"""The oedometer test (SPEC 4): a protocol of stages on a saved specimen, with the curve,
+bond breaks, grain sizes and force chains written as they come (docs/run-outputs.md)."""
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+import rockfill as rf
+
+from . import forcechains, holds, params, runio
+from .atomic import atomic_write_text
+from .specimen import BOTTOM, LEFT, RIGHT, TOP
+
+CURVE_COLUMNS = ("stage", "phase", "target_kPa", "sigma_v_kPa", "sigma_h_kPa", "eps_v", "e", "e_over_e0", "height_m",
+                 "broken_bonds", "broken_fraction", "coordination", "unbalanced", "sim_time_s", "lab_time_s",
+                 "suction_MPa", "steps", "converged")
+
+
+def suction_map(spec, p):
+    """The study's bond stiffness per test, placed at each test's suction (Kelvin, 20 C), as the
+    law's stress per displacement."""
+    pts = []
+    for name, k in p["bond_stiffness_by_test"].items():
+        rh = params.load_protocol(name)["initial"]["relative_humidity"]
+        pts.append((rf.kelvinSuction(rh), spec.bond_stiffness(p, k)))
+    pts.sort()
+    return rf.SuctionStiffnessMap.table([q[0] for q in pts], [q[1] for q in pts])
+
+
+class Oedometer:
+    """A specimen in the oedometer, ready to run stages."""
+
+    def __init__(self, spec, p, effects=None, threads=None, max_stage_steps=2_000_000, log=print):
+        self.spec, self.p = spec, p
+        self.log = log
+        self.max_stage_steps = int(max_stage_steps)
+        S, walls = spec.scene(p, stage="test", threads=threads)
+        self.S, self.walls = S, walls
+        S.setSuctionMap(suction_map(spec, p))
+        if effects:
+            S.setEffect(**effects)
+        L = p["loading"]
+        self.servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
+                                       rightWall=walls[RIGHT], targetStress=0.0, maxVelocity=L["wall_speed"],
+                                       band=L["servo_band"])
+        eng = rf.defaultEngines(damping=L["damping"], timeStepper=0.5)
+        S.engines = eng[:-1] + [self.servo, eng[-1]]
+        S.dt = 0.5 * S.criticalDt()
+        self.solid = float(np.sum(np.pi * spec.a["disk_r"] ** 2))
+        self.bonds0 = S.nIntactBonds
+        self.h0 = None
+        self.e0 = None
+
+    # ---- measurements
+    def height(self):
+        return self.S.wallPoint(self.walls[TOP])[1] - self.S.wallPoint(self.walls[BOTTOM])[1]
+
+    def width(self):
+        return self.S.wallPoint(self.walls[RIGHT])[0] - self.S.wallPoint(self.walls[LEFT])[0]
+
+    def void_ratio(self):
+        return (self.width() * self.height() - self.solid) / self.solid
+
+    def sigma_v(self):
+        return self.servo.verticalStress(self.S)
+
+    # ---- running
+    def equilibrate(self, target):
+        """Servo to `target` Pa until within tolerance and in equilibrium (or the step cap)."""
+        S, L = self.S, self.p["loading"]
+        self.servo.targetStress = target
+        steps = 0
+        while steps < self.max_stage_steps:
+            S.run(1000)
+            steps += 1000
+            if abs(self.sigma_v() - target) <= L["stress_tolerance"] * target and S.unbalancedForce() < L["unbalanced_force"]:
+                return steps, True
+        return steps, False
+
+    def row(self, stage, phase, target, steps, converged):
+        S = self.S
+        e = self.void_ratio()
+        h = self.height()
+        if self.h0 is None:
+            self.h0, self.e0 = h, e
+        broken = self.bonds0 - S.nIntactBonds
+        return {"stage": stage, "phase": phase, "target_kPa": target / 1e3, "sigma_v_kPa": self.sigma_v() / 1e3,
+                "sigma_h_kPa": self.servo.lateralStress(S) / 1e3, "eps_v": (self.h0 - h) / self.h0, "e": e,
+                "e_over_e0": e / self.e0, "height_m": h, "broken_bonds": broken,
+                "broken_fraction": broken / max(self.bonds0, 1), "coordination": S.coordinationNumber(),
+                "unbalanced": S.unbalancedForce(), "sim_time_s": S.time, "lab_time_s": S.labTime,
+                "suction_MPa": S.suction / 1e6, "steps": steps, "converged": int(converged)}
+
+    def lab_hours(self, hours):
+        """Advance lab time by the stage's duration: with E2 on, as a hold (log-spaced lab-time
+        increments with re-equilibration at the current target), else in one go."""
+        if hours <= 0:
+            return 0
+        if self.S.effects.corrosionRate > 0:
+            target = self.servo.targetStress
+            steps = [0]
+
+            def settle(S):
+                steps[0] += self.equilibrate(target)[0]
+            holds.hold(self.S, hours * 3600.0, first=min(60.0, hours * 3600.0), per_decade=4, equilibrate=settle)
+            return steps[0]
+        self.S.advanceLabTime(hours * 3600.0)
+        return 0
+
+
+def _write_curve(rows, path):
+    lines = [",".join(CURVE_COLUMNS)]
+    for r in rows:
+        lines.append(",".join(str(r[c]) if isinstance(r[c], (int, str)) else f"{r[c]:.10g}" for c in CURVE_COLUMNS))
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def read_curve(path):
+    """curve.csv as a pandas DataFrame (or a dict of numpy arrays where pandas is missing)."""
+    try:
+        import pandas as pd
+        return pd.read_csv(path)
+    except ImportError:  # pragma: no cover
+        a = np.genfromtxt(path, delimiter=",", names=True, dtype=None, encoding="utf-8")
+        return {k: a[k] for k in a.dtype.names}
+
+
+def _write_breaks(S, path):
+    ev = S.breakEvents()
+    cols = rf.BREAK_COLUMNS
+    lines = [",".join(cols)]
+    for row in zip(*(ev[c] for c in cols)):
+        lines.append(",".join(str(int(v)) if c in rf._INT_COLUMNS else f"{v:.9g}" for c, v in zip(cols, row)))
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def _grain_row(S, stage):
+    fr = S.fragments()
+    grains = fr["grain"][fr["grain"] >= 0]
+    ng = len(np.unique(grains)) if len(grains) else 0
+    per_grain = np.bincount(grains) if len(grains) else np.zeros(0)
+    return {"stage": stage, "fragments": int(len(grains)), "mean_diameter_m": float(np.mean(fr["diameter"])) if len(fr["diameter"]) else 0.0,
+            "median_diameter_m": float(np.median(fr["diameter"])) if len(fr["diameter"]) else 0.0,
+            "intact_grain_fraction": float(np.mean(per_grain[per_grain > 0] == 1)) if ng else 1.0}
+
+
+def _write_rows(rows, cols, path):
+    lines = [",".join(cols)] + [",".join(f"{r[c]:.10g}" if isinstance(r[c], float) else str(r[c]) for c in cols) for r in rows]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def default_snapshot_stages(protocol):
+    """Like the study's Figure 4: three loading stages (about 1/5, 3/5 and all of the way to the
+    peak) and the first unloading stage."""
+    st = protocol["stages"]
+    load = [i + 1 for i, s in enumerate(st) if s["phase"] == "loading"]
+    unload = [i + 1 for i, s in enumerate(st) if s["phase"] == "unloading"]
+    pick = sorted({load[max(0, len(load) // 5 - 1)], load[(3 * len(load)) // 5 - 1], load[-1]}) if load else []
+    return pick + unload[:1]
+
+
+def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=None, max_stage_steps=2_000_000,
+        progress=True, specimen_path=None, seed=None, log=print):
+    """Run a protocol; returns the curve rows. Output files appear in `outdir` as stages end."""
+    t0 = time.perf_counter()
+    os.makedirs(outdir, exist_ok=True)
+    oed = Oedometer(spec, p, effects=effects, threads=threads, max_stage_steps=max_stage_steps, log=log)
+    S = oed.S
+    stages = protocol["stages"]
+    snaps = set(default_snapshot_stages(protocol) if snapshot_stages is None else snapshot_stages)
+    manifest_extra = {"engine": "rockfill", "test": protocol["name"], "protocol": protocol,
+                      "effects": S.effectValues(), "threads": rf.numThreads(), "scale": spec.header.get("scale"),
+                      "specimen": {"path": os.path.abspath(specimen_path) if specimen_path else None,
+                                   "sha256": spec._digest(), "seed": spec.header.get("seed"),
+                                   "grains": spec.n_grains, "clumps": spec.n_clumps, "disks": spec.n_disks,
+                                   "bonds": spec.n_bonds}}
+    run_seed = spec.header.get("seed") if seed is None else seed
+    runio.write_manifest(outdir, p, run_seed, dict(manifest_extra, status="running"))
+    bar = runio.Progress(len(stages) + 1, protocol["name"], force=progress)
+
+    init = protocol["initial"]
+    S.setRelativeHumidity(init["relative_humidity"])
+    steps, ok = oed.equilibrate(init["stress"])
+    rows = [oed.row(0, "seating", init["stress"], steps, ok)]
+    grains = [_grain_row(S, 0)]
+    strong = []
+    _write_curve(rows, os.path.join(outdir, "curve.csv"))
+    bar.update(1, f"seating {init['stress'] / 1e3:.0f} kPa, e0 = {rows[0]['e']:.4f}")
+    for i, st in enumerate(stages, start=1):
+        S.stage = i
+        ph = st["phase"]
+        target = oed.servo.targetStress
+        if "stress" in st:
+            target = st["stress"]
+        if "relative_humidity" in st:
+            S.setRelativeHumidity(st["relative_humidity"])
+        steps, ok = oed.equilibrate(target)
+        steps += oed.lab_hours(st.get("hours", 0.0))
+        if not ok:
+            log(f"warning: stage {i} ({ph}, {target / 1e3:.0f} kPa) hit the step cap ({max_stage_steps}) before "
+                f"equilibrium: sigma_v {oed.sigma_v() / 1e3:.1f} kPa, unbalanced {S.unbalancedForce():.3g}")
+        rows.append(oed.row(i, ph, target, steps, ok))
+        grains.append(_grain_row(S, i))
+        _write_curve(rows, os.path.join(outdir, "curve.csv"))
+        _write_breaks(S, os.path.join(outdir, "breaks.csv"))
+        _write_rows(grains, list(grains[0]), os.path.join(outdir, "grain_sizes.csv"))
+        if i in snaps:
+            st_stats = forcechains.write_all(S, os.path.join(outdir, "forcechains"), f"stage_{i:02d}", _box(oed),
+                                             f"{protocol['name']} stage {i} ({ph}, {target / 1e3:.0f} kPa)")
+            strong.append(dict(stage=i, phase=ph, target_kPa=target / 1e3, **st_stats))
+            _write_rows(strong, list(strong[0]), os.path.join(outdir, "strong_network.csv"))
+        r = rows[-1]
+        bar.update(i + 1, f"stage {i}/{len(stages)} {ph} {r['sigma_v_kPa']:7.1f} kPa e {r['e']:.4f} "
+                          f"broken {r['broken_bonds']}")
+    bar.close()
+    _write_breaks(S, os.path.join(outdir, "breaks.csv"))
+    from . import plots
+    plots.curve_plot(rows, os.path.join(outdir, "curve.png"), protocol["name"])
+    runio.write_manifest(outdir, p, run_seed, dict(manifest_extra, status="finished",
+                                                   run_seconds=time.perf_counter() - t0, steps=S.iter))
+    return rows
+
+
+def _box(oed):
+    S, w = oed.S, oed.walls
+    return (S.wallPoint(w[LEFT])[0], S.wallPoint(w[RIGHT])[0], S.wallPoint(w[BOTTOM])[1], S.wallPoint(w[TOP])[1])
+
+
+def summary(rows, n_bonds):
+    """The numbers the study reports, from a curve."""
+    load = [r for r in rows if r["phase"] == "loading"]
+    peak = max(rows, key=lambda r: r["target_kPa"])
+    after = rows[rows.index(peak):]
+    unload = [r for r in after if r["phase"] == "unloading"]
+    return {"e0": rows[0]["e"], "e_peak": peak["e"], "eps_peak": peak["eps_v"],
+            "broken_fraction_at_peak": peak["broken_fraction"],
+            "broken_during_unloading": (unload[-1]["broken_bonds"] - peak["broken_bonds"]) if unload else 0,
+            "e_after_unloading": unload[-1]["e"] if unload else math.nan,
+            "irrecoverable_eps": unload[-1]["eps_v"] if unload else math.nan,
+            "loading_stages": len(load), "bonds": n_bonds}
+
+
+def dumps(o):
+    return json.dumps(o, indent=2, sort_keys=True)
