@@ -598,3 +598,41 @@ def time_steps(case, nsteps, warmup=200, verlet_dist=None):
     t0 = time.perf_counter()
     O.run(int(nsteps), True)
     return time.perf_counter() - t0
+
+
+def set_bond_stiffness(sc, kn, ks, keep_force=True):
+    """Give every live bond interaction (intact, or broken in shear with its contact left)
+    the stiffnesses ``kn``, ``ks`` (N/m), e.g. when the suction changes. With ``moment``
+    bonds and no explicit ``kr`` in the case, kr follows the default rule 2 ks R1 R2.
+    ``keep_force``: shift ``unp`` so that the normal force kn (penetration - unp) does not
+    jump (new unp = pen - kn_old/kn_new (pen - unp_old)); later increments use the new kn, as
+    in an incremental law. The shear force and the moment are incremental in YADE already.
+    The expected values of check_contacts follow. Returns the number of interactions edited."""
+    kn, ks = float(kn), float(ks)
+    if not kn > 0 or ks < 0:
+        raise ValueError("set_bond_stiffness: kn = %r, ks = %r: need kn > 0, ks >= 0" % (kn, ks))
+    scan_bonds(sc)
+    e = sc.bond_expect
+    edited = 0
+    for b in sc.bond_live:
+        a, c = sc.bond_ids[b]
+        if not O.interactions.has(a, c):
+            continue
+        I = O.interactions[a, c]
+        if not I.isReal or not _is_bond_phys(I.phys):
+            continue
+        ph = I.phys
+        if keep_force:
+            pen = float(I.geom.penetrationDepth)
+            ph.unp = pen - (ph.kn / kn) * (pen - ph.unp)
+        ph.kn = kn
+        ph.ks = ks
+        if e["moment"] and e["kr"] is None:
+            i, j = sc.bond_pairs[b]
+            ph.kr = 2.0 * ks * O.bodies[sc.sphere_ids[i]].shape.radius * O.bodies[sc.sphere_ids[j]].shape.radius
+        sc.bond_pen0[b] = float(ph.unp)
+        edited += 1
+    e["kn"], e["ks"] = kn, ks
+    if ("bond", None) in sc.expect:
+        sc.expect[("bond", None)] = (kn, ks, sc.expect[("bond", None)][2])
+    return edited

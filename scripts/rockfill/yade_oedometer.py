@@ -46,7 +46,6 @@ Mapping (all choices are recorded in the manifest under "yade"):
 """
 import hashlib
 import json
-import math
 import os
 import sys
 import time

@@ -1,0 +1,70 @@
+"""Stock-YADE reference run of the oedometer on a saved specimen (docs/run-outputs.md).
+
+    yade-double -n -j1 -x scripts/yade_reference.py --specimen SPEC.npz --test DU50.1 --out DIR
+                [--overwrite] [--max-stage-steps N] [--unbreakable] [--set name=value ...]
+                [--params study.json] [--servo-period K] [--check-every K] [--quiet]
+
+Builds the specimen in stock YADE 2023.02a (clumps of spheres with blockedDOFs='zXY',
+CohFrictMat bonds, four walls; mapping in scripts/rockfill/yade_oedometer.py), runs the test's
+protocol (seating at the initial stress, then each stage) with a servo on the top and bottom
+walls that mirrors our engine's OedometerServo, and writes manifest.json (engine "yade"),
+curve.csv (rewritten after each stage), curve.png and breaks.csv into DIR, atomically.
+"""
+import argparse
+import os
+import sys
+
+# yade-double runs scripts with exec (__file__ is the launcher); sys.argv[0] is this script.
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+
+from rockfill import params, specimen  # noqa: E402
+from rockfill.params import InputFileError  # noqa: E402
+from rockfill.yadeentry import run_main  # noqa: E402
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(prog="yade_reference.py", description=__doc__.split("\n")[0],
+                                 epilog="\n".join(__doc__.split("\n")[1:]),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--specimen", required=True, help="a saved specimen file (rockfill-specimen/1)")
+    ap.add_argument("--test", default="DU50.1",
+                    help=f"test name ({', '.join(params.protocol_names())}) or a protocol file")
+    ap.add_argument("--out", required=True, help="output folder")
+    ap.add_argument("--overwrite", action="store_true", help="reuse an output folder that already holds a run")
+    ap.add_argument("--max-stage-steps", type=float, default=2e6, metavar="N",
+                    help="step cap per stage (default 2e6); a stage stopped there has converged = 0")
+    ap.add_argument("--unbreakable", action="store_true", help="bond strengths 1e30 (no bond breaks)")
+    ap.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="override a study parameter, e.g. --set test.friction=0.4")
+    ap.add_argument("--params", default=None, help="study parameter file (default data/study.json)")
+    ap.add_argument("--servo-period", type=int, default=10, metavar="K",
+                    help="servo update every K steps (default 10)")
+    ap.add_argument("--check-every", type=int, default=1000, metavar="K",
+                    help="stage-end check (and bond scan) every K steps (default 1000)")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines")
+    a = ap.parse_args(argv)
+    if not (a.max_stage_steps >= 1) or a.max_stage_steps != int(a.max_stage_steps):
+        ap.error(f"--max-stage-steps = {a.max_stage_steps:g}: must be a whole number >= 1")
+    if a.servo_period < 1 or a.check_every < 1:
+        ap.error("--servo-period and --check-every must be >= 1")
+    log = (lambda m: None) if a.quiet else (lambda m: print(m, flush=True))
+    try:
+        p = params.override(params.load_study(a.params), a.set)
+        protocol = params.load_protocol(a.test)
+        spec = specimen.load(a.specimen)
+        from rockfill import yade_oedometer
+        rows = yade_oedometer.run_reference(spec, p, protocol, a.out, unbreakable=a.unbreakable,
+                                            max_stage_steps=int(a.max_stage_steps), servo_period=a.servo_period,
+                                            check_every=a.check_every, overwrite=a.overwrite,
+                                            specimen_path=a.specimen, log=log)
+    except (InputFileError, FileExistsError) as e:
+        print(f"yade_reference.py: error: {e}", file=sys.stderr)
+        return 2
+    bad = [r["stage"] for r in rows if not r["converged"]]
+    log(f"wrote {os.path.join(a.out, 'curve.csv')} ({len(rows)} rows"
+        + (f"; not converged: stages {bad}" if bad else "") + ")")
+    return 0
+
+
+if __name__ == "__main__":
+    run_main(main)
