@@ -2,7 +2,8 @@
 
     yade-double -n -j1 -x scripts/yade_reference.py --specimen SPEC.npz --test DU50.1 --out DIR
                 [--overwrite] [--max-stage-steps N] [--unbreakable] [--set name=value ...]
-                [--params study.json] [--servo-period K] [--check-every K] [--quiet]
+                [--params study.json] [--servo-period K] [--check-every K] [--bond-plus-contact]
+                [--quiet]
 
 Builds the specimen in stock YADE 2023.02a (clumps of spheres with blockedDOFs='zXY',
 CohFrictMat bonds, four walls; mapping in scripts/rockfill/yade_oedometer.py), runs the test's
@@ -37,8 +38,11 @@ def main(argv):
     ap.add_argument("--set", action="append", metavar="NAME=VALUE",
                     help="override a study parameter, e.g. --set test.friction=0.4")
     ap.add_argument("--params", default=None, help="study parameter file (default data/study.json)")
-    ap.add_argument("--servo-period", type=int, default=10, metavar="K",
-                    help="servo update every K steps (default 10)")
+    ap.add_argument("--servo-period", type=int, default=1, metavar="K",
+                    help="servo update every K steps (default 1, as our engine; 10 overshoots at low targets)")
+    ap.add_argument("--bond-plus-contact", action="store_true",
+                    help="bond kn, ks = bond stiffness + contact series stiffness (our engine's compression "
+                         "stiffness of a bonded pair; default: the bond stiffness alone)")
     ap.add_argument("--check-every", type=int, default=1000, metavar="K",
                     help="stage-end check (and bond scan) every K steps (default 1000)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -56,7 +60,8 @@ def main(argv):
         rows = yade_oedometer.run_reference(spec, p, protocol, a.out, unbreakable=a.unbreakable,
                                             max_stage_steps=int(a.max_stage_steps), servo_period=a.servo_period,
                                             check_every=a.check_every, overwrite=a.overwrite,
-                                            specimen_path=a.specimen, log=log)
+                                            specimen_path=a.specimen, log=log,
+                                            bond_plus_contact=a.bond_plus_contact)
     except (InputFileError, FileExistsError) as e:
         print(f"yade_reference.py: error: {e}", file=sys.stderr)
         return 2

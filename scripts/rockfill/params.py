@@ -45,7 +45,7 @@ _POSITIVE = {
     "box.height", "box.width", "grains.radius_min", "grains.radius_max", "grains.undersize", "grains.subdisk_ratio",
     "grains.clump_size", "density", "generation.normal_stiffness", "generation.wall_stiffness",
     "preparation.normal_stiffness", "preparation.wall_stiffness", "preparation.bond_stiffness",
-    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.stress", "test.normal_stiffness",
+    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.stress", "preparation.wall_speed", "test.normal_stiffness",
     "test.wall_stiffness", "test.bond_strength", "test.radius_multiplier", "loading.wall_speed",
     "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band"}
 _NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation.friction",
@@ -79,6 +79,9 @@ def validate_study(p, path="study parameters"):
         _bad(path, "loading.damping", f"{flat['loading.damping']}: must be in [0, 1]")
     if flat["loading.servo_band"] > 10:
         _bad(path, "loading.servo_band", f"{flat['loading.servo_band']}: must be in (0, 10]")
+    ms = p["preparation"].get("max_steps")
+    if isinstance(ms, bool) or not isinstance(ms, int) or ms < 1000:
+        _bad(path, "preparation.max_steps", f"{ms!r}: must be an integer >= 1000")
     c = p["grains"].get("count")
     if isinstance(c, bool) or not isinstance(c, int) or c < 1:
         _bad(path, "grains.count", f"{c!r}: must be an integer >= 1")

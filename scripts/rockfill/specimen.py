@@ -10,6 +10,7 @@ import hashlib
 import io
 import json
 import math
+import time
 import zipfile
 
 import numpy as np
@@ -301,32 +302,46 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None):
     # 3. Bonds within grains, then equilibrium at the preparation stress (no bond may break).
     S, walls = spec.scene(p, stage="preparation", bond_stiffness=bond_stiffness)
     nb = S.bondGrains(0.01)
+    # Top and bottom walls onto the packing: the servo then starts in contact (approaching at
+    # the study's 0.01 m/s over an empty gap would only cost steps).
+    top_y = float(np.max(spec.a["disk_y"] + spec.a["disk_r"]))
+    bottom_y = float(np.min(spec.a["disk_y"] - spec.a["disk_r"]))
+    S.setWallPoint(walls[TOP], 0.0, top_y)
+    S.setWallPoint(walls[BOTTOM], 0.0, bottom_y)
     prep = p["preparation"]
     servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
                               rightWall=walls[RIGHT], targetStress=prep["stress"],
-                              maxVelocity=p["loading"]["wall_speed"], band=p["loading"]["servo_band"])
+                              maxVelocity=prep["wall_speed"], band=p["loading"]["servo_band"])
     S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
     S.dt = 0.5 * S.criticalDt()
     tol = p["loading"]["stress_tolerance"]
     steps = 0
-    while True:
+    t0 = time.perf_counter()
+    converged = False
+    while steps < prep["max_steps"]:
         S.run(1000)
         steps += 1000
         sv = servo.verticalStress(S)
         if abs(sv - prep["stress"]) <= tol * prep["stress"] and S.unbalancedForce() < thr:
+            converged = True
             break
-        if steps > 3_000_000:
-            raise PreparationError(f"no equilibrium at {prep['stress']:.0f} Pa after {steps} steps "
-                                   f"(stress {sv:.0f} Pa, unbalanced force {S.unbalancedForce():.3g})")
         if steps % 20000 == 0:
             say(f"equilibrating at {prep['stress'] / 1e3:.0f} kPa: {sv / 1e3:.2f} kPa, "
-                f"unbalanced {S.unbalancedForce():.3g}")
+                f"unbalanced {S.unbalancedForce():.3g}, {steps} steps, {time.perf_counter() - t0:.0f} s")
+    if abs(servo.verticalStress(S) - prep["stress"]) > 5 * tol * prep["stress"]:
+        raise PreparationError(f"the preparation stress was not reached in {steps} steps: "
+                               f"{servo.verticalStress(S):.0f} Pa against {prep['stress']:.0f} Pa")
+    if not converged:
+        say(f"warning: preparation stopped at the step cap ({steps} steps) with stress "
+            f"{servo.verticalStress(S) / 1e3:.2f} kPa and unbalanced force {S.unbalancedForce():.3g} "
+            f"(threshold {thr}); recorded in the specimen header")
     if S.nBrokenBonds:
         raise PreparationError(f"{S.nBrokenBonds} bonds broke during preparation (the study had none): "
                                f"raise preparation.bond_strength")
     spec = from_scene(S, walls, header)
     spec.header.update({"n_grains": n, "n_clumps": spec.n_clumps, "n_disks": spec.n_disks, "n_bonds": nb,
-                        "preparation_steps": steps, "void_ratio": spec.void_ratio()})
+                        "preparation_steps": steps, "preparation_converged": converged,
+                        "preparation_unbalanced": S.unbalancedForce(), "void_ratio": spec.void_ratio()})
     say(f"prepared: e = {spec.void_ratio():.3f}, {nb} bonds, {steps} steps at {prep['stress'] / 1e3:.0f} kPa")
     return spec
 

@@ -32,8 +32,10 @@ Mapping (all choices are recorded in the manifest under "yade"):
   between.
 - dt = 0.5 x our engine's critical time step of the same specimen (rockfill S.criticalDt()).
   Damping = loading.damping (YADE's local non-viscous damping), no gravity.
-- Servo: a PyRunner after the InteractionLoop every ``servo_period`` steps sets the top and
-  bottom wall velocities v = wall_speed x clamp((target - sigma_wall)/(servo_band x
+- Servo: a PyRunner after the InteractionLoop every ``servo_period`` steps (default 1, like
+  our engine's servo; every 10 steps the servo overshoots and never settles at the 5 kPa
+  seating stress: one period moves a wall by 10 v dt, which against a 1e10 N/m contact is
+  more than the servo band) sets the top and bottom wall velocities v = wall_speed x clamp((target - sigma_wall)/(servo_band x
   max(target, 1 Pa)), -1, 1) (our OedometerServo::action); sigma_wall = that wall's contact
   force (O.forces.f, y) / width. Lateral walls stay fixed.
 - A stage ends when |sigma_v - target| <= stress_tolerance x target and
@@ -128,12 +130,31 @@ def critical_dt(spec, p, bond_stiffness=None):
     return float(S.criticalDt())
 
 
+def contact_series_stiffness(p):
+    """(kn, ks) of a disk-disk contact with the test properties (series rule, N/m)."""
+    q = p["test"]
+    kn, ks = float(q["normal_stiffness"]), float(q["shear_stiffness"])
+    return 0.5 * kn, 0.5 * ks
+
+
+def yade_bond_stiffness(p, kb, plus_contact=False):
+    """(kn, ks) of a bond interaction in YADE for a bond stiffness kb (N/m): kb, or with
+    ``plus_contact`` kb + the contact's series stiffness (the compression stiffness of a bonded
+    pair in our engine, where the linear contact acts in parallel with the bond; in tension
+    YADE's pair is then that much stiffer than ours)."""
+    if not plus_contact:
+        return float(kb), float(kb)
+    cn, cs = contact_series_stiffness(p)
+    return float(kb) + cn, float(kb) + cs
+
+
 def specimen_to_case(spec, p, test, unbreakable=False, bond_stiffness=None, dt=None, dt_safety=0.5,
-                     servo_period=10):
+                     servo_period=1, bond_plus_contact=False):
     """The specimen as a rockfill-case/1 dict with the test's properties (module docstring).
     ``test``: a key of bond_stiffness_by_test (the bond stiffness), unless ``bond_stiffness``
     (N/m) is given. ``dt`` defaults to dt_safety x our engine's critical step.
-    ``record_every`` is the servo period (build_scene's recorder hook drives the servo)."""
+    ``record_every`` is the servo period (build_scene's recorder hook drives the servo).
+    ``bond_plus_contact``: bond kn, ks = kb + contact series stiffness (yade_bond_stiffness)."""
     a = spec.a
     q = p["test"]
     kb = float(bond_stiffness) if bond_stiffness is not None else bond_stiffness_of_test(p, test)
@@ -152,6 +173,7 @@ def specimen_to_case(spec, p, test, unbreakable=False, bond_stiffness=None, dt=N
     strength = bond_strength_force(spec, p, unbreakable)
     if dt is None:
         dt = dt_safety * critical_dt(spec, p, bond_stiffness=kb)
+    bkn, bks = yade_bond_stiffness(p, kb, bond_plus_contact)
     return {
         "format": yade_case.FORMAT,
         "disks": {"x": [float(v) for v in a["disk_x"]], "y": [float(v) for v in a["disk_y"]],
@@ -162,7 +184,7 @@ def specimen_to_case(spec, p, test, unbreakable=False, bond_stiffness=None, dt=N
         "dt": float(dt), "damping": float(p["loading"]["damping"]), "gravity": [0.0, 0.0],
         "steps": 0, "record_every": int(servo_period), "track": [],
         "bonds": {"pairs": [[int(a["bond_a"][b]), int(a["bond_b"][b])] for b in idx],
-                  "kn": kb, "ks": kb, "normal_strength": strength, "shear_strength": strength,
+                  "kn": bkn, "ks": bks, "normal_strength": strength, "shear_strength": strength,
                   "moment": True},
     }
 
@@ -171,13 +193,15 @@ def specimen_to_case(spec, p, test, unbreakable=False, bond_stiffness=None, dt=N
 class YadeOedometer:
     """A specimen built in YADE with the servo, measurements and bond bookkeeping."""
 
-    def __init__(self, spec, p, test, unbreakable=False, servo_period=10, dt=None, rh=None):
+    def __init__(self, spec, p, test, unbreakable=False, servo_period=1, dt=None, rh=None,
+                 bond_plus_contact=False):
         self.spec, self.p = spec, p
         L = p["loading"]
         self.vmax, self.band = float(L["wall_speed"]), float(L["servo_band"])
         self.kb = bond_stiffness_of_test(p, test, rh)
+        self.plus_contact = bool(bond_plus_contact)
         self.case = specimen_to_case(spec, p, test, unbreakable=unbreakable, bond_stiffness=self.kb, dt=dt,
-                                     servo_period=servo_period)
+                                     servo_period=servo_period, bond_plus_contact=bond_plus_contact)
         self.target = 0.0
         self.servo_calls = 0
         self.sc = yade_case.build_scene(self.case, record=self._servo)
@@ -257,7 +281,8 @@ class YadeOedometer:
 
     def set_bond_stiffness(self, kb):
         self.scan(None)
-        yade_case.set_bond_stiffness(self.sc, kb, kb, keep_force=True)
+        kn, ks = yade_bond_stiffness(self.p, kb, self.plus_contact)
+        yade_case.set_bond_stiffness(self.sc, kn, ks, keep_force=True)
         self.kb = kb
 
 
@@ -285,7 +310,7 @@ def write_breaks(oed, lab_times, path):
         b = int(oed.bond_index[br["bond"]])
         i, j = br["pair"]
         st = br.get("stage")
-        row = {"iter": br["step"], "intact_iter": br["intact_step"] if br["intact_step"] is not None else -1,
+        row = {"iter": br["step"], "intact_iter": br["intact_step"] if br["intact_step"] is not None else 0,
                "time": br.get("time", br["step"] * O.dt), "labTime": lab_times.get(st, 0.0),
                "stage": st if st is not None else -1, "bond": b, "a": i, "b": j,
                "grain": int(oed.grain_of_disk[i]), "mode": br["mode"], "x": br.get("x"), "y": br.get("y")}
@@ -336,8 +361,8 @@ def _yade_version():
 
 # ---------------------------------------------------------------- the run
 def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=DEFAULT_MAX_STAGE_STEPS,
-                  test=None, servo_period=10, check_every=1000, overwrite=False, specimen_path=None,
-                  log=print, manifest_extra=None):
+                  test=None, servo_period=1, check_every=1000, overwrite=False, specimen_path=None,
+                  log=print, manifest_extra=None, bond_plus_contact=False):
     """Run the protocol on the specimen in stock YADE and write outdir/{manifest.json,
     curve.csv, curve.png, breaks.csv} (docs/run-outputs.md); returns the curve rows (dicts
     with the keys CURVE_COLUMNS). ``test`` (default protocol["name"]) picks the bond
@@ -367,12 +392,14 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
     kb0 = bond_stiffness_of_test(p, test, rh)
     kbs = [kb0] + [bond_stiffness_for_rh(p, s["relative_humidity"]) for s in stages if "relative_humidity" in s]
     dt = 0.5 * critical_dt(spec, p, bond_stiffness=max(kbs))
-    oed = YadeOedometer(spec, p, test, unbreakable=unbreakable, servo_period=servo_period, dt=dt, rh=rh)
+    oed = YadeOedometer(spec, p, test, unbreakable=unbreakable, servo_period=servo_period, dt=dt, rh=rh,
+                        bond_plus_contact=bond_plus_contact)
     bonds = oed.case["bonds"]
     yinfo = {"yade_version": _yade_version(), "dt": dt, "dt_rule": "0.5 x rockfill criticalDt of the specimen "
              "(test properties, stiffest bond stiffness of the protocol)",
              "servo_period": int(servo_period), "check_every": check_every, "max_stage_steps": max_stage_steps,
-             "unbreakable": bool(unbreakable), "bond_kn_N_per_m": bonds["kn"], "bond_ks_N_per_m": bonds["ks"],
+             "unbreakable": bool(unbreakable), "bond_stiffness_N_per_m": kb0,
+             "bond_plus_contact": bool(bond_plus_contact), "bond_kn_N_per_m": bonds["kn"], "bond_ks_N_per_m": bonds["ks"],
              "bond_normal_strength_N": bonds["normal_strength"], "bond_shear_strength_N": bonds["shear_strength"],
              "bond_area_ref_m2": spec.bond_area_ref(p), "bond_moment": True,
              "bond_stiffness_by_rh": rh_stiffness_table(p), "bonds": len(bonds["pairs"]),
@@ -423,7 +450,7 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
              "e_over_e0": e / state["e0"], "height_m": h, "broken_bonds": int(broken),
              "broken_fraction": broken / max(oed.bonds0, 1), "coordination": oed.coordination(),
              "unbalanced": oed.unbalanced(), "sim_time_s": float(O.time), "lab_time_s": lab["t"],
-             "suction_MPa": rf.kelvinSuction(rh) / 1e6, "steps": int(steps), "converged": int(ok)}
+             "suction_MPa": rf.kelvinSuction(rh) / 1e6 + 0.0, "steps": int(steps), "converged": int(ok)}
         if not ok:
             log(f"warning: stage {stage} ({phase}, {target / 1e3:.0f} kPa) hit the step cap ({max_stage_steps}) "
                 f"before equilibrium: sigma_v {r['sigma_v_kPa']:.1f} kPa, unbalanced {r['unbalanced']:.3g}")
