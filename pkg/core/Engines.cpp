@@ -29,6 +29,7 @@ void OedometerServo::check(const Scene& s) const {
     requireNonNegative("OedometerServo.targetStress", targetStress);
     requirePositive("OedometerServo.maxVelocity", maxVelocity);
     requireRange("OedometerServo.band", band, 1e-6, 10.0);
+    requireRange("OedometerServo.deadband", deadband, 0.0, 1.0);
 }
 
 double OedometerServo::width(const Scene& s) const {
@@ -52,7 +53,11 @@ void OedometerServo::action(Scene& s) {
     // Runs after the interaction loop: the wall forces are this step's. Proportional control:
     // full speed beyond `band` (a fraction of the target) of stress error, linear inside it.
     const double scale = band * std::max(targetStress, 1.0);
-    auto speed = [&](double stress) { return maxVelocity * std::max(-1.0, std::min(1.0, (targetStress - stress) / scale)); };
+    auto speed = [&](double stress) {
+        const double err = targetStress - stress;
+        if (std::fabs(err) <= deadband * targetStress) return 0.0;  // close enough: let it settle
+        return maxVelocity * std::max(-1.0, std::min(1.0, err / scale));
+    };
     s.setWallVelocity(topWall, Vec2(0.0, -speed(topStress(s))));
     s.setWallVelocity(bottomWall, Vec2(0.0, speed(bottomStress(s))));
 }

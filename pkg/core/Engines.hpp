@@ -34,13 +34,14 @@ public:
 // Oedometer servo (SPEC 4): the top and bottom walls move together, each at a speed limited to
 // maxVelocity, driven by the error between the target vertical stress and the stress each wall
 // measures from its contact forces (force per width x 1 m): v = maxVelocity * clamp(error /
-// (band * target), -1, 1). Lateral walls stay fixed.
+// (band * target), -1, 1), and 0 within the deadband. Lateral walls stay fixed.
 class OedometerServo : public Engine {
 public:
     int topWall = -1, bottomWall = -1, leftWall = -1, rightWall = -1;
     double targetStress = 0.0;   // Pa, compression positive
     double maxVelocity = 0.01;   // m/s, per wall
     double band = 0.1;           // stress error (fraction of the target) below which speed is proportional
+    double deadband = 0.0;       // stress error (fraction of the target) within which the walls stop
     bool active = true;
     void action(Scene& s) override;
     std::string className() const override { return "OedometerServo"; }

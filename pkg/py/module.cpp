@@ -511,6 +511,10 @@ BOOST_PYTHON_MODULE(_rockfill) {
             requireRange("OedometerServo.band", v, 1e-6, 10.0);
             o.band = v;
         })
+        .add_property("deadband", +[](OedometerServo& o) { return o.deadband; }, +[](OedometerServo& o, double v) {
+            requireRange("OedometerServo.deadband", v, 0.0, 1.0);
+            o.deadband = v;
+        })
         .def_readwrite("active", &OedometerServo::active)
         .def("verticalStress", &OedometerServo::verticalStress)
         .def("topStress", &OedometerServo::topStress)

@@ -44,7 +44,7 @@ class Oedometer:
         L = p["loading"]
         self.servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
                                        rightWall=walls[RIGHT], targetStress=0.0, maxVelocity=L["wall_speed"],
-                                       band=L["servo_band"])
+                                       band=L["servo_band"], deadband=0.5 * L["stress_tolerance"])
         eng = rf.defaultEngines(damping=L["damping"], timeStepper=0.5)
         S.engines = eng[:-1] + [self.servo, eng[-1]]
         S.dt = 0.5 * S.criticalDt()

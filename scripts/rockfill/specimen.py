@@ -311,7 +311,8 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None):
     prep = p["preparation"]
     servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
                               rightWall=walls[RIGHT], targetStress=prep["stress"],
-                              maxVelocity=prep["wall_speed"], band=p["loading"]["servo_band"])
+                              maxVelocity=prep["wall_speed"], band=p["loading"]["servo_band"],
+                              deadband=0.5 * p["loading"]["stress_tolerance"])
     S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
     S.dt = 0.5 * S.criticalDt()
     tol = p["loading"]["stress_tolerance"]
