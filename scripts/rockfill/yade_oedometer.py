@@ -36,7 +36,9 @@ Mapping (all choices are recorded in the manifest under "yade"):
   our engine's servo; every 10 steps the servo overshoots and never settles at the 5 kPa
   seating stress: one period moves a wall by 10 v dt, which against a 1e10 N/m contact is
   more than the servo band) sets the top and bottom wall velocities v = wall_speed x clamp((target - sigma_wall)/(servo_band x
-  max(target, 1 Pa)), -1, 1) (our OedometerServo::action); sigma_wall = that wall's contact
+  max(target, 1 Pa)), -1, 1), and 0 where |target - sigma_wall| <= deadband x target with
+  deadband = 0.5 x loading.stress_tolerance (our OedometerServo::action with the deadband our
+  runner sets); sigma_wall = that wall's contact
   force (O.forces.f, y) / width. Lateral walls stay fixed.
 - A stage ends when |sigma_v - target| <= stress_tolerance x target and
   utils.unbalancedForce() < loading.unbalanced_force, checked every ``check_every`` steps,
@@ -198,6 +200,7 @@ class YadeOedometer:
         self.spec, self.p = spec, p
         L = p["loading"]
         self.vmax, self.band = float(L["wall_speed"]), float(L["servo_band"])
+        self.deadband = 0.5 * float(L["stress_tolerance"])   # as our runner's OedometerServo.deadband
         self.kb = bond_stiffness_of_test(p, test, rh)
         self.plus_contact = bool(bond_plus_contact)
         self.case = specimen_to_case(spec, p, test, unbreakable=unbreakable, bond_stiffness=self.kb, dt=dt,
@@ -217,7 +220,10 @@ class YadeOedometer:
 
     # ---- servo (PyRunner between the InteractionLoop and the NewtonIntegrator)
     def _speed(self, stress):
-        u = (self.target - stress) / (self.band * max(self.target, 1.0))
+        err = self.target - stress
+        if abs(err) <= self.deadband * self.target:     # close enough: let it settle
+            return 0.0
+        u = err / (self.band * max(self.target, 1.0))
         return self.vmax * max(-1.0, min(1.0, u))
 
     def _servo(self):
@@ -397,7 +403,8 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
     bonds = oed.case["bonds"]
     yinfo = {"yade_version": _yade_version(), "dt": dt, "dt_rule": "0.5 x rockfill criticalDt of the specimen "
              "(test properties, stiffest bond stiffness of the protocol)",
-             "servo_period": int(servo_period), "check_every": check_every, "max_stage_steps": max_stage_steps,
+             "servo_period": int(servo_period), "servo_deadband": oed.deadband, "check_every": check_every,
+             "max_stage_steps": max_stage_steps,
              "unbreakable": bool(unbreakable), "bond_stiffness_N_per_m": kb0,
              "bond_plus_contact": bool(bond_plus_contact), "bond_kn_N_per_m": bonds["kn"], "bond_ks_N_per_m": bonds["ks"],
              "bond_normal_strength_N": bonds["normal_strength"], "bond_shear_strength_N": bonds["shear_strength"],
