@@ -25,7 +25,10 @@ from rockfill.params import InputFileError  # noqa: E402
 
 def specimen_for(p, scale, seed, cache_dir, log):
     """The specimen for these parameters, scale and seed: from the cache, else built and cached."""
-    key = hashlib.sha256(json.dumps([p, scale, seed], sort_keys=True).encode()).hexdigest()[:12]
+    # The key covers the builder's own source too, so a changed builder never reuses an old file.
+    with open(specimen.__file__, "rb") as f:
+        builder = hashlib.sha256(f.read()).hexdigest()
+    key = hashlib.sha256(json.dumps([p, scale, seed, builder], sort_keys=True).encode()).hexdigest()[:12]
     path = os.path.join(cache_dir, f"specimen_scale{scale:g}_seed{seed}_{key}.npz")
     if os.path.exists(path):
         log(f"specimen: reusing {path}")
