@@ -48,7 +48,7 @@ _POSITIVE = {
     "preparation.bond_strength", "preparation.radius_multiplier", "preparation.stress", "preparation.wall_speed", "test.normal_stiffness",
     "test.wall_stiffness", "test.bond_strength", "test.radius_multiplier", "loading.wall_speed",
     "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band"}
-_NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation.friction",
+_NONNEGATIVE = {"preparation.settle_gravity", "preparation.settle_steps", "generation.friction", "generation.shear_stiffness", "preparation.friction",
                 "preparation.shear_stiffness", "test.friction", "test.shear_stiffness", "test.wall_friction",
                 "grains.clump_size_tolerance", "loading.damping"}
 

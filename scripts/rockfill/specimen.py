@@ -309,6 +309,17 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None):
     S.setWallPoint(walls[TOP], 0.0, top_y)
     S.setWallPoint(walls[BOTTOM], 0.0, bottom_y)
     prep = p["preparation"]
+    # Settle under gravity first: a body force on every grain closes the gaps the hexagonal
+    # sub-disk packings leave between grains (a wall servo alone compacts only the layers next
+    # to the walls and leaves the interior loose).
+    if prep["settle_gravity"] > 0 and prep["settle_steps"] > 0:
+        S.engines = rf.defaultEngines(damping=p["loading"]["damping"], gravity=(0.0, -prep["settle_gravity"]),
+                                      timeStepper=0.5)
+        S.dt = 0.5 * S.criticalDt()
+        S.setWallPoint(walls[TOP], 0.0, top_y + 0.1 * (top_y - bottom_y))  # out of the way
+        S.run(int(prep["settle_steps"]))  # a fixed time: free fall shows no unbalanced force
+        say(f"settled under gravity {prep['settle_gravity']} m/s^2: unbalanced {S.unbalancedForce():.3g}")
+        S.setWallPoint(walls[TOP], 0.0, float(np.max(S.diskPositions()[:, 1] + S.diskRadii())))
     servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
                               rightWall=walls[RIGHT], targetStress=prep["stress"],
                               maxVelocity=prep["wall_speed"], band=p["loading"]["servo_band"],
