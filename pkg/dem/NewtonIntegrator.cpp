@@ -44,7 +44,8 @@ void NewtonIntegrator::integrate(Scene& s) {
         else B.y[b] += B.vy[b] * dt;
         if (!(blk & BlockRot)) dampWork += advance<Energy>(B.torque[b], 1.0 / B.inertia[b], a, dt, B.omega[b], B.theta[b]);
         else B.theta[b] += B.omega[b] * dt;
-        if (Energy) gravWork += m * (gx * (B.x[b] - x0) + gy * (B.y[b] - y0));
+        // Gravity works only on the free degrees of freedom (a blocked one moves as prescribed).
+        if (Energy) gravWork += m * ((blk & BlockX ? 0.0 : gx * (B.x[b] - x0)) + (blk & BlockY ? 0.0 : gy * (B.y[b] - y0)));
         s.updateMemberPositions(std::size_t(b));
     }
     double wallWork = 0.0;
