@@ -13,7 +13,7 @@ double kelvinSuction(double rh, double T) {
     if (!(std::isfinite(rh) && rh > 0.0 && rh <= 1.0))
         throw InputError("relative humidity = " + str(rh) + ": allowed range is (0, 1] (a fraction, not %)");
     requirePositive("temperature [K]", T);
-    return -rtOverM(T) * std::log(rh);
+    return -rtOverM(T) * std::log(rh) + 0.0;  // + 0.0: RH = 1 gives +0, not -0
 }
 
 double relativeHumidityFromSuction(double psi, double T) {
