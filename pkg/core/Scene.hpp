@@ -87,9 +87,12 @@ public:
 
     EffectParams effects;
     void setEffects(const EffectParams& e);
-    // Strengths of a bond now (E1, E3; and E2 damage for the tensile one).
-    double bondTensileStrength(const ParallelBond& k) const;
-    double bondShearStrength(const ParallelBond& k) const;
+    // Strengths of a bond now (E3 factor, E1 factor f1 of the current suction, and E2 damage
+    // for the tensile one). f1 is passed in so that loops evaluate it once.
+    static double bondTensileStrength(const ParallelBond& k, double f1) {
+        return k.tensile * k.strengthFactor * f1 * (1.0 - k.damage);
+    }
+    static double bondShearStrength(const ParallelBond& k, double f1) { return k.shear * k.strengthFactor * f1; }
     // E2: advance lab time by dtLab, accumulating damage at the current bond stresses; bonds
     // whose damaged strength falls below their stress break (logged). Returns how many broke.
     int advanceLabTime(double dtLab);

@@ -165,13 +165,6 @@ long Scene::intactBonds() const {
     return n;
 }
 
-double Scene::bondTensileStrength(const ParallelBond& k) const {
-    return k.tensile * k.strengthFactor * waterWeakeningFactor(effects, suction_) * (1.0 - k.damage);
-}
-double Scene::bondShearStrength(const ParallelBond& k) const {
-    return k.shear * k.strengthFactor * waterWeakeningFactor(effects, suction_);
-}
-
 // ---------------------------------------------------------------- suction
 void Scene::setSuctionMap(const SuctionStiffnessMap& m) {
     m.validate();
@@ -222,7 +215,7 @@ int Scene::advanceLabTime(double dtLab) {
             if (!k.intact) continue;
             const double nominal = k.tensile * k.strengthFactor * f1;
             k.damage = std::min(1.0, k.damage + dtLab * corrosionDamageRate(effects, k.sigma / nominal, suction_));
-            if (k.sigma >= nominal * (1.0 - k.damage)) {
+            if (k.sigma >= bondTensileStrength(k, f1)) {
                 k.intact = 0;
                 k.brokeNow = BrokenTension;
                 ++broke;

@@ -166,6 +166,7 @@ void InteractionLoop::bondForces(Scene& s) {
     const RigidBodyArrays& B = s.bodies;
     const long n = long(s.bonds.size());
     ParallelBond* K = s.bonds.data();
+    const double f1 = waterWeakeningFactor(s.effects, s.suction());  // once per step, not per bond
     long broke = 0;
 #pragma omp parallel for schedule(static) reduction(+ : broke) if (n > 1024)
     for (long i = 0; i < n; ++i) {
@@ -178,7 +179,7 @@ void InteractionLoop::bondForces(Scene& s) {
         k.point = g.contactPoint;
         const BondBreakMode mode = Law2_ScGeom2D_BondedClumpPhys_ParallelBond::go(
             k, g.normal, dot(rel, g.normal), dot(rel, g.tangent()), B.omega[bb] - B.omega[ba], dt,
-            s.bondTensileStrength(k), s.bondShearStrength(k));
+            Scene::bondTensileStrength(k, f1), Scene::bondShearStrength(k, f1));
         if (mode != NotBroken) {
             k.intact = 0;
             k.brokeNow = mode;
