@@ -42,6 +42,24 @@ bool VerletGrid::update(Scene& s, bool force) {
 
 namespace {
 inline std::uint64_t pairKey(int a, int b) { return (std::uint64_t(std::uint32_t(a)) << 32) | std::uint32_t(b); }
+inline std::uint64_t keyOf(const DiskContact& k) { return pairKey(k.a, k.b); }
+inline std::uint64_t keyOf(const WallContact& k) { return pairKey(k.wall, k.disk); }
+
+// Moves the state (shear force, physics) of pairs that persist from `old` into `fresh` (both
+// sorted by key); new pairs get their physics from `makePhys`. Then `fresh` replaces `old`.
+template <class Contact, class MakePhys>
+void carryState(std::vector<Contact>& fresh, std::vector<Contact>& old, MakePhys makePhys) {
+    std::size_t o = 0;
+    for (auto& k : fresh) {
+        const std::uint64_t key = keyOf(k);
+        while (o < old.size() && keyOf(old[o]) < key) ++o;
+        if (o < old.size() && keyOf(old[o]) == key)
+            k = old[o];
+        else
+            makePhys(k);
+    }
+    old.swap(fresh);
+}
 }  // namespace
 
 void VerletGrid::rebuild(Scene& s) {
@@ -107,24 +125,9 @@ void VerletGrid::rebuild(Scene& s) {
                     }
                 }
             }
-        std::sort(fresh.begin(), fresh.end(),
-                  [](const DiskContact& u, const DiskContact& v) { return pairKey(u.a, u.b) < pairKey(v.a, v.b); });
+        std::sort(fresh.begin(), fresh.end(), [](const DiskContact& u, const DiskContact& v) { return keyOf(u) < keyOf(v); });
     }
-    // Carry the state (shear force, physics) of pairs that persist; both lists are sorted.
-    {
-        std::size_t o = 0;
-        const auto& old = s.contacts;
-        for (auto& k : fresh) {
-            const std::uint64_t key = pairKey(k.a, k.b);
-            while (o < old.size() && pairKey(old[o].a, old[o].b) < key) ++o;
-            if (o < old.size() && old[o].a == k.a && old[o].b == k.b ) {
-                k = old[o];
-            } else {
-                k.phys = s.diskPairPhys(k.a, k.b);
-            }
-        }
-        s.contacts.swap(fresh);
-    }
+    carryState(fresh, s.contacts, [&](DiskContact& k) { k.phys = s.diskPairPhys(k.a, k.b); });
 
     // ---- wall-disk pairs: walls are few, test every disk against each
     std::vector<WallContact> wfresh;
@@ -140,20 +143,7 @@ void VerletGrid::rebuild(Scene& s) {
             }
         }
     }
-    {
-        std::size_t o = 0;
-        const auto& old = s.wallContacts;
-        for (auto& k : wfresh) {
-            const std::uint64_t key = pairKey(k.wall, k.disk);
-            while (o < old.size() && pairKey(old[o].wall, old[o].disk) < key) ++o;
-            if (o < old.size() && old[o].wall == k.wall && old[o].disk == k.disk ) {
-                k = old[o];
-            } else {
-                k.phys = s.wallPairPhys(k.wall, k.disk);
-            }
-        }
-        s.wallContacts.swap(wfresh);
-    }
+    carryState(wfresh, s.wallContacts, [&](WallContact& k) { k.phys = s.wallPairPhys(k.wall, k.disk); });
 
     // ---- remember positions for the displacement bound
     x0_ = s.bodies.x;

@@ -3,6 +3,7 @@
 // so no Python loop over bodies is ever needed.
 #include <Python.h>
 #include <boost/python.hpp>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -51,6 +52,21 @@ std::vector<double> doubles(py::object o, const char* name) {
     std::vector<double> v(std::size_t(view.len / 8));
     std::memcpy(v.data(), view.buf, std::size_t(view.len));
     return v;
+}
+
+py::object bytesOf(const std::vector<double>& v);
+
+// A table as rows of N doubles: row(item) gives one row; keep(item) filters.
+template <std::size_t N, class Items, class Keep, class Row>
+py::object tableOf(const Items& items, Keep keep, Row row) {
+    std::vector<double> v;
+    v.reserve(items.size() * N);
+    for (const auto& k : items) {
+        if (!keep(k)) continue;
+        const std::array<double, N> r = row(k);
+        v.insert(v.end(), r.begin(), r.end());
+    }
+    return bytesOf(v);
 }
 
 py::object bytesOf(const std::vector<double>& v) {
@@ -162,54 +178,37 @@ py::object bodyArray(Scene& s, const std::string& name) {
 // Rows of 12: a, b, x, y, nx, ny, fn, fs, fx, fy (force on b), kn, ks. Only touching pairs
 // unless all=True.
 py::object contactTable(Scene& s, bool all) {
-    std::vector<double> v;
-    v.reserve(s.contacts.size() * 12);
-    for (const auto& k : s.contacts) {
-        if (!all && !k.touching) continue;
-        const double row[12] = {double(k.a), double(k.b), k.point.x, k.point.y, k.normal.x, k.normal.y,
-                                k.fn, k.fs, k.force.x, k.force.y, k.phys.kn, k.phys.ks};
-        v.insert(v.end(), row, row + 12);
-    }
-    return bytesOf(v);
+    return tableOf<12>(s.contacts, [&](const DiskContact& k) { return all || k.touching; }, [](const DiskContact& k) {
+        return std::array<double, 12>{double(k.a), double(k.b), k.point.x, k.point.y, k.normal.x, k.normal.y,
+                                      k.fn, k.fs, k.force.x, k.force.y, k.phys.kn, k.phys.ks};
+    });
 }
 
 // Rows of 11: wall, disk, x, y, nx, ny, fn, fs, fx, fy (force on the disk), kn.
 py::object wallContactTable(Scene& s, bool all) {
-    std::vector<double> v;
-    for (const auto& k : s.wallContacts) {
-        if (!all && !k.touching) continue;
+    return tableOf<11>(s.wallContacts, [&](const WallContact& k) { return all || k.touching; }, [&](const WallContact& k) {
         const Vec2 n = s.walls[k.wall].normal;
-        const double row[11] = {double(k.wall), double(k.disk), k.point.x, k.point.y, n.x, n.y,
-                                k.fn, k.fs, k.force.x, k.force.y, k.phys.kn};
-        v.insert(v.end(), row, row + 11);
-    }
-    return bytesOf(v);
+        return std::array<double, 11>{double(k.wall), double(k.disk), k.point.x, k.point.y, n.x, n.y,
+                                      k.fn, k.fs, k.force.x, k.force.y, k.phys.kn};
+    });
 }
 
 // Rows of 20: a, b, grain, intact, x, y, nx, ny, fn, fs, moment, sigma, tau, kn, ks,
 // tensile, shear, strengthFactor, damage, radius.
 py::object bondTable(Scene& s) {
-    std::vector<double> v;
-    v.reserve(s.bonds.size() * 20);
-    for (const auto& k : s.bonds) {
-        const double row[20] = {double(k.a), double(k.b), double(k.grain), double(k.intact), k.point.x, k.point.y,
-                                k.normal.x, k.normal.y, k.fn, k.fs, k.moment, k.sigma, k.tau, k.kn, k.ks,
-                                k.tensile, k.shear, k.strengthFactor, k.damage, k.radius};
-        v.insert(v.end(), row, row + 20);
-    }
-    return bytesOf(v);
+    return tableOf<20>(s.bonds, [](const ParallelBond&) { return true; }, [](const ParallelBond& k) {
+        return std::array<double, 20>{double(k.a), double(k.b), double(k.grain), double(k.intact), k.point.x, k.point.y,
+                                      k.normal.x, k.normal.y, k.fn, k.fs, k.moment, k.sigma, k.tau, k.kn, k.ks,
+                                      k.tensile, k.shear, k.strengthFactor, k.damage, k.radius};
+    });
 }
 
 // Rows of 14: iter, time, labTime, stage, bond, a, b, grain, mode, x, y, sigma, tau, damage.
 py::object breakTable(Scene& s) {
-    std::vector<double> v;
-    v.reserve(s.breakEvents.size() * 14);
-    for (const auto& e : s.breakEvents) {
-        const double row[14] = {double(e.iter), e.time, e.labTime, double(e.stage), double(e.bond), double(e.a), double(e.b),
-                                double(e.grain), double(e.mode), e.x, e.y, e.sigma, e.tau, e.damage};
-        v.insert(v.end(), row, row + 14);
-    }
-    return bytesOf(v);
+    return tableOf<14>(s.breakEvents, [](const BondBreakEvent&) { return true; }, [](const BondBreakEvent& e) {
+        return std::array<double, 14>{double(e.iter), e.time, e.labTime, double(e.stage), double(e.bond), double(e.a),
+                                      double(e.b), double(e.grain), double(e.mode), e.x, e.y, e.sigma, e.tau, e.damage};
+    });
 }
 
 py::list suctionLog(Scene& s) {

@@ -22,12 +22,20 @@ TEST(TimeStep, AnalyticForDiskOnWall) {
     EXPECT_NEAR(s.criticalDt(), expect, 1e-12 * expect);
 }
 
-TEST(TimeStep, DtAboveCriticalRefused) {
-    Scene s;
+namespace {
+// Two free disks 0.1 mm apart (a potential contact), standard engines; returns the material.
+int nearPair(Scene& s) {
     const int mat = s.addMaterial(frictMat(2000.0, 1e6, 1e6, 0.5));
     s.addDisk(Vec2(0, 0), 0.01, mat);
     s.addDisk(Vec2(0.0201, 0), 0.01, mat);
     standardEngines(s, 0.0);
+    return mat;
+}
+}  // namespace
+
+TEST(TimeStep, DtAboveCriticalRefused) {
+    Scene s;
+    nearPair(s);
     const double dtc = s.criticalDt();
     EXPECT_NO_THROW(s.setDt(dtc));
     try {
@@ -42,10 +50,7 @@ TEST(TimeStep, DtAboveCriticalRefused) {
 
 TEST(TimeStep, RunStopsWhenContactsStiffen) {
     Scene s;
-    const int mat = s.addMaterial(frictMat(2000.0, 1e6, 1e6, 0.5));
-    s.addDisk(Vec2(0, 0), 0.01, mat);
-    s.addDisk(Vec2(0.0201, 0), 0.01, mat);
-    standardEngines(s, 0.0);
+    const int mat = nearPair(s);
     s.setDt(0.9 * s.criticalDt());
     s.run(5);
     s.setMaterial(mat, frictMat(2000.0, 1e8, 1e8, 0.5));  // 100x stiffer: dt now 9x too large
