@@ -164,7 +164,7 @@ def validate_protocol(p, path="protocol"):
                 _bad(path, f"{where}.relative_humidity", f"missing (a {ph} stage sets the humidity)")
             _num(path, f"{where}.relative_humidity", s["relative_humidity"], lo=0.0, hi=1.0, lo_open=True)
         elif "relative_humidity" in s:
-            _bad(path, f"{where}.relative_humidity", f"only wetting/drying stages change the humidity")
+            _bad(path, f"{where}.relative_humidity", "only wetting/drying stages change the humidity")
         if ph == "hold" and "hours" not in s:
             _bad(path, f"{where}.hours", "missing (a hold stage needs its duration)")
         if "hours" in s:

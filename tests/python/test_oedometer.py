@@ -2,7 +2,6 @@
 input (the full-scale runs are scripts, not tests)."""
 import copy
 import json
-import math
 import os
 import subprocess
 import sys
