@@ -10,8 +10,6 @@ grain_sizes.csv, force chains (CSV, VTP, PNG) and manifest.json into the output 
 (docs/run-outputs.md). --scale 1 is the study's specimen (0.5 m x 0.474 m, 317 grains).
 """
 import argparse
-import hashlib
-import json
 import os
 import sys
 import time
@@ -20,39 +18,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and s
 
 import rockfill as rf  # noqa: E402
 from rockfill import oedometer, params, specimen  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
-
-
-def specimen_for(p, scale, seed, cache_dir, log):
-    """The specimen for these parameters, scale and seed: from the cache, else built and cached."""
-    # The key covers the builder's own source too, so a changed builder never reuses an old file.
-    with open(specimen.__file__, "rb") as f:
-        builder = hashlib.sha256(f.read()).hexdigest()
-    key = hashlib.sha256(json.dumps([p, scale, seed, builder], sort_keys=True).encode()).hexdigest()[:12]
-    path = os.path.join(cache_dir, f"specimen_scale{scale:g}_seed{seed}_{key}.npz")
-    if os.path.exists(path):
-        log(f"specimen: reusing {path}")
-        return specimen.load(path), path
-    t = time.perf_counter()
-    spec = specimen.build(p, scale=scale, seed=seed, progress=lambda m: log(f"specimen: {m}"))
-    spec.save(path)
-    log(f"specimen: built in {time.perf_counter() - t:.0f} s, saved to {path}")
-    return spec, path
-
-
-def parse_effects(items):
-    out = {}
-    for it in items or []:
-        if "=" not in it:
-            raise InputFileError(f"--effect {it!r}: expected name=value, e.g. --effect weakeningLoss=0.3")
-        k, v = it.split("=", 1)
-        if k not in rf.EFFECT_PARAMETERS:
-            raise InputFileError(f"--effect {k}: unknown effect parameter; known: {', '.join(rf.EFFECT_PARAMETERS)}")
-        try:
-            out[k] = int(v) if k == "weibullSeed" else float(v)
-        except ValueError:
-            raise InputFileError(f"--effect {k}={v!r}: not a number") from None
-    return out
+from rockfill.params import InputFileError, parse_effects  # noqa: E402
+from rockfill.specimen_cache import specimen_for  # noqa: E402
 
 
 def main(argv):

@@ -38,16 +38,18 @@ double OedometerServo::width(const Scene& s) const {
 double OedometerServo::topStress(const Scene& s) const { return s.walls[topWall].force.y / width(s); }
 double OedometerServo::bottomStress(const Scene& s) const { return -s.walls[bottomWall].force.y / width(s); }
 double OedometerServo::verticalStress(const Scene& s) const { return 0.5 * (topStress(s) + bottomStress(s)); }
-double OedometerServo::lateralStress(const Scene& s) const {
-    const double h = std::fabs(s.walls[topWall].point.y - s.walls[bottomWall].point.y);
-    return 0.5 * (s.walls[rightWall].force.x - s.walls[leftWall].force.x) / h;
+double OedometerServo::height(const Scene& s) const {
+    return std::fabs(s.walls[topWall].point.y - s.walls[bottomWall].point.y);
 }
+double OedometerServo::leftStress(const Scene& s) const { return -s.walls[leftWall].force.x / height(s); }
+double OedometerServo::rightStress(const Scene& s) const { return s.walls[rightWall].force.x / height(s); }
+double OedometerServo::lateralStress(const Scene& s) const { return 0.5 * (leftStress(s) + rightStress(s)); }
 
 void OedometerServo::action(Scene& s) {
     check(s);
+    const int moving[4] = {topWall, bottomWall, leftWall, rightWall};
     if (!active) {
-        s.setWallVelocity(topWall, Vec2());
-        s.setWallVelocity(bottomWall, Vec2());
+        for (int w : moving) s.setWallVelocity(w, Vec2());
         return;
     }
     // Runs after the interaction loop: the wall forces are this step's. Proportional control:
@@ -60,6 +62,10 @@ void OedometerServo::action(Scene& s) {
     };
     s.setWallVelocity(topWall, Vec2(0.0, -speed(topStress(s))));
     s.setWallVelocity(bottomWall, Vec2(0.0, speed(bottomStress(s))));
+    if (lateral) {
+        s.setWallVelocity(leftWall, Vec2(speed(leftStress(s)), 0.0));
+        s.setWallVelocity(rightWall, Vec2(-speed(rightStress(s)), 0.0));
+    }
 }
 
 }  // namespace rockfill

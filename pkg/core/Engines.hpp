@@ -43,13 +43,17 @@ public:
     double band = 0.1;           // stress error (fraction of the target) below which speed is proportional
     double deadband = 0.0;       // stress error (fraction of the target) within which the walls stop
     bool active = true;
+    bool lateral = false;        // lateral walls servo too (isotropic preparation); else they stay fixed
     void action(Scene& s) override;
     std::string className() const override { return "OedometerServo"; }
     double width(const Scene& s) const;
+    double height(const Scene& s) const;
     double verticalStress(const Scene& s) const;
     double topStress(const Scene& s) const;
     double bottomStress(const Scene& s) const;
     double lateralStress(const Scene& s) const;
+    double leftStress(const Scene& s) const;
+    double rightStress(const Scene& s) const;
     void check(const Scene& s) const;
 };
 

@@ -515,11 +515,15 @@ BOOST_PYTHON_MODULE(_rockfill) {
             o.deadband = v;
         })
         .def_readwrite("active", &OedometerServo::active)
+        .def_readwrite("lateral", &OedometerServo::lateral)
         .def("verticalStress", &OedometerServo::verticalStress)
         .def("topStress", &OedometerServo::topStress)
         .def("bottomStress", &OedometerServo::bottomStress)
         .def("lateralStress", &OedometerServo::lateralStress)
-        .def("width", &OedometerServo::width);
+        .def("leftStress", &OedometerServo::leftStress)
+        .def("rightStress", &OedometerServo::rightStress)
+        .def("width", &OedometerServo::width)
+        .def("height", &OedometerServo::height);
     py::class_<InteractionLoop, py::bases<Engine>, std::shared_ptr<InteractionLoop>, boost::noncopyable>("InteractionLoop", py::no_init)
         .def("__init__", py::make_constructor(makeLoop))
         .def("checkDispatch", &InteractionLoop::checkDispatch);

@@ -9,7 +9,7 @@ import numpy as np
 
 import rockfill as rf
 
-from . import forcechains, holds, params, runio
+from . import equilibrium, forcechains, holds, params, runio
 from .atomic import atomic_write_text
 from .specimen import BOTTOM, LEFT, RIGHT, TOP
 
@@ -68,16 +68,14 @@ class Oedometer:
 
     # ---- running
     def equilibrate(self, target):
-        """Servo to `target` Pa until within tolerance and in equilibrium (or the step cap)."""
+        """Servo, then hold, at `target` Pa until in equilibrium (or the step cap): docs/oedometer.md."""
         S, L = self.S, self.p["loading"]
         self.servo.targetStress = target
-        steps = 0
-        while steps < self.max_stage_steps:
-            S.run(1000)
-            steps += 1000
-            if abs(self.sigma_v() - target) <= L["stress_tolerance"] * target and S.unbalancedForce() < L["unbalanced_force"]:
-                return steps, True
-        return steps, False
+        return equilibrium.servo_then_hold(S.run, self.sigma_v, S.unbalancedForce, self.hold, target,
+                                           L["stress_tolerance"], L["unbalanced_force"], self.max_stage_steps)
+
+    def hold(self, flag):
+        self.servo.active = not flag
 
     def row(self, stage, phase, target, steps, converged):
         S = self.S

@@ -5,7 +5,7 @@ import json
 import math
 import os
 
-from . import repoRoot
+from . import EFFECT_PARAMETERS, repoRoot
 
 DATA = os.path.join(repoRoot(), "data")
 PROTOCOLS = os.path.join(DATA, "protocols")
@@ -20,24 +20,56 @@ def _bad(path, where, msg):
     raise InputFileError(f"{path}: {where}: {msg}")
 
 
-def _read_json(path):
+def read_text(path):
+    """A UTF-8 text file's content; InputFileError naming the file if it cannot be read."""
     try:
-        with open(path) as f:
-            return json.load(f)
+        with open(path, encoding="utf-8") as f:
+            return f.read()
     except FileNotFoundError:
         raise InputFileError(f"{path}: no such file") from None
+    except UnicodeDecodeError as e:
+        raise InputFileError(f"{path}: not a UTF-8 text file (byte {e.start})") from None
+    except OSError as e:
+        raise InputFileError(f"{path}: cannot be read ({e.strerror or e})") from None
+
+
+def read_json(path):
+    text = read_text(path)
+    try:
+        return json.loads(text)
     except json.JSONDecodeError as e:
         raise InputFileError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, column {e.colno})") from None
+    except (ValueError, RecursionError) as e:  # e.g. an integer of more than 4300 digits, or nesting too deep
+        raise InputFileError(f"{path}: not valid JSON ({type(e).__name__}: {e})") from None
 
 
 def _num(path, where, v, lo=None, hi=None, lo_open=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        _bad(path, where, f"{v!r} is not a finite number")
+    if not finite_number(v):
+        _bad(path, where, f"{_short(v)} is not a finite number")
     if lo is not None and (v < lo or (lo_open and v == lo)):
         _bad(path, where, f"{v!r} out of range: must be {'>' if lo_open else '>='} {lo}")
     if hi is not None and v > hi:
         _bad(path, where, f"{v!r} out of range: must be <= {hi}")
     return float(v)
+
+
+def finite_number(v):
+    """A real number (not a bool), finite and within the range of a float."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
+def _short(v, n=60):
+    """repr(v), cut to n characters (an input's bad value can be a whole document)."""
+    try:
+        r = repr(v)
+    except ValueError:  # an integer of more than 4300 digits
+        return "an integer too long to print"
+    return r if len(r) <= n else r[:n] + "..."
 
 
 # ---------------------------------------------------------------- study parameters
@@ -48,25 +80,38 @@ _POSITIVE = {
     "preparation.bond_strength", "preparation.radius_multiplier", "preparation.stress", "preparation.wall_speed", "test.normal_stiffness",
     "test.wall_stiffness", "test.bond_strength", "test.radius_multiplier", "loading.wall_speed",
     "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band"}
-_NONNEGATIVE = {"preparation.settle_gravity", "preparation.settle_steps", "generation.friction", "generation.shear_stiffness", "preparation.friction",
+_NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation.friction",
                 "preparation.shear_stiffness", "test.friction", "test.shear_stiffness", "test.wall_friction",
                 "grains.clump_size_tolerance", "loading.damping"}
 
 
-def _flat(d, prefix=""):
-    for k, v in d.items():
-        if isinstance(v, dict):
-            yield from _flat(v, prefix + k + ".")
-        else:
-            yield prefix + k, v
+_MISSING = object()
+
+
+def _lookup(p, dotted):
+    """p["a"]["b"] for "a.b", or _MISSING where a group is absent or not an object."""
+    node = p
+    for k in dotted.split("."):
+        if not isinstance(node, dict) or k not in node:
+            return _MISSING
+        node = node[k]
+    return node
+
+
+def has_parameter(p, name):
+    """Whether the dotted name ('test.friction') is a parameter of p, not a group."""
+    v = _lookup(p, name)
+    return v is not _MISSING and not isinstance(v, dict)
 
 
 def validate_study(p, path="study parameters"):
+    if not isinstance(p, dict):
+        _bad(path, "top level", "must be a JSON object")
     if p.get("format") != "rockfill-study/1":
-        _bad(path, "format", f"{p.get('format')!r}: expected 'rockfill-study/1'")
-    flat = dict(_flat(p))
-    for k in sorted(_POSITIVE | _NONNEGATIVE):
-        if k not in flat:
+        _bad(path, "format", f"{_short(p.get('format'))}: expected 'rockfill-study/1'")
+    flat = {k: _lookup(p, k) for k in _POSITIVE | _NONNEGATIVE}
+    for k in sorted(flat):
+        if flat[k] is _MISSING:
             _bad(path, k, "missing")
         _num(path, k, flat[k], lo=0.0, lo_open=k in _POSITIVE)
     if flat["grains.radius_min"] > flat["grains.radius_max"]:
@@ -81,16 +126,18 @@ def validate_study(p, path="study parameters"):
         _bad(path, "loading.servo_band", f"{flat['loading.servo_band']}: must be in (0, 10]")
     ms = p["preparation"].get("max_steps")
     if isinstance(ms, bool) or not isinstance(ms, int) or ms < 1000:
-        _bad(path, "preparation.max_steps", f"{ms!r}: must be an integer >= 1000")
+        _bad(path, "preparation.max_steps", f"{_short(ms)}: must be an integer >= 1000")
     c = p["grains"].get("count")
     if isinstance(c, bool) or not isinstance(c, int) or c < 1:
-        _bad(path, "grains.count", f"{c!r}: must be an integer >= 1")
+        _bad(path, "grains.count", f"{_short(c)}: must be an integer >= 1")
     if p["grains"].get("radius_distribution") not in ("log-uniform", "uniform"):
-        _bad(path, "grains.radius_distribution", f"{p['grains'].get('radius_distribution')!r}: allowed 'log-uniform', 'uniform'")
+        _bad(path, "grains.radius_distribution", f"{_short(p['grains'].get('radius_distribution'))}: allowed 'log-uniform', 'uniform'")
     if p.get("bond_stiffness_units") not in ("N/m", "Pa/m"):
-        _bad(path, "bond_stiffness_units", f"{p.get('bond_stiffness_units')!r}: allowed 'N/m' (force stiffness of a bond "
+        _bad(path, "bond_stiffness_units", f"{_short(p.get('bond_stiffness_units'))}: allowed 'N/m' (force stiffness of a bond "
              f"of mean size, the study's printed unit) or 'Pa/m' (stress per displacement)")
     bst = p.get("bond_stiffness_by_test", {})
+    if not isinstance(bst, dict):
+        _bad(path, "bond_stiffness_by_test", f"{_short(bst)}: must be an object of test name: stiffness")
     for name, v in bst.items():
         _num(path, f"bond_stiffness_by_test.{name}", v, lo=0.0, lo_open=True)
     return p
@@ -98,7 +145,23 @@ def validate_study(p, path="study parameters"):
 
 def load_study(path=None):
     path = path or os.path.join(DATA, "study.json")
-    return validate_study(_read_json(path), path)
+    return validate_study(read_json(path), path)
+
+
+def parse_effects(items):
+    """Effect switches from 'name=value' strings (names in rockfill.EFFECT_PARAMETERS)."""
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise InputFileError(f"--effect {it!r}: expected name=value, e.g. --effect weakeningLoss=0.3")
+        k, v = it.split("=", 1)
+        if k not in EFFECT_PARAMETERS:
+            raise InputFileError(f"--effect {k}: unknown effect parameter; known: {', '.join(EFFECT_PARAMETERS)}")
+        try:
+            out[k] = int(v) if k == "weibullSeed" else float(v)
+        except ValueError:
+            raise InputFileError(f"--effect {k}={v!r}: not a number") from None
+    return out
 
 
 def override(p, assignments):
@@ -129,7 +192,7 @@ def validate_protocol(p, path="protocol"):
     if not isinstance(p, dict):
         _bad(path, "top level", "must be a JSON object")
     if p.get("format") != "rockfill-protocol/1":
-        _bad(path, "format", f"{p.get('format')!r}: expected 'rockfill-protocol/1'")
+        _bad(path, "format", f"{_short(p.get('format'))}: expected 'rockfill-protocol/1'")
     if not isinstance(p.get("name"), str) or not p["name"]:
         _bad(path, "name", "missing or empty")
     init = p.get("initial")
@@ -149,7 +212,7 @@ def validate_protocol(p, path="protocol"):
             _bad(path, where, "must be an object")
         ph = s.get("phase")
         if ph not in PHASES:
-            _bad(path, f"{where}.phase", f"{ph!r}: allowed {', '.join(PHASES)}")
+            _bad(path, f"{where}.phase", f"{_short(ph)}: allowed {', '.join(PHASES)}")
         unknown = set(s) - {"phase", "stress", "relative_humidity", "hours", "label"}
         if unknown:
             _bad(path, where, f"unknown field(s) {', '.join(sorted(unknown))}")
@@ -185,4 +248,4 @@ def load_protocol(name_or_path):
         if not os.path.exists(path):
             raise InputFileError(f"unknown test '{name_or_path}': known tests are {', '.join(protocol_names())} "
                                  f"(or give the path of a protocol file)")
-    return validate_protocol(_read_json(path), path)
+    return validate_protocol(read_json(path), path)

@@ -17,6 +17,7 @@ import numpy as np
 
 import rockfill as rf
 
+from . import equilibrium
 from .atomic import atomic_write_bytes
 from .params import InputFileError
 
@@ -214,21 +215,27 @@ class Specimen:
 
 
 def load(path):
-    """Read a specimen file; a file of another format version, truncated or altered, is refused."""
+    """Read a specimen file; a file of another format version, truncated, altered, or whose arrays
+    do not have the specimen layout (specimen_layout.py), is refused."""
     try:
         with np.load(path, allow_pickle=False) as z:
             header = json.loads(bytes(z["header"]).decode())
             arrays = {k: z[k] for k in ARRAYS}
     except FileNotFoundError:
         raise InputFileError(f"{path}: no such specimen file") from None
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as e:
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, TypeError, AttributeError) as e:
+        # TypeError, AttributeError: a single .npy array rather than an archive
         raise InputFileError(f"{path}: not a readable rockfill specimen (truncated or another kind of file): {e}") from None
+    if not isinstance(header, dict):
+        raise InputFileError(f"{path}: header: not a JSON object")
     if header.get("format") != FORMAT:
         raise InputFileError(f"{path}: specimen format {header.get('format')!r}; this version reads {FORMAT!r} "
                              f"(rebuild the specimen with this code)")
     spec = Specimen(arrays, header)
     if spec._digest() != header.get("sha256"):
         raise InputFileError(f"{path}: checksum mismatch: the specimen's arrays do not match its header (altered file)")
+    from .specimen_layout import check_arrays
+    check_arrays(path, arrays)
     return spec
 
 
@@ -243,8 +250,9 @@ def _equilibrate(S, threshold, min_steps, max_steps, chunk=500):
     return done
 
 
-def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None):
-    """Build the specimen (deterministic per parameters, scale and seed)."""
+def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None):
+    """Build the specimen (deterministic per parameters, scale and seed). monitor(S, servo, steps),
+    if given, is called every 1000 steps of the final equilibrium (diagnostics)."""
     if not (scale > 0 and math.isfinite(scale)):
         raise ValueError(f"scale = {scale!r}: must be > 0 (1 = the study's 0.5 m x 0.474 m box)")
     say = progress or (lambda msg: None)
@@ -302,50 +310,51 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None):
     # 3. Bonds within grains, then equilibrium at the preparation stress (no bond may break).
     S, walls = spec.scene(p, stage="preparation", bond_stiffness=bond_stiffness)
     nb = S.bondGrains(0.01)
-    # Top and bottom walls onto the packing: the servo then starts in contact (approaching at
-    # the study's 0.01 m/s over an empty gap would only cost steps).
-    top_y = float(np.max(spec.a["disk_y"] + spec.a["disk_r"]))
-    bottom_y = float(np.min(spec.a["disk_y"] - spec.a["disk_r"]))
-    S.setWallPoint(walls[TOP], 0.0, top_y)
-    S.setWallPoint(walls[BOTTOM], 0.0, bottom_y)
+    # Walls onto the packing: the servo then starts in contact (approaching over an empty gap
+    # would only cost steps).
+    x, y, r = spec.a["disk_x"], spec.a["disk_y"], spec.a["disk_r"]
+    S.setWallPoint(walls[TOP], 0.0, float(np.max(y + r)))
+    S.setWallPoint(walls[BOTTOM], 0.0, float(np.min(y - r)))
+    S.setWallPoint(walls[LEFT], float(np.min(x - r)), 0.0)
+    S.setWallPoint(walls[RIGHT], float(np.max(x + r)), 0.0)
     prep = p["preparation"]
-    # Settle under gravity first: a body force on every grain closes the gaps the hexagonal
-    # sub-disk packings leave between grains (a wall servo alone compacts only the layers next
-    # to the walls and leaves the interior loose).
-    if prep["settle_gravity"] > 0 and prep["settle_steps"] > 0:
-        S.engines = rf.defaultEngines(damping=p["loading"]["damping"], gravity=(0.0, -prep["settle_gravity"]),
-                                      timeStepper=0.5)
-        S.dt = 0.5 * S.criticalDt()
-        S.setWallPoint(walls[TOP], 0.0, top_y + 0.1 * (top_y - bottom_y))  # out of the way
-        S.run(int(prep["settle_steps"]))  # a fixed time: free fall shows no unbalanced force
-        say(f"settled under gravity {prep['settle_gravity']} m/s^2: unbalanced {S.unbalancedForce():.3g}")
-        S.setWallPoint(walls[TOP], 0.0, float(np.max(S.diskPositions()[:, 1] + S.diskRadii())))
     servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
                               rightWall=walls[RIGHT], targetStress=prep["stress"],
                               maxVelocity=prep["wall_speed"], band=p["loading"]["servo_band"],
                               deadband=0.5 * p["loading"]["stress_tolerance"])
+    # Isotropic: the lateral walls servo too. The hexagonal grains are smaller than the exo-disks
+    # they replace, so the packing is loose sideways as well; with the lateral walls fixed, the
+    # vertical load runs down a few columns that buckle for millions of steps (lateral stress near 0).
+    servo.lateral = True
     S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
     S.dt = 0.5 * S.criticalDt()
     tol = p["loading"]["stress_tolerance"]
-    steps = 0
+
+    def worst_stress():  # the wall stress furthest from the target
+        return max((servo.verticalStress(S), servo.lateralStress(S)), key=lambda x: abs(x - prep["stress"]))
     t0 = time.perf_counter()
-    converged = False
-    while steps < prep["max_steps"]:
-        S.run(1000)
-        steps += 1000
-        sv = servo.verticalStress(S)
-        if abs(sv - prep["stress"]) <= tol * prep["stress"] and S.unbalancedForce() < thr:
-            converged = True
-            break
+
+    def report(steps, held):
+        if monitor:
+            monitor(S, servo, steps)
         if steps % 20000 == 0:
-            say(f"equilibrating at {prep['stress'] / 1e3:.0f} kPa: {sv / 1e3:.2f} kPa, "
-                f"unbalanced {S.unbalancedForce():.3g}, {steps} steps, {time.perf_counter() - t0:.0f} s")
-    if abs(servo.verticalStress(S) - prep["stress"]) > 5 * tol * prep["stress"]:
-        raise PreparationError(f"the preparation stress was not reached in {steps} steps: "
-                               f"{servo.verticalStress(S):.0f} Pa against {prep['stress']:.0f} Pa")
+            say(f"equilibrating at {prep['stress'] / 1e3:.0f} kPa: vertical {servo.verticalStress(S) / 1e3:.2f} kPa, "
+                f"lateral {servo.lateralStress(S) / 1e3:.2f} kPa, width {servo.width(S):.4f} m, "
+                f"unbalanced {S.unbalancedForce():.3g}, walls {'held' if held else 'servo'}, {steps} steps, "
+                f"{time.perf_counter() - t0:.0f} s")
+    steps, converged = equilibrium.servo_then_hold(
+        S.run, worst_stress, S.unbalancedForce, lambda h: setattr(servo, "active", not h),
+        prep["stress"], tol, thr, int(prep["max_steps"]), chunk=500, on_chunk=report)
+    # At the step cap the walls may be held while the packing creeps (see docs/oedometer.md):
+    # within the servo's band is accepted with a warning, further off is an error.
+    if abs(worst_stress() - prep["stress"]) > p["loading"]["servo_band"] * prep["stress"]:
+        raise PreparationError(f"the preparation stress was not reached in {steps} steps: vertical "
+                               f"{servo.verticalStress(S):.0f} Pa, lateral {servo.lateralStress(S):.0f} Pa against "
+                               f"{prep['stress']:.0f} Pa")
     if not converged:
-        say(f"warning: preparation stopped at the step cap ({steps} steps) with stress "
-            f"{servo.verticalStress(S) / 1e3:.2f} kPa and unbalanced force {S.unbalancedForce():.3g} "
+        say(f"warning: preparation stopped at the step cap ({steps} steps) with stresses "
+            f"{servo.verticalStress(S) / 1e3:.2f} (vertical), {servo.lateralStress(S) / 1e3:.2f} (lateral) kPa and "
+            f"unbalanced force {S.unbalancedForce():.3g} "
             f"(threshold {thr}); recorded in the specimen header")
     if S.nBrokenBonds:
         raise PreparationError(f"{S.nBrokenBonds} bonds broke during preparation (the study had none): "
@@ -353,7 +362,8 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None):
     spec = from_scene(S, walls, header)
     spec.header.update({"n_grains": n, "n_clumps": spec.n_clumps, "n_disks": spec.n_disks, "n_bonds": nb,
                         "preparation_steps": steps, "preparation_converged": converged,
-                        "preparation_unbalanced": S.unbalancedForce(), "void_ratio": spec.void_ratio()})
+                        "preparation_unbalanced": S.unbalancedForce(), "void_ratio": spec.void_ratio(),
+                        "preparation_stress": [servo.verticalStress(S), servo.lateralStress(S)]})
     say(f"prepared: e = {spec.void_ratio():.3f}, {nb} bonds, {steps} steps at {prep['stress'] / 1e3:.0f} kPa")
     return spec
 

@@ -40,7 +40,9 @@ Mapping (all choices are recorded in the manifest under "yade"):
   deadband = 0.5 x loading.stress_tolerance (our OedometerServo::action with the deadband our
   runner sets); sigma_wall = that wall's contact
   force (O.forces.f, y) / width. Lateral walls stay fixed.
-- A stage ends when |sigma_v - target| <= stress_tolerance x target and
+- Servo, then hold (rockfill.equilibrium.servo_then_hold, as in our runner): once sigma_v is
+  within stress_tolerance x target the walls stop (the servo sets 0) and the packing settles;
+  a stage ends when, with the walls held, sigma_v is within the tolerance and
   utils.unbalancedForce() < loading.unbalanced_force, checked every ``check_every`` steps,
   or at ``max_stage_steps`` (converged = 0).
 - Broken bonds: yade_case.scan_bonds at every check (interaction gone -> "tension",
@@ -58,6 +60,7 @@ import numpy as np
 
 import rockfill as rf
 
+from . import equilibrium
 from . import params as rparams
 from . import yade_case
 from .atomic import atomic_write_bytes, atomic_write_text
@@ -207,6 +210,7 @@ class YadeOedometer:
                                      servo_period=servo_period, bond_plus_contact=bond_plus_contact)
         self.target = 0.0
         self.servo_calls = 0
+        self.held = False
         self.sc = yade_case.build_scene(self.case, record=self._servo)
         self.walls = list(self.sc.wall_ids)
         self.bond_index = intact_bond_indices(spec)
@@ -226,9 +230,16 @@ class YadeOedometer:
         u = err / (self.band * max(self.target, 1.0))
         return self.vmax * max(-1.0, min(1.0, u))
 
+    def hold(self, flag):
+        """Walls held (True) or servoed (False): rockfill.equilibrium's servo-then-hold."""
+        self.held = bool(flag)
+
     def _servo(self):
         self.servo_calls += 1
         top, bot = self.walls[TOP], self.walls[BOTTOM]
+        if self.held:
+            O.bodies[top].state.vel = O.bodies[bot].state.vel = (0.0, 0.0, 0.0)
+            return
         O.bodies[top].state.vel = (0.0, -self._speed(self.top_stress()), 0.0)
         O.bodies[bot].state.vel = (0.0, self._speed(self.bottom_stress()), 0.0)
 
@@ -434,18 +445,15 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
 
     def equilibrate(target, stage):
         oed.target = float(target)
-        steps = 0
-        while steps < max_stage_steps:
-            n = min(check_every, max_stage_steps - steps)
+
+        def run(n):
             O.run(n, True)
-            steps += n
             oed.scan(stage)
             if not state["checked"]:
                 yade_case.check_contacts(oed.sc)
                 state["checked"] = True
-            if abs(oed.sigma_v() - target) <= tol * target and oed.unbalanced() < ubf:
-                return steps, True
-        return steps, False
+        return equilibrium.servo_then_hold(run, oed.sigma_v, oed.unbalanced, oed.hold, target, tol, ubf,
+                                           max_stage_steps, chunk=check_every)
 
     def row(stage, phase, target, steps, ok, t_stage):
         h, e = oed.height(), oed.void_ratio()

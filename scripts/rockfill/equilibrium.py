@@ -1,0 +1,40 @@
+"""Cycling to equilibrium at a target wall stress: servo, then hold (docs/oedometer.md).
+
+A servo that keeps chasing its target never lets a stiff packing come to rest: every wall move
+re-agitates it, and a frictionless or loose packing creeps at the edge of the deadband for
+ever. So the walls move only while the stress is off target; once it is within tolerance they
+stop and the packing settles with the walls fixed. If settling takes the stress out of the
+tolerance, the servo takes over again. A stage is in equilibrium when, with the walls held,
+the stress is within tolerance and the unbalanced-force ratio below its threshold.
+
+The same policy drives our engine and the stock-YADE reference (engine-neutral callbacks)."""
+
+
+def servo_then_hold(run, stress, unbalanced, hold, target, tolerance, threshold, max_steps, chunk=1000,
+                    on_chunk=None):
+    """Run chunks of `chunk` steps until equilibrium at `target` or `max_steps`.
+
+    run(n): advance n steps; stress(): current wall stress; unbalanced(): force ratio;
+    hold(flag): True stops the walls, False hands them back to the servo.
+    Returns (steps, converged); the servo is active again on return."""
+    if tolerance <= 0 or threshold <= 0 or chunk < 1:
+        raise ValueError(f"tolerance = {tolerance}, threshold = {threshold}, chunk = {chunk}: must be > 0")
+    band = tolerance * max(abs(target), 1.0)
+    steps, held = 0, False
+    hold(False)
+    try:
+        while steps < max_steps:
+            n = min(chunk, max_steps - steps)
+            run(n)
+            steps += n
+            within = abs(stress() - target) <= band
+            if on_chunk:
+                on_chunk(steps, held)
+            if within and held and unbalanced() < threshold:
+                return steps, True
+            if within != held:
+                held = within
+                hold(held)
+        return steps, False
+    finally:
+        hold(False)

@@ -1,0 +1,412 @@
+"""The study runner (docs/study.md): tables and sweeps, local pool, resuming, failed rows, a real
+dask cluster on loopback, and yade-double-batch. Runs are tiny (scale 0.02-0.03, a three-stage
+protocol, a few thousand steps per stage): the numbers are not physics, only reproducible."""
+import json
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from rockfill import oedometer, params, specimen, study, studytable
+from rockfill.params import InputFileError
+from rockfill.specimen_cache import specimen_for
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SCRIPTS = os.path.join(REPO, "scripts")
+STEPS = 3000
+TINY = {"format": "rockfill-protocol/1", "name": "tiny", "initial": {"relative_humidity": 0.5, "stress": 5e3},
+        "stages": [{"phase": "loading", "stress": 50e3}, {"phase": "loading", "stress": 100e3},
+                   {"phase": "unloading", "stress": 50e3}]}
+TABLE = """\
+# four tiny runs
+test.friction   test.bond_strength  test         scale    seed    description
+0.3             1e6                 'tiny.json'  {scale}  {seed}  soft      # a comment
+0.5             =                   =            =        =       soft-rough
+0.5             3e5                 'tiny.json'  {scale}  {seed}  weaker
+0.7             1e9                 "tiny.json"  {scale}  {seed}  strong
+"""
+BAD_ROW = "-1              1e6                 'tiny.json'  {scale}  {seed}  bad\n"  # line 7
+CANDIDATES = [(0.03, 1), (0.02, 2), (0.02, 1), (0.03, 2)]
+
+
+def write(path, text):
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    d = tmp_path_factory.mktemp("study")
+    (d / "tiny.json").write_text(json.dumps(TINY))
+    return d
+
+
+@pytest.fixture(scope="module")
+def spec(folder):
+    """{scale, seed} of a specimen that builds, cached for every study here: these tests are about
+    the study machinery, not about one packing's preparation (test_oedometer.py covers that)."""
+    p = params.load_study()
+    errors = []
+    for scale, seed in CANDIDATES:
+        try:
+            specimen_for(p, scale, seed, str(folder / "specimens"), lambda m: None)
+            return {"scale": scale, "seed": seed}
+        except specimen.PreparationError as e:
+            errors.append(f"scale {scale} seed {seed}: {e}")
+    pytest.fail("no small specimen could be prepared: " + "; ".join(errors))
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, os.path.join(SCRIPTS, "study.py"), *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+def numeric_outputs(path):
+    """results.csv without the run times (the rest must be bit-identical between hosts)."""
+    return [{k: v for k, v in r.items() if k != "run_seconds"} for r in study.read_results(path)]
+
+
+@pytest.fixture(scope="module")
+def local(folder, spec):
+    """The four-row table run once on a local pool of two workers, through the CLI."""
+    table = write(folder / "four.table", TABLE.format(**spec))
+    out = folder / "local"
+    r = run_cli(table, "--out", str(out), "--workers", "2", "--specimens", str(folder / "specimens"),
+                "--max-stage-steps", str(STEPS), "--quiet")
+    assert r.returncode == 0, r.stderr
+    return table, str(out), numeric_outputs(out / "results.csv")
+
+
+def again(table, out, folder, **kw):
+    return study.run_study(table, out, workers=2, max_stage_steps=STEPS, specimens=str(folder / "specimens"),
+                           progress=False, log=lambda m: None, **kw)
+
+
+# ---------------------------------------------------------------- running, resuming
+def test_local_pool_runs_every_row(local):
+    table, out, rows = local
+    assert [r["index"] for r in rows] == ["1", "2", "3", "4"] and {r["status"] for r in rows} == {"ok"}
+    assert [r["test.friction"] for r in rows] == ["0.3", "0.5", "0.5", "0.7"]
+    assert rows[1]["test.bond_strength"] == "1000000.0" and rows[1]["test"] == "tiny.json"  # '=' repeats
+    assert [r["line"] for r in rows] == ["3", "4", "5", "6"] and rows[0]["description"] == "soft"
+    assert len({r["key"] for r in rows}) == 4
+    for r in rows:
+        m = json.load(open(os.path.join(out, "runs", r["key"], "manifest.json")))
+        assert m["status"] == "finished" and m["study"]["key"] == r["key"]
+        assert m["parameters"]["test"]["friction"] == float(r["test.friction"])
+        curve = oedometer.read_curve(os.path.join(out, "runs", r["key"], "curve.csv"))
+        assert float(r["e_final"]) == pytest.approx(float(curve["e"].iloc[-1]), rel=1e-9)
+        assert int(r["broken_bonds"]) == int(curve["broken_bonds"].iloc[-1])
+    assert os.path.getsize(os.path.join(out, "summary.png")) > 1000
+    assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
+
+
+def test_rerun_skips_every_finished_row(local, folder):
+    table, out, rows = local
+    rep = again(table, out, folder)
+    assert rep.ran == [] and rep.skipped == [1, 2, 3, 4]
+    assert numeric_outputs(os.path.join(out, "results.csv")) == rows
+
+
+def test_deleting_one_result_reruns_only_that_row(local, folder):
+    table, out, rows = local
+    keys = [r["key"] for r in rows]
+    os.remove(os.path.join(out, "runs", keys[2], "manifest.json"))
+    before = {k: os.path.getmtime(os.path.join(out, "runs", k, "manifest.json")) for k in keys if k != keys[2]}
+    rep = again(table, out, folder)
+    assert rep.ran == [3] and rep.skipped == [1, 2, 4]
+    assert before == {k: os.path.getmtime(os.path.join(out, "runs", k, "manifest.json")) for k in before}
+    assert numeric_outputs(os.path.join(out, "results.csv")) == rows  # the same numbers again
+
+
+def test_invalid_row_is_reported_and_the_others_finish(local, folder, spec):
+    _, out, rows = local
+    table = write(folder / "five.table", (TABLE + BAD_ROW).format(**spec))
+    r = run_cli(table, "--out", out, "--workers", "2", "--specimens", str(folder / "specimens"),
+                "--max-stage-steps", str(STEPS), "--quiet")
+    assert r.returncode == 1 and "row 5 failed" in r.stderr
+    res = study.read_results(os.path.join(out, "results.csv"))
+    assert [x["status"] for x in res] == ["ok"] * 4 + ["failed"]
+    assert f"{table}: line 7" in res[4]["error"] and "test.friction" in res[4]["error"] and "-1" in res[4]["error"]
+    assert [x["key"] for x in res[:4]] == [x["key"] for x in rows]
+
+
+def test_exception_in_a_run_fails_that_row_only(folder, spec, monkeypatch):
+    """A sweep (grid of two rows) run in this process; the run of one row raises."""
+    sweep = {"format": "rockfill-sweep/1", "method": "grid", "parameters": {"test.friction": [0.3, 0.4]},
+             "fixed": dict(spec, test=str(folder / "tiny.json"))}
+    path = write(folder / "grid.json", json.dumps(sweep))
+    real = oedometer.run
+
+    def flaky(spec, p, *a, **kw):
+        if p["test"]["friction"] == 0.4:
+            raise RuntimeError("boom")
+        return real(spec, p, *a, **kw)
+    monkeypatch.setattr(oedometer, "run", flaky)
+    rep = study.run_study(path, str(folder / "grid"), workers=1, max_stage_steps=STEPS,
+                          specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
+    assert [r["status"] for r in rep.results] == ["ok", "failed"] and rep.failed == [2]
+    assert rep.results[1]["error"] == "RuntimeError: boom"
+    monkeypatch.setattr(oedometer, "run", real)
+    rep = study.run_study(path, str(folder / "grid"), workers=1, max_stage_steps=STEPS,
+                          specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
+    assert rep.ran == [2] and rep.failed == []  # a failed row runs again on a rerun
+
+
+def test_identical_rows_run_once(folder, spec):
+    path = write(folder / "twice.table", "test.friction test scale seed description\n"
+                                         "0.35 'tiny.json' {scale} {seed} a\n0.35 = = = b\n".format(**spec))
+    rep = study.run_study(path, str(folder / "twice"), workers=2, max_stage_steps=STEPS,
+                          specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
+    a, b = rep.results
+    assert rep.ran == [1, 2] and a["key"] == b["key"] and os.listdir(folder / "twice" / "runs") == [a["key"]]
+    assert (a["status"], a["line"], a["values"]["description"]) == ("ok", 2, "a") and b["line"] == 3
+    assert {k: v for k, v in a.items() if k not in ("index", "line", "values")} == \
+        {k: v for k, v in b.items() if k not in ("index", "line", "values")}
+
+
+# ---------------------------------------------------------------- dask
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_for(predicate, what, timeout=60):
+    t = time.time()
+    while not predicate():
+        if time.time() - t > timeout:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.3)
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """dask-scheduler and dask-worker (two worker processes, one thread each) on loopback, as
+    docs/study.md starts them."""
+    pytest.importorskip("distributed")
+    exe = {n: shutil.which(n) for n in ("dask-scheduler", "dask-worker")}
+    if None in exe.values():
+        pytest.skip("dask-scheduler / dask-worker not installed (apt-get install python3-distributed)")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    env = dict(os.environ, PYTHONPATH=SCRIPTS)
+    procs = [subprocess.Popen([exe["dask-scheduler"], "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1],
+                               "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=open(tmp_path / "sched.log", "w"))]
+    procs.append(subprocess.Popen([exe["dask-worker"], address, "--nworkers", "2", "--nthreads", "1", "--no-dashboard",
+                                   "--host", "127.0.0.1"], env=env, stdout=subprocess.DEVNULL,
+                                  stderr=open(tmp_path / "worker.log", "w")))
+    from distributed import Client
+    try:
+        with Client(address, timeout="30s") as c:
+            _wait_for(lambda: len(c.scheduler_info()["workers"]) == 2, "two dask workers")
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+            try:
+                p.wait(20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+@pytest.mark.filterwarnings("ignore:make_current is deprecated:DeprecationWarning")
+def test_dask_cluster_gives_the_same_results_table(local, folder, dask_cluster):
+    table, _, rows = local
+    rep = study.run_study(table, str(folder / "dask"), scheduler=dask_cluster, max_stage_steps=STEPS,
+                          specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
+    assert rep.ran == [1, 2, 3, 4] and rep.failed == []
+    assert numeric_outputs(folder / "dask" / "results.csv") == rows
+    m = json.load(open(folder / "dask" / "runs" / rows[0]["key"] / "manifest.json"))
+    assert m["threads"] == 1
+
+
+# ---------------------------------------------------------------- yade-double-batch
+def test_yade_double_batch_runs_the_rows_and_study_gathers_them(folder, spec, tmp_path):
+    exe = shutil.which("yade-double-batch")
+    if exe is None:
+        pytest.skip("yade-double-batch not installed")
+    table = write(folder / "yade.table", "test.friction! test scale seed\n0.3 'tiny.json' {scale} {seed}\n"
+                                         "0.45 = = =\n".format(**spec))
+    out = tmp_path / "yade"
+    env = dict(os.environ, ROCKFILL_STUDY_OUT=str(out), ROCKFILL_STUDY_SPECIMENS=str(folder / "specimens"),
+               ROCKFILL_STUDY_MAX_STAGE_STEPS=str(STEPS))
+    r = subprocess.run([exe, "--disable-pynotify", "--log", str(tmp_path / "line%.log"), table,
+                        os.path.join(SCRIPTS, "study_row.py")], env=env, capture_output=True, text=True, timeout=300,
+                       cwd=str(tmp_path))
+    logs = "".join(open(tmp_path / f"line{n}.log").read() for n in (2, 3) if (tmp_path / f"line{n}.log").exists())
+    assert r.returncode == 0 and "FAILED" not in r.stdout, r.stdout + logs
+    assert "study_row: " in logs and ": ok (key" in logs
+    rep = study.run_study(table, str(out), workers=1, max_stage_steps=STEPS, specimens=str(folder / "specimens"),
+                          progress=False, log=lambda m: None)
+    assert rep.ran == [] and rep.skipped == [1, 2]  # the same keys under YADE and python3
+
+
+def test_study_row_outside_yade_batch_says_how_to_run_it():
+    env = {k: v for k, v in os.environ.items() if k != "YADE_BATCH"}
+    r = subprocess.run([sys.executable, os.path.join(SCRIPTS, "study_row.py")], env=env, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and "yade-double-batch" in r.stderr
+
+
+# ---------------------------------------------------------------- the table format
+def test_table_header_notes_comments_quotes_and_repeats(tmp_path):
+    t = studytable.read_table(write(tmp_path / "t.table", """
+# comment line
+
+a.b!   c      !OMP_NUM_THREADS   d
+1      'xy'   2                  "q"   # trailing comment
+=      3.5    =                  bare
+-2     True   4                  1e3
+"""))
+    assert t.columns == ["a.b", "c", "!OMP_NUM_THREADS", "d"] and t.header_line == 4
+    assert [r.line for r in t.rows] == [5, 6, 7]
+    assert t.rows[0].values == {"a.b": 1, "c": "xy", "!OMP_NUM_THREADS": 2, "d": "q"}
+    assert t.rows[1].values == {"a.b": 1, "c": 3.5, "!OMP_NUM_THREADS": 2, "d": "bare"}
+    assert t.rows[2].values == {"a.b": -2, "c": True, "!OMP_NUM_THREADS": 4, "d": 1000.0}
+    assert type(t.rows[2].values["d"]) is float and type(t.rows[0].values["a.b"]) is int
+    assert [studytable.is_note(c) for c in t.columns] == [False, False, True, False]
+    # With a description column, YADE keeps a trailing '!' in the name.
+    t = studytable.read_table(write(tmp_path / "d.table", "a! description\n1 x\n"))
+    assert t.columns == ["a!", "description"]
+
+
+@pytest.mark.parametrize("text, match", [
+    ("", "empty table: no header"),
+    ("# only comments\n\n", "empty table: no header"),
+    ("a b\n", "line 1: a header but no rows"),
+    ("a b\n1 2\n3\n", "line 3: 1 fields, but the header has 2"),
+    ("a b\n1 2 3\n", "line 2: 3 fields, but the header has 2"),
+    ("a b\n= 2\n", "line 2: column a: '=' on the first row"),
+    ("a b\n1 'x\n", "line 2: column b: .*unterminated or stray quote"),
+    ("a b\n1 x'y\n", "line 2: column b: .*stray quote"),
+    ("a a\n1 2\n", "line 1: column 'a' appears twice"),
+    ("a 'b'\n1 2\n", "line 1: column 2 \"'b'\": not a column name"),
+    ("a 3x\n1 2\n", "line 1: column 2 '3x': not a column name"),
+])
+def test_table_errors_name_file_line_and_field(tmp_path, text, match):
+    path = write(tmp_path / "bad.table", text)
+    with pytest.raises(InputFileError, match=f"^{re.escape(path)}: {match}"):
+        studytable.read_table(path)
+
+
+def test_table_file_errors(tmp_path):
+    with pytest.raises(InputFileError, match="no such file"):
+        studytable.read_table(str(tmp_path / "missing.table"))
+    (tmp_path / "bin.table").write_bytes(b"a b\n\xff\xfe 1\n")
+    with pytest.raises(InputFileError, match="bin.table: not a UTF-8 text file"):
+        studytable.load(str(tmp_path / "bin.table"))
+
+
+def test_unknown_column_named_with_a_suggestion(tmp_path):
+    t = studytable.read_table(write(tmp_path / "t.table", "# x\ntest.fricton seed\n0.3 1\n"))
+    with pytest.raises(InputFileError, match=r"t.table: line 2: column test.fricton: not a study parameter.*did you mean "
+                                             r"test.friction"):
+        study.check_columns(t, params.load_study())
+    t = studytable.read_table(write(tmp_path / "e.table", "effect.weakening\n0.3\n"))
+    with pytest.raises(InputFileError, match="column effect.weakening: .*effect.weakeningLoss"):
+        study.check_columns(t, params.load_study())
+
+
+@pytest.mark.parametrize("column, value, match", [
+    ("seed", "1.5", "column seed: 1.5: must be an integer >= 0"),
+    ("seed", "-1", "column seed: -1: must be an integer >= 0"),
+    ("scale", "0", "column scale: 0: must be a number > 0"),
+    ("scale", "nan", "column scale: nan: must be a number > 0"),
+    ("scale", "9" * 400, "column scale: 9{60}: must be a number > 0"),
+    ("test", "DU99", "unknown test 'DU99'"),
+    ("test", "3", "column test: 3: must be a test name"),
+    ("test.friction", "'high'", "test.friction: 'high' is not a finite number"),
+    ("test.friction", "inf", "test.friction: inf is not a finite number"),
+    ("grains.count", "2.5", "grains.count: 2.5: must be an integer"),
+    ("effect.weakeningLoss", "1.5", "weakeningLoss = 1.5: allowed range"),
+    ("effect.sideWallFriction", "'x'", "effect sideWallFriction='x'.*not a number"),
+])
+def test_bad_row_values_fail_that_row_naming_line_and_field(tmp_path, column, value, match):
+    path = write(tmp_path / "t.table", f"{column}\n{value}\n")
+    t = studytable.read_table(path)
+    task = study.resolve_row(t, t.rows[0], params.load_study(), study._options(tmp_path, STEPS, None))
+    assert task["status"] == "failed"
+    assert task["error"].startswith(f"{path}: line 2: ")
+    assert re.search(match, task["error"]), task["error"]
+
+
+# ---------------------------------------------------------------- sweeps
+def test_grid_sweep_rows():
+    t = studytable.sweep_table({"format": "rockfill-sweep/1", "method": "grid",
+                                "parameters": {"test.friction": [0.3, 0.5], "seed": [1, 2, 3]},
+                                "fixed": {"test": "DU50.1", "scale": 0.03}}, "g.json")
+    assert t.columns == ["test.friction", "seed", "test", "scale"] and len(t.rows) == 6
+    assert [(r.values["test.friction"], r.values["seed"]) for r in t.rows] == [
+        (0.3, 1), (0.3, 2), (0.3, 3), (0.5, 1), (0.5, 2), (0.5, 3)]
+    assert all(r.values["scale"] == 0.03 and r.line is None for r in t.rows)
+    assert t.where(t.rows[1]) == "g.json: row 2"
+
+
+def test_latin_hypercube_is_stratified_and_deterministic_per_seed():
+    d = {"format": "rockfill-sweep/1", "method": "lhs", "n": 8, "seed": 5,
+         "parameters": {"test.friction": [0.2, 0.6], "test.bond_strength": [1e5, 1e7]}}
+    a = studytable.sweep_table(d)
+    assert [r.values for r in a.rows] == [r.values for r in studytable.sweep_table(dict(d)).rows]
+    assert [r.values for r in a.rows] != [r.values for r in studytable.sweep_table(dict(d, seed=6)).rows]
+    for name, (lo, hi) in d["parameters"].items():
+        x = np.array([r.values[name] for r in a.rows])
+        assert np.all((x >= lo) & (x <= hi))
+        assert sorted(np.floor((x - lo) / (hi - lo) * 8).astype(int)) == list(range(8))  # one per stratum
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"format": "rockfill-sweep/0"}, "format: 'rockfill-sweep/0'"),
+    ({"method": "random"}, "method: 'random': allowed 'grid', 'lhs'"),
+    ({"paramters": {}}, "top level: unknown field.*paramters"),
+    ({"parameters": {}}, "parameters: empty"),
+    ({"parameters": []}, "parameters: must be an object"),
+    ({"parameters": {"test.friction": []}}, r"parameters.test.friction: a grid needs a non-empty list"),
+    ({"parameters": {"test.friction": [0.3, None]}}, r"parameters.test.friction\[1\]: None: expected"),
+    ({"parameters": {"test.friction": [0.3, float("nan")]}}, r"parameters.test.friction\[1\]: nan"),
+    ({"parameters": {"!x": [1]}}, r"parameters.!x: not a parameter name"),
+    ({"n": 4}, "n: only for method 'lhs'"),
+    ({"seed": 4}, "seed: only for method 'lhs'"),
+    ({"fixed": {"test.friction": 0.3}}, "fixed: test.friction both swept and fixed"),
+    ({"fixed": {"scale": [1]}}, r"fixed.scale: \[1\]: expected a number"),
+    ({"method": "lhs"}, "n: None: must be an integer >= 1"),
+    ({"method": "lhs", "n": 3, "parameters": {"test.friction": [0.5, 0.2]}},
+     r"parameters.test.friction: \[0.5, 0.2\]: LHS needs a range"),
+    ({"method": "lhs", "n": 3, "parameters": {"seed": [1, 4]}}, "parameters.seed: the specimen seed is an integer"),
+    ({"method": "lhs", "n": 3, "seed": -1, "parameters": {"a": [0, 1]}}, "seed: -1: must be an integer >= 0"),
+    ({"parameters": {"a": list(range(400)), "b": list(range(400))}}, "parameters: the grid has 160000 rows"),
+])
+def test_sweep_errors_name_file_and_field(tmp_path, change, match):
+    d = dict({"format": "rockfill-sweep/1", "method": "grid", "parameters": {"test.friction": [0.3]}}, **change)
+    path = write(tmp_path / "s.json", json.dumps(d))
+    with pytest.raises(InputFileError, match=f"^{re.escape(path)}: {match}"):
+        studytable.load(path)
+
+
+# ---------------------------------------------------------------- outputs and keys
+def test_compression_and_swelling_indices_from_a_curve():
+    def row(phase, s, e):
+        return {"phase": phase, "sigma_v_kPa": s, "e": e}
+    load = [row("loading", s, 1.0 - 0.2 * np.log10(s)) for s in (100, 200, 400, 800)]
+    peak = load[-1]["e"]
+    unload = [row("unloading", s, peak + 0.05 * (np.log10(800) - np.log10(s))) for s in (400, 100)]
+    rows = [row("seating", 5, 0.9)] + load + unload + [row("loading", 900, 0.0)]
+    assert study.compression_index(rows) == pytest.approx(0.2, rel=1e-12)
+    assert study.swelling_index(rows) == pytest.approx(0.05, rel=1e-12)
+    assert np.isnan(study.swelling_index(load)) and np.isnan(study.compression_index(rows[:2]))
+
+
+def test_row_key_covers_what_sets_the_result():
+    p, pr = params.load_study(), params.load_protocol("DU50.1")
+    args = (p, pr, 1, 0.05, {}, 1000, "v1")
+    base = study.row_key(*args)
+    assert base == study.row_key(json.loads(json.dumps(p)), *args[1:])
+    changes = {0: params.override(p, ["test.friction=0.4"]), 1: params.load_protocol("DU50.2"), 2: 2, 3: 0.1,
+               4: {"weakeningLoss": 0.3}, 5: 2000, 6: "v2"}
+    keys = {study.row_key(*(args[:i] + (v,) + args[i + 1:])) for i, v in changes.items()}
+    assert len(keys) == 7 and base not in keys
