@@ -31,6 +31,9 @@ def main(argv):
     ap.add_argument("--out", default=None, help="output folder (default out/oedometer/TEST_scaleS_seedN)")
     ap.add_argument("--overwrite", action="store_true", help="reuse an output folder that already holds a run")
     ap.add_argument("--specimen", default=None, help="a saved specimen file (default: build or reuse one for scale/seed)")
+    ap.add_argument("--prep-per-test", action="store_true",
+                    help="prepare the specimen with the test's own bond stiffness (bond_stiffness_by_test, as the "
+                         "study's Table 2) instead of preparation.bond_stiffness")
     ap.add_argument("--params", default=None, help="study parameter file (default data/study.json)")
     ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter, e.g. --set test.friction=0.4")
     ap.add_argument("--effect", action="append", metavar="NAME=VALUE", help="switch an effect on, e.g. --effect weakeningLoss=0.3")
@@ -57,7 +60,11 @@ def main(argv):
         if a.specimen:
             spec, spath = specimen.load(a.specimen), a.specimen
         else:
-            spec, spath = specimen_for(p, a.scale, a.seed, os.path.join("out", "specimens"), log)
+            kb = p["bond_stiffness_by_test"].get(protocol["name"]) if a.prep_per_test else None
+            if a.prep_per_test and kb is None:
+                ap.error(f"--prep-per-test: test {protocol['name']!r} has no entry in bond_stiffness_by_test "
+                         f"({', '.join(p['bond_stiffness_by_test'])})")
+            spec, spath = specimen_for(p, a.scale, a.seed, os.path.join("out", "specimens"), log, bond_stiffness=kb)
         log(f"{protocol['name']}: {spec.n_grains} grains, {spec.n_clumps} clumps, {spec.n_disks} disks, "
             f"{spec.n_bonds} bonds, e0 = {spec.void_ratio():.3f}")
         t = time.perf_counter()

@@ -25,7 +25,6 @@ ROW_KINDS = ("measured", "reported")
 OBSERVABLES = ("e", "eps_v")
 HUMIDITY_COLUMNS = ("rh", "suction_MPa")
 REQUIRED_COLUMNS = ("test", "stage", "phase", "sigma_v_kPa", "time_in_stage_h", "sigma_e", "kind")
-OPTIONAL_COLUMNS = ("note",)
 COLUMNS = ("test", "stage", "phase", "sigma_v_kPa", "e", "eps_v", "rh", "suction_MPa", "time_in_stage_h",
            "sigma_e", "kind", "note")
 UNITS = {"sigma_v_kPa": "kPa", "e": "-", "eps_v": "-", "rh": "fraction", "suction_MPa": "MPa",
@@ -109,7 +108,7 @@ def _read_table(path):
     rows = [r for r in rows if any(c.strip() for c in r)]  # blank lines are not rows
     if not rows:
         raise InputFileError(f"{path}: empty file (needs a header row: {', '.join(REQUIRED_COLUMNS)}, ...)")
-    header = [c.strip() for c in rows[0]]
+    header = [c.strip().lstrip("\ufeff") for c in rows[0]]  # a spreadsheet's byte-order mark is not a name
     for i, r in enumerate(rows[1:], start=1):
         if len(r) != len(header):
             _bad(path, f"row {i}", "cells", f"{len(r)} cells, the header has {len(header)}")

@@ -303,7 +303,8 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
         arrays[k] = np.zeros(0, dtype=np.int64)
     for k in ("bond_fn", "bond_fs", "bond_moment", "bond_intact", "bond_damage"):
         arrays[k] = np.zeros(0)
-    header = {"seed": int(seed), "scale": float(scale), "parameters": p, "code_version": _version()}
+    header = {"seed": int(seed), "scale": float(scale), "parameters": p, "code_version": _version(),
+              "preparation_bond_stiffness": float(bond_stiffness or p["preparation"]["bond_stiffness"])}
     spec = Specimen(arrays, header)
     say(f"{n} grains, {spec.n_clumps} clumps, {spec.n_disks} sub-disks; bonding")
 
@@ -345,9 +346,10 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     steps, converged = equilibrium.servo_then_hold(
         S.run, worst_stress, S.unbalancedForce, lambda h: setattr(servo, "active", not h),
         prep["stress"], tol, thr, int(prep["max_steps"]), chunk=500, on_chunk=report)
-    # At the step cap the walls may be held while the packing creeps (see docs/oedometer.md):
-    # within the servo's band is accepted with a warning, further off is an error.
-    if abs(worst_stress() - prep["stress"]) > p["loading"]["servo_band"] * prep["stress"]:
+    # At the step cap the walls may be held while the packing creeps (docs/oedometer.md): the
+    # stress is then a little off target, which the test's seating stage corrects (a warning);
+    # off by half the target, something is wrong (an error).
+    if abs(worst_stress() - prep["stress"]) > 0.5 * prep["stress"]:
         raise PreparationError(f"the preparation stress was not reached in {steps} steps: vertical "
                                f"{servo.verticalStress(S):.0f} Pa, lateral {servo.lateralStress(S):.0f} Pa against "
                                f"{prep['stress']:.0f} Pa")

@@ -20,23 +20,28 @@ def build_parameters(p):
     return q
 
 
-def specimen_path(p, scale, seed, cache_dir):
-    """The cache file for these parameters, scale and seed. The key covers the builder's own
-    source too, so a changed builder never reuses an old file."""
+def specimen_path(p, scale, seed, cache_dir, bond_stiffness=None):
+    """The cache file for these parameters, scale, seed (and preparation bond stiffness, N/m, when
+    not the parameter file's). The key covers the builder's own source too, so a changed builder
+    never reuses an old file."""
     with open(specimen.__file__, "rb") as f:
         builder = hashlib.sha256(f.read()).hexdigest()
-    key = hashlib.sha256(json.dumps([build_parameters(p), scale, seed, builder], sort_keys=True).encode()).hexdigest()[:12]
-    return os.path.join(cache_dir, f"specimen_scale{scale:g}_seed{seed}_{key}.npz")
+    inputs = [build_parameters(p), scale, seed, builder] + ([] if bond_stiffness is None else [bond_stiffness])
+    key = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:12]
+    kb = "" if bond_stiffness is None else f"_kb{bond_stiffness:g}"
+    return os.path.join(cache_dir, f"specimen_scale{scale:g}_seed{seed}{kb}_{key}.npz")
 
 
-def specimen_for(p, scale, seed, cache_dir, log):
-    """The specimen for these parameters, scale and seed: from the cache, else built and cached."""
-    path = specimen_path(p, scale, seed, cache_dir)
+def specimen_for(p, scale, seed, cache_dir, log, bond_stiffness=None):
+    """The specimen for these parameters, scale and seed (bond_stiffness: the preparation's bond
+    stiffness in N/m, default preparation.bond_stiffness): from the cache, else built and cached."""
+    path = specimen_path(p, scale, seed, cache_dir, bond_stiffness)
     if os.path.exists(path):
         log(f"specimen: reusing {path}")
         return specimen.load(path), path
     t = time.perf_counter()
-    spec = specimen.build(build_parameters(p), scale=scale, seed=seed, progress=lambda m: log(f"specimen: {m}"))
+    spec = specimen.build(build_parameters(p), scale=scale, seed=seed, progress=lambda m: log(f"specimen: {m}"),
+                          bond_stiffness=bond_stiffness)
     spec.save(path)
     log(f"specimen: built in {time.perf_counter() - t:.0f} s, saved to {path}")
     return spec, path

@@ -36,6 +36,8 @@ def _saltelli_design(A, B):
 def _indices(fA, fB, fAB):
     """First-order (Saltelli 2010) and total (Jansen 1999) indices; fA, fB (n, k), fAB (d, n, k)."""
     variance = np.var(np.concatenate([fA, fB]), axis=0, ddof=1)
+    if np.any(variance <= 0):
+        raise ValueError("the model's output does not vary over the bounds: Sobol indices are undefined")
     first = np.mean(fB * (fAB - fA), axis=1) / variance
     total = 0.5 * np.mean((fA - fAB) ** 2, axis=1) / variance
     return first.T, total.T, variance  # (k, d), (k, d), (k,)
@@ -55,8 +57,6 @@ def sobol_indices(model, bounds, n, rng, n_bootstrap=200):
     y = y.reshape(n * (d + 2), -1)
     fA, fB, fAB = y[:n], y[n:2 * n], y[2 * n:].reshape(d, n, -1)
     first, total, variance = _indices(fA, fB, fAB)
-    if np.any(variance <= 0):
-        raise ValueError("the model's output does not vary over the bounds: Sobol indices are undefined")
     boot = [_indices(fA[i], fB[i], fAB[:, i]) for i in (rng.integers(0, n, n) for _ in range(n_bootstrap))]
     first_se = np.std([b[0] for b in boot], axis=0, ddof=1)
     total_se = np.std([b[1] for b in boot], axis=0, ddof=1)
@@ -111,6 +111,7 @@ def local_gradient(misfit, theta, steps=None, scheme="central"):
 
 
 # ---------------------------------------------------------------- minimum detectable effect
+PROJECTION_RTOL = 1e-9
 def detection_threshold(alpha=0.05, power=0.8):
     """z_(1-alpha) + z_(power): the number of standard errors an effect must shift the observables
     by to be found with probability `power` by a one-sided level-alpha test (the boundary LRT
@@ -137,10 +138,12 @@ def shift_in_standard_errors(shift, cov, nuisance_jacobian=None):
     so an effect the calibration can mimic counts as undetectable."""
     L = _whitener(cov)
     u = linalg.solve_triangular(L, np.asarray(shift, float), lower=True)
-    if nuisance_jacobian is not None:
-        A = linalg.solve_triangular(L, np.asarray(nuisance_jacobian, float).reshape(u.size, -1), lower=True)
-        u = u - A @ np.linalg.lstsq(A, u, rcond=None)[0]
-    return float(np.linalg.norm(u))
+    if nuisance_jacobian is None:
+        return float(np.linalg.norm(u))
+    A = linalg.solve_triangular(L, np.asarray(nuisance_jacobian, float).reshape(u.size, -1), lower=True)
+    kept = u - A @ np.linalg.lstsq(A, u, rcond=None)[0]
+    # What is left of a shift lying inside the nuisance span is round-off, not a detectable effect.
+    return float(np.linalg.norm(kept)) if np.linalg.norm(kept) > PROJECTION_RTOL * np.linalg.norm(u) else 0.0
 
 
 def linear_minimum_detectable_effect(jacobian, cov, alpha=0.05, power=0.8, nuisance_jacobian=None):

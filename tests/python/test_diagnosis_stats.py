@@ -1,0 +1,410 @@
+"""The statistics of the gap diagnosis (rockfill.diagnosis, docs/diagnosis-statistics.md) and the
+lab-data loaders (rockfill.labdata, docs/lab-data.md). Every tolerance is derived from the sample
+size (a standard error), so a wrong estimator or a wrong p-value fails."""
+import json
+import math
+import os
+import re
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from rockfill import labdata
+from rockfill.diagnosis import emulator, residuals, sensitivity
+from rockfill.diagnosis import stats as dstats
+from rockfill.params import InputFileError
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SEED_TEXT = os.path.join(os.path.dirname(REPO), "shared", "seed", "000_8b155c4497d1526d.txt")
+
+
+def binomial_se(p, n):
+    return math.sqrt(p * (1 - p) / n)
+
+
+# ---------------------------------------------------------------- Sobol indices
+def test_ishigami_analytic_indices_are_the_published_values():
+    first, total = sensitivity.ishigami_indices(a=7, b=0.1)
+    np.testing.assert_allclose(first, [0.3139, 0.4424, 0.0], atol=1e-4)
+    np.testing.assert_allclose(total, [0.5576, 0.4424, 0.2437], atol=1e-4)
+
+
+def test_sobol_indices_of_ishigami_match_the_analytic_ones():
+    n = 2 ** 15
+    r = sensitivity.sobol_indices(sensitivity.ishigami, [(-np.pi, np.pi)] * 3, n, np.random.default_rng(11))
+    first, total = sensitivity.ishigami_indices()
+    assert r.evaluations == n * 5
+    # Bootstrap standard errors at this n are about 0.008 (first) and 0.003-0.008 (total); 4 s.e.
+    # bounds each of the six comparisons with a false-failure chance below 1e-4.
+    assert np.all(r.first_se < 0.015) and np.all(r.total_se < 0.015)
+    assert np.all(np.abs(r.first - first) < 4 * r.first_se), (r.first, first, r.first_se)
+    assert np.all(np.abs(r.total - total) < 4 * r.total_se), (r.total, total, r.total_se)
+
+
+def test_sobol_bootstrap_error_matches_the_spread_over_seeds():
+    n, reps = 2 ** 10, 40
+    runs = [sensitivity.sobol_indices(sensitivity.ishigami, [(-np.pi, np.pi)] * 3, n, np.random.default_rng(s),
+                                      n_bootstrap=50) for s in range(reps)]
+    spread = np.std([r.total for r in runs], axis=0, ddof=1)
+    claimed = np.mean([r.total_se for r in runs], axis=0)
+    # The s.d. of `reps` estimates is itself uncertain by about 1/sqrt(2 reps) = 11 %.
+    np.testing.assert_allclose(claimed, spread, rtol=0.4)
+
+
+def test_sobol_several_outputs_and_inactive_inputs():
+    def model(x):
+        return np.column_stack([sensitivity.ishigami(x), 3 * x[:, 0]])
+    r = sensitivity.sobol_indices(model, [(-np.pi, np.pi)] * 3, 2 ** 12, np.random.default_rng(3))
+    assert r.first.shape == (2, 3) and r.variance.shape == (2,)
+    # Output 2 depends on x1 only: A_B^(2) and A_B^(3) leave it unchanged, so ST2 = ST3 = 0 exactly.
+    assert r.total[1, 1] == 0 and r.total[1, 2] == 0
+    assert abs(r.total[1, 0] - 1) < 4 * r.total_se[1, 0] and abs(r.first[1, 0] - 1) < 4 * r.first_se[1, 0]
+
+
+def test_sobol_refuses_a_constant_model():
+    with pytest.raises(ValueError, match="does not vary"):
+        sensitivity.sobol_indices(lambda x: np.ones(len(x)), [(0, 1)] * 2, 256, np.random.default_rng(0))
+
+
+# ---------------------------------------------------------------- boundary LRT
+def test_boundary_lrt_pvalue_is_half_the_chi2_tail():
+    lam = np.array([-1e-9, 0.0, 1.0, 2.7055, 9.0])
+    p = dstats.boundary_lrt_pvalue(lam)
+    np.testing.assert_allclose(p[:2], 1.0)
+    np.testing.assert_allclose(p[2:], 0.5 * stats.chi2.sf(lam[2:], 1))
+    assert abs(dstats.boundary_lrt_pvalue(2.7055) - 0.05) < 1e-4
+    crit = dstats.boundary_lrt_critical_value(0.05)
+    assert abs(crit - 1.6449 ** 2) < 1e-3 and abs(dstats.boundary_lrt_pvalue(crit) - 0.05) < 1e-12
+
+
+def test_boundary_lrt_has_its_nominal_size_under_a_null_on_the_boundary():
+    """y_i ~ N(mu, 1), mu >= 0, null mu = 0 true: the constrained MLE is max(mean, 0)."""
+    reps, n, alpha = 40000, 12, 0.05
+    y = np.random.default_rng(2024).standard_normal((reps, n))
+    mu_hat = np.maximum(y.mean(axis=1), 0.0)
+    loglik = lambda mu: -0.5 * np.sum((y - mu[:, None]) ** 2, axis=1)  # noqa: E731
+    lam, p = dstats.boundary_lrt(loglik(np.zeros(reps)), loglik(mu_hat))
+    tol = 4 * binomial_se(alpha, reps)
+    assert abs(np.mean(lam <= 1e-12) - 0.5) < 4 * binomial_se(0.5, reps)  # the chi2_0 half of the mixture
+    assert abs(np.mean(p < alpha) - alpha) < tol
+    naive = np.mean(stats.chi2.sf(lam, 1) < alpha)  # Wilks' chi2_1, wrong on the boundary
+    assert abs(naive - alpha / 2) < 4 * binomial_se(alpha / 2, reps)
+
+
+# ---------------------------------------------------------------- Holm and BH
+def holm_by_definition(p, alpha):
+    """Step-down: reject the smallest p-values while p_(i) <= alpha / (m - i + 1)."""
+    reject = np.zeros(len(p), bool)
+    for rank, i in enumerate(np.argsort(p, kind="stable")):
+        if p[i] > alpha / (len(p) - rank):
+            break
+        reject[i] = True
+    return reject
+
+
+def bh_by_definition(p, alpha):
+    """Reject the k smallest, k the largest i with p_(i) <= i alpha / m."""
+    order = np.argsort(p, kind="stable")
+    ok = [i + 1 for i in range(len(p)) if p[order[i]] <= (i + 1) * alpha / len(p)]
+    reject = np.zeros(len(p), bool)
+    reject[order[:max(ok, default=0)]] = True
+    return reject
+
+
+def test_holm_on_a_known_set():
+    adjusted, reject = dstats.holm([0.01, 0.04, 0.03, 0.005], alpha=0.05)
+    np.testing.assert_allclose(adjusted, [0.03, 0.06, 0.06, 0.02])
+    assert reject.tolist() == [True, False, False, True]
+    adjusted, reject = dstats.holm([0.001, 0.013, 0.02, 0.9])
+    np.testing.assert_allclose(adjusted, [0.004, 0.039, 0.04, 0.9])
+    assert reject.tolist() == [True, True, True, False]
+    assert dstats.holm([0.5, 0.6])[0].tolist() == [1.0, 1.0]  # capped at 1
+
+
+def test_holm_and_bh_agree_with_their_definitions():
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        m = rng.integers(1, 12)
+        p = np.where(rng.random(m) < 0.4, rng.random(m) * 0.02, rng.random(m))
+        assert np.array_equal(dstats.holm(p, 0.05)[1], holm_by_definition(p, 0.05))
+        assert np.array_equal(dstats.benjamini_hochberg(p, 0.05)[1], bh_by_definition(p, 0.05))
+
+
+def test_holm_refuses_a_missing_test():
+    with pytest.raises(ValueError, match="NaN"):
+        dstats.holm([0.01, math.nan])
+
+
+def test_bh_on_a_heat_map_with_empty_cells():
+    p = np.array([[0.001, 0.04, math.nan], [0.03, math.nan, 0.5]])
+    q, reject = dstats.benjamini_hochberg(p, alpha=0.05)
+    assert q.shape == p.shape and np.isnan(q[0, 2]) and np.isnan(q[1, 1]) and not reject[0, 2]
+    # m = 4 tested cells: q = 0.004, 0.04*4/3, 0.03*4/2 (then monotone), 0.5.
+    np.testing.assert_allclose(q[~np.isnan(p)], [0.004, 0.05333333, 0.05333333, 0.5])
+    assert reject.tolist() == [[True, False, False], [False, False, False]]
+
+
+# ---------------------------------------------------------------- residual measures
+def test_standardised_residuals_combine_the_three_uncertainties():
+    z = residuals.standardised_residuals([13.0, -26.0], [0.0, 0.0], 3.0, 4.0, 12.0)
+    np.testing.assert_allclose(z, [1.0, -2.0])
+    with pytest.raises(ValueError, match="uncertainty"):
+        residuals.standardised_residuals([1.0], [0.0], 0.0)
+
+
+def test_rmse_ratio_chi2_and_coverage():
+    assert residuals.rmse_ratio([2.0, -2.0], [1.0, 1.0]) == pytest.approx(2.0)
+    assert residuals.chi2_per_n([1.0, -1.0, 2.0]) == pytest.approx(2.0)
+    assert residuals.segment_pvalue(np.zeros(4)) == pytest.approx(1.0)
+    assert math.isnan(residuals.segment_pvalue([]))
+    n = 20000
+    y = np.random.default_rng(8).standard_normal(n)
+    for level in (0.90, 0.95):
+        cov = residuals.interval_coverage(y, np.zeros(n), np.ones(n), level)
+        assert abs(cov - level) < 4 * binomial_se(level, n)
+    assert residuals.interval_coverage(y, np.zeros(n), 0.5 * np.ones(n), 0.95) < 0.7  # too narrow
+
+
+# ---------------------------------------------------------------- local sensitivity and MDE
+def test_local_sensitivity_of_a_quadratic_misfit():
+    misfit = lambda th: (th[0] - 1.0) ** 2 + 3 * th[0] * th[1]  # noqa: E731
+    theta = np.array([2.0, 0.0])
+    assert sensitivity.local_sensitivity(misfit, theta, 0) == pytest.approx(2.0, rel=1e-8)  # central: exact
+    assert sensitivity.local_sensitivity(misfit, theta, 1, step=1e-3, scheme="forward") == pytest.approx(6.0)
+    with pytest.raises(ValueError, match="give the finite-difference step"):
+        sensitivity.local_sensitivity(misfit, theta, 1)
+    np.testing.assert_allclose(sensitivity.local_gradient(misfit, theta, steps=[1e-4, 1e-4]), [2.0, 6.0])
+
+
+def test_minimum_detectable_effect_formula_and_grid_search_agree():
+    j = np.linspace(0.5, 2.0, 8)
+    cov = np.full(8, 0.3 ** 2)
+    z = stats.norm.ppf(0.95) + stats.norm.ppf(0.8)
+    expected = z * 0.3 / np.linalg.norm(j)
+    assert sensitivity.linear_minimum_detectable_effect(j, cov) == pytest.approx(expected)
+    found = sensitivity.minimum_detectable_effect(lambda psi: psi * j, np.diag(cov), upper=1.0)
+    assert abs(found - expected) <= 1e-3
+    assert sensitivity.minimum_detectable_effect(lambda psi: psi * j, cov, upper=0.1 * expected) == math.inf
+
+
+def test_an_effect_the_calibration_can_mimic_is_not_testable():
+    j = np.linspace(0.5, 2.0, 8)
+    cov = np.full(8, 0.09)
+    assert sensitivity.linear_minimum_detectable_effect(j, cov, nuisance_jacobian=2 * j) == math.inf
+    other = np.ones(8)
+    kept = j - other * (other @ j) / (other @ other)  # the part of j a refit along `other` cannot absorb
+    z = stats.norm.ppf(0.95) + stats.norm.ppf(0.8)
+    assert sensitivity.linear_minimum_detectable_effect(j, cov, nuisance_jacobian=other) == \
+        pytest.approx(z * 0.3 / np.linalg.norm(kept))
+
+
+def test_the_boundary_lrt_has_the_planned_power_at_the_mde():
+    reps, alpha = 20000, 0.05
+    j = np.linspace(0.5, 2.0, 8)
+    sd = 0.3
+    psi = sensitivity.linear_minimum_detectable_effect(j, np.full(8, sd ** 2), alpha=alpha, power=0.8)
+    y = psi * j + sd * np.random.default_rng(9).standard_normal((reps, 8))
+    info = j @ j / sd ** 2
+    psi_hat = np.maximum(y @ j / sd ** 2 / info, 0.0)  # constrained MLE
+    p = dstats.boundary_lrt_pvalue(psi_hat ** 2 * info)  # Lambda of the Gaussian linear model
+    assert abs(np.mean(p < alpha) - 0.8) < 4 * binomial_se(0.8, reps)
+
+
+# ---------------------------------------------------------------- GP emulator
+def smooth(x):
+    return np.sin(3 * x[:, 0]) + x[:, 1] ** 2
+
+
+def test_emulator_of_a_smooth_noisy_function_passes_its_check():
+    rng = np.random.default_rng(4)
+    box = [(0.0, 1.0), (0.0, 2.0)]
+    X, X_test = emulator.latin_hypercube(box, 60, seed=1), emulator.latin_hypercube(box, 200, seed=2)
+    noise = 0.05  # like seed-to-seed scatter of the DEM
+    em = emulator.GPEmulator(bounds=box).fit(X, smooth(X) + noise * rng.standard_normal(60))
+    v = em.check(X_test, smooth(X_test) + noise * rng.standard_normal(200))
+    # 200 held-out points: binomial s.e. of a 95 % coverage is 1.5 %.
+    assert v.coverage_95 >= 0.95 - 4 * binomial_se(0.95, 200) and v.coverage_90 >= 0.90 - 4 * binomial_se(0.9, 200)
+    assert abs(v.mean_z) < 0.3 and 0.7 < v.sd_z < 1.3
+    assert em.noise_variance()[0] == pytest.approx(noise ** 2, rel=0.6)
+    mean, std = em.predict(X_test[:5])
+    _, latent = em.predict(X_test[:5], include_noise=False)
+    assert mean.shape == std.shape == (5,) and np.all(latent < std)
+
+
+def test_emulator_with_a_too_long_fixed_length_scale_is_refused():
+    wiggly = lambda x: np.sin(25 * x[:, 0])  # noqa: E731
+    X, X_test = emulator.latin_hypercube([(0, 1)], 30, seed=2), emulator.latin_hypercube([(0, 1)], 200, seed=3)
+    em = emulator.GPEmulator(bounds=[(0, 1)], length_scale=2.0, noise_sd=1e-3).fit(X, wiggly(X))
+    with pytest.raises(emulator.EmulatorInvalid, match=r"95 % interval covers"):
+        em.check(X_test, wiggly(X_test))
+    fitted = emulator.GPEmulator(bounds=[(0, 1)]).fit(X, wiggly(X))  # the same data, length scale fitted
+    assert fitted.check(X_test, wiggly(X_test)).coverage_95 >= 0.9
+
+
+def test_emulator_several_outputs_and_too_few_held_out_runs():
+    box = [(0.0, 1.0), (0.0, 2.0)]
+    X, X_test = emulator.latin_hypercube(box, 40, seed=5), emulator.latin_hypercube(box, 50, seed=6)
+    Y = np.column_stack([smooth(X), 2 * X[:, 1] - X[:, 0]])
+    em = emulator.GPEmulator(bounds=box, kernel="rbf", noise_sd=[1e-3, 1e-3]).fit(X, Y)
+    mean, std = em.predict(X_test)
+    assert mean.shape == std.shape == (50, 2)
+    v = em.check(X_test, np.column_stack([smooth(X_test), 2 * X_test[:, 1] - X_test[:, 0]]))
+    assert v.coverage_95_per_output.shape == (2,)
+    json.dumps(v.summary())
+    with pytest.raises(emulator.EmulatorInvalid, match="at least 10"):
+        em.check(X_test[:5], mean[:5])
+
+
+# ---------------------------------------------------------------- lab data: shipped files
+def test_shipped_lab_tables_load_and_name_their_test():
+    tables = labdata.load_all_lab()
+    assert sorted(tables) == ["DU50.1", "DU50.2", "DU50.3"]
+    for test, (frame, meta) in tables.items():
+        assert os.path.basename(meta["path"]) == test + ".csv"
+        assert list(frame.columns) == list(labdata.COLUMNS) and (frame["test"] == test).all()
+
+
+def test_shipped_facts_load_and_are_statements_of_the_study():
+    doc = labdata.load_facts()
+    facts = labdata.facts_by_id(doc)
+    for key in ("DU50.2.collapse_on_flooding", "DU50.2.clastic_yield", "compressibility_order", "broken_bonds_at_1MPa"):
+        assert key in facts
+    assert all(f["kind"] == "reported" for f in doc["facts"])
+    assert facts["broken_bonds_at_1MPa"]["origin"] == "numerical"
+    collapse = facts["DU50.2.collapse_on_flooding"]
+    assert collapse["value"] == pytest.approx(collapse["inputs"]["displacement_mm"] / collapse["inputs"]["height_mm"],
+                                              rel=1e-3)
+    assert facts["compressibility_order"]["value"] == ["DU50.3", "DU50.2", "DU50.1"]
+    if os.path.exists(SEED_TEXT):  # every quote is verbatim (line breaks folded)
+        with open(SEED_TEXT, encoding="utf-8") as f:
+            seed = re.sub(r"\s+", " ", f.read())
+        for fact in doc["facts"]:
+            assert re.sub(r"\s+", " ", fact["quote"]) in seed, fact["id"]
+
+
+def test_fact_checks():
+    facts = labdata.facts_by_id(labdata.load_facts())
+    bonds, collapse = facts["broken_bonds_at_1MPa"], facts["DU50.2.collapse_on_flooding"]
+    assert labdata.fact_zscore(bonds, 0.05) == 0.0 and labdata.fact_zscore(bonds, 0.16) == pytest.approx(3.0)
+    assert labdata.fact_zscore(collapse, collapse["value"] + 2 * collapse["sigma"]) == pytest.approx(2.0)
+    order = facts["compressibility_order"]
+    assert labdata.order_holds(order, {"DU50.1": 1.0, "DU50.2": 2.0, "DU50.3": 3.0})
+    assert not labdata.order_holds(order, {"DU50.1": 2.5, "DU50.2": 2.0, "DU50.3": 3.0})
+
+
+# ---------------------------------------------------------------- lab data: bad input
+HEADER = "test,stage,phase,sigma_v_kPa,e,eps_v,rh,suction_MPa,time_in_stage_h,sigma_e,kind,note"
+GOOD_ROWS = [  # a made-up table for the loader's tests only (tmp_path), not lab data
+    "DU50.2,0,seating,5,0.300,0,0.75,,24,0.002,measured,",
+    "DU50.2,1,loading,100,0.295,,0.75,,24,0.002,measured,",
+    "DU50.2,2,loading,200,0.290,,0.75,,24,0.002,measured,",
+    "DU50.2,11,unloading,800,0.270,,0.75,,24,0.002,measured,",
+    "DU50.2,12,unloading,600,0.271,,,38.9,24,0.002,measured,",
+    "DU50.2,19,wetting,1000,0.268,,1.0,,0,0.002,measured,",
+    "DU50.2,20,hold,1000,0.266,,1.0,,120,0.002,reported,from a sentence",
+]
+
+
+def write_table(folder, rows, header=HEADER, **sidecar):
+    meta = {"format": "rockfill-lab/1", "test": "DU50.2", "source": "test fixture", "notes": "made up",
+            "uncertainty_of": "e", "units": {"sigma_v_kPa": "kPa", "e": "-"}}
+    meta.update(sidecar)
+    path = folder / "DU50.2.csv"
+    path.write_text("\n".join([header] + rows) + "\n", encoding="utf-8")
+    (folder / "DU50.2.json").write_text(json.dumps(meta), encoding="utf-8")
+    return str(path)
+
+
+def with_cell(row, column, value):
+    cells = row.split(",")
+    cells[HEADER.split(",").index(column)] = value
+    return ",".join(cells)
+
+
+def test_a_valid_table_loads_with_suction_and_humidity_filled(tmp_path):
+    frame, meta = labdata.load_lab(write_table(tmp_path, GOOD_ROWS))
+    assert len(frame) == 7 and meta["measured_rows"] == 6 and frame["stage"].dtype.kind == "i"
+    assert frame["suction_MPa"].iloc[0] == pytest.approx(38.9, abs=0.05)  # Kelvin at 20 C, RH 0.75
+    assert frame["rh"].iloc[4] == pytest.approx(0.75, abs=1e-3)
+    assert frame["suction_MPa"].iloc[5] == 0.0
+
+
+@pytest.mark.parametrize("row, column, value, field, message", [
+    (2, "phase", "compression", "phase", "unknown phase label"),
+    (2, "sigma_e", "0", "sigma_e", "must be > 0"),
+    (2, "sigma_e", "-0.001", "sigma_e", "must be > 0"),
+    (3, "sigma_e", "inf", "sigma_e", "not finite"),
+    (2, "rh", "1.2", "rh", "(0, 1]"),
+    (2, "rh", "75", "rh", "(0, 1]"),
+    (3, "test", "DU50.9", "test", "no protocol"),
+    (3, "test", "DU50.1", "test", "the sidecar says"),
+    (3, "stage", "26", "stage", "outside the protocol"),
+    (3, "stage", "2.5", "stage", "not an integer"),
+    (3, "phase", "unloading", "phase", "is a loading stage"),
+    (3, "sigma_v_kPa", "50", "sigma_v_kPa", "decreases within a loading phase"),
+    (5, "sigma_v_kPa", "900", "sigma_v_kPa", "increases within an unloading phase"),
+    (2, "e", "0.29x", "e", "is not a number"),
+    (2, "e", "", "e", "missing value"),
+    (2, "time_in_stage_h", "abc", "time_in_stage_h", "is not a number"),
+    (4, "kind", "digitised", "kind", "allowed measured, reported"),
+])
+def test_bad_cells_name_file_row_and_field(tmp_path, row, column, value, field, message):
+    rows = list(GOOD_ROWS)
+    rows[row - 1] = with_cell(rows[row - 1], column, value)
+    path = write_table(tmp_path, rows)
+    with pytest.raises(InputFileError) as err:
+        labdata.load_lab(path)
+    text = str(err.value)
+    assert text.startswith(path) and f"row {row}: {field}:" in text and message in text, text
+
+
+@pytest.mark.parametrize("drop, message", [("sigma_e", "missing column"), ("phase", "missing column"),
+                                           ("e", "sidecar says sigma_e")])
+def test_missing_columns_are_named(tmp_path, drop, message):
+    keep = [i for i, c in enumerate(HEADER.split(",")) if c != drop]
+    cut = lambda line: ",".join(line.split(",")[i] for i in keep)  # noqa: E731
+    path = write_table(tmp_path, [cut(r) for r in GOOD_ROWS], header=cut(HEADER))
+    with pytest.raises(InputFileError, match=re.escape(f"{path}: header: {drop}: ") + ".*" + message):
+        labdata.load_lab(path)
+
+
+@pytest.mark.parametrize("sidecar, field, message", [
+    ({"test": "DU50.7"}, "test", "no protocol for this test"),
+    ({"format": "rockfill-lab/0"}, "format", "expected 'rockfill-lab/1'"),
+    ({"uncertainty_of": "sigma_v_kPa"}, "uncertainty_of", "allowed e, eps_v"),
+    ({"units": {"sigma_v_kPa": "MPa"}}, "units.sigma_v_kPa", "no conversion"),
+    ({"source": ""}, "source", "missing or empty"),
+    ({"uncertainty": 0.1}, "uncertainty", "unknown field"),
+])
+def test_bad_sidecars_name_file_and_field(tmp_path, sidecar, field, message):
+    path = write_table(tmp_path, GOOD_ROWS, **sidecar)
+    with pytest.raises(InputFileError, match=re.escape(f"{labdata.sidecar_path(path)}: sidecar: {field}: ") + ".*"
+                       + re.escape(message)):
+        labdata.load_lab(path)
+
+
+def test_ragged_rows_and_stage_order(tmp_path):
+    with pytest.raises(InputFileError, match=r"row 2: cells: 11 cells"):
+        labdata.load_lab(write_table(tmp_path, [GOOD_ROWS[0], GOOD_ROWS[1].rsplit(",", 1)[0]]))
+    with pytest.raises(InputFileError, match=r"row 2: stage: 0 after stage 1"):
+        labdata.load_lab(write_table(tmp_path, [GOOD_ROWS[1], GOOD_ROWS[0]]))
+
+
+@pytest.mark.parametrize("change, field, message", [
+    ({"kind": "measured"}, "kind", "'reported'"),
+    ({"sigma": 0}, "sigma", "must be a finite number > 0"),
+    ({"tests": ["DU50.2", "XX"]}, "test", "no protocol"),
+    ({"stages": [19, 40]}, "stages", "outside the protocol"),
+    ({"relation": "order"}, "value", "an ordering is a list"),
+    ({"origin": "model"}, "origin", "allowed lab, numerical"),
+    ({"quote": ""}, "quote", "missing or empty"),
+])
+def test_bad_facts_name_file_fact_and_field(tmp_path, change, field, message):
+    doc = labdata.load_facts()
+    doc["facts"][0].update(change)
+    path = tmp_path / "facts.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    with pytest.raises(InputFileError, match=re.escape(f"{path}: fact 1 (DU50.2.collapse_on_flooding): {field}: ")
+                       + ".*" + re.escape(message)):
+        labdata.load_facts(str(path))
