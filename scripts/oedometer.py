@@ -17,7 +17,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
 import rockfill as rf  # noqa: E402
-from rockfill import oedometer, params, specimen  # noqa: E402
+from rockfill import checkpoint, oedometer, params, specimen  # noqa: E402
 from rockfill.params import InputFileError, parse_effects  # noqa: E402
 from rockfill.specimen_cache import specimen_for  # noqa: E402
 
@@ -40,6 +40,11 @@ def main(argv):
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--max-stage-steps", type=int, default=2_000_000)
     ap.add_argument("--snapshots", default=None, help="stages for force-chain snapshots, e.g. 2,6,10,11 (default: like Figure 4)")
+    ap.add_argument("--checkpoint-every", type=int, default=None, metavar="N",
+                    help="save a checkpoint of the run every N steps (OUT/checkpoint.rfck; docs/checkpoint.md)")
+    ap.add_argument("--checkpoint-minutes", type=float, default=None, metavar="M", help="... or every M minutes")
+    ap.add_argument("--resume", action="store_true", help="continue from the checkpoint in the output folder "
+                    "(same options as the interrupted run)")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args(argv)
     log = (lambda m: None) if a.quiet else (lambda m: print(m, flush=True))
@@ -53,7 +58,7 @@ def main(argv):
         effects = parse_effects(a.effect)
         snaps = [int(x) for x in a.snapshots.split(",")] if a.snapshots else None
         out = a.out or os.path.join("out", "oedometer", f"{protocol['name']}_scale{a.scale:g}_seed{a.seed}")
-        if os.path.exists(os.path.join(out, "manifest.json")) and not a.overwrite:
+        if os.path.exists(os.path.join(out, "manifest.json")) and not (a.overwrite or a.resume):
             ap.error(f"output folder {out} already holds a run; pass --overwrite or choose another --out")
         if a.threads:
             rf.setNumThreads(a.threads)
@@ -68,12 +73,23 @@ def main(argv):
         log(f"{protocol['name']}: {spec.n_grains} grains, {spec.n_clumps} clumps, {spec.n_disks} disks, "
             f"{spec.n_bonds} bonds, e0 = {spec.void_ratio():.3f}")
         t = time.perf_counter()
+        checkpoint.stop_on_signals()  # SIGTERM: checkpoint, then stop (exit 143)
         rows = oedometer.run(spec, p, protocol, out, effects=effects, snapshot_stages=snaps,
                              max_stage_steps=a.max_stage_steps, progress=not a.quiet, specimen_path=spath, seed=a.seed,
-                             log=log)
+                             log=log, checkpoint_every_steps=a.checkpoint_every,
+                             checkpoint_every_s=a.checkpoint_minutes * 60 if a.checkpoint_minutes else None,
+                             resume=a.resume)
     except (InputFileError, ValueError) as e:
         print(f"oedometer: error: {e}", file=sys.stderr)
         return 2
+    except checkpoint.Stopped as e:
+        print(f"oedometer: {e}; continue with the same command and --resume", file=sys.stderr)
+        return 128 + e.signum
+    except rf.StabilityError as e:
+        ck = checkpoint.checkpoint_path(out)
+        print(f"oedometer: {e}\noedometer: the last good checkpoint is "
+              f"{ck if os.path.exists(ck) else 'none (no checkpoint was saved)'}", file=sys.stderr)
+        return 3
     s = oedometer.summary(rows, spec.n_bonds)
     print(f"{protocol['name']} done in {time.perf_counter() - t:.0f} s: e0 {s['e0']:.4f}, e at peak {s['e_peak']:.4f} "
           f"(strain {100 * s['eps_peak']:.2f} %), bonds broken at peak {100 * s['broken_fraction_at_peak']:.2f} %, "

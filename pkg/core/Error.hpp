@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace rockfill {
 
@@ -17,6 +19,17 @@ struct IndexError : std::out_of_range {
 // Raised when the simulation itself goes wrong (dt above critical mid-run, NaN state).
 struct SimulationError : std::runtime_error {
     using std::runtime_error::runtime_error;
+};
+// A run going numerically wrong (StabilityGuard.hpp, and a time step found above critical at a
+// rebuild of the pair list): the step, the criterion and the bodies involved.
+struct StabilityError : SimulationError {
+    StabilityError(const std::string& message, long iter_, std::string criterion_, std::vector<int> bodies_,
+                   std::vector<int> disks_)
+        : SimulationError(message), iter(iter_), criterion(std::move(criterion_)), bodies(std::move(bodies_)),
+          disks(std::move(disks_)) {}
+    long iter;
+    std::string criterion;           // "non-finite", "time step", "speed", "overlap", "energy"
+    std::vector<int> bodies, disks;  // the ones named in the message
 };
 
 template <class T>

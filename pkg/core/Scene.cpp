@@ -228,6 +228,10 @@ void Scene::refreshPhys() {
 double Scene::criticalDt() {
     grid.update(*this);
     if (physDirty) refreshPhys();
+    return criticalStep().dt;
+}
+
+CriticalStep Scene::criticalStep() const {
     const std::size_t nb = bodies.size();
     std::vector<double> kt(nb, 0.0), kr(nb, 0.0);
     auto add = [&](int body, const FrictPhys& p, Vec2 point, Vec2 n) {
@@ -273,7 +277,10 @@ double Scene::criticalDt() {
         kr[disks.body[k.a]] += k.kn * k.inertia;
         kr[disks.body[k.b]] += k.kn * k.inertia;
     }
-    double dtc = std::numeric_limits<double>::infinity();
+    CriticalStep c{std::numeric_limits<double>::infinity(), -1};
+    auto keep = [&](double dt, std::size_t b) {
+        if (dt < c.dt) c = CriticalStep{dt, int(b)};
+    };
     for (std::size_t b = 0; b < nb; ++b) {
         double ktb = kt[b], krb = kr[b];
         if (ktb == 0.0) {
@@ -285,11 +292,10 @@ double Scene::criticalDt() {
             ktb = std::max(p.kn, p.ks);
             krb = std::max(p.kn, p.ks) * R * R;
         }
-        if (!(bodies.blocked[b] & BlockX) || !(bodies.blocked[b] & BlockY))
-            dtc = std::min(dtc, std::sqrt(bodies.mass[b] / ktb));
-        if (!(bodies.blocked[b] & BlockRot) && krb > 0.0) dtc = std::min(dtc, std::sqrt(bodies.inertia[b] / krb));
+        if (!(bodies.blocked[b] & BlockX) || !(bodies.blocked[b] & BlockY)) keep(std::sqrt(bodies.mass[b] / ktb), b);
+        if (!(bodies.blocked[b] & BlockRot) && krb > 0.0) keep(std::sqrt(bodies.inertia[b] / krb), b);
     }
-    return dtc;
+    return c;
 }
 
 void Scene::setDt(double dt) {
@@ -302,15 +308,20 @@ void Scene::setDt(double dt) {
 }
 
 void Scene::checkDtAfterPairsChanged() {
-    const double dtc = criticalDt();
+    grid.update(*this);
+    if (physDirty) refreshPhys();
+    const CriticalStep c = criticalStep();
     if (autoDtSafety > 0.0) {
-        dt_ = autoDtSafety * dtc;
+        dt_ = autoDtSafety * c.dt;
         return;
     }
-    if (dt_ > dtc)
-        throw SimulationError("time step dt = " + str(dt_) + " s exceeds the critical step " + str(dtc) +
-                              " s at iteration " + str(iter) +
-                              " (contacts became stiffer or more numerous); lower dt or add GlobalStiffnessTimeStepper");
+    if (dt_ > c.dt) {
+        const std::vector<int> body = c.body >= 0 ? std::vector<int>{c.body} : std::vector<int>{};
+        throw StabilityError("time step dt = " + str(dt_) + " s exceeds the critical step " + str(c.dt) + " s at iteration " +
+                                 str(iter) + " (contacts became stiffer or more numerous; the critical step is set by body " +
+                                 str(c.body) + "); lower dt or add GlobalStiffnessTimeStepper",
+                             iter, "time step", body, {});
+    }
 }
 
 void Scene::setDtUnchecked(double dt) {

@@ -17,6 +17,12 @@
 
 namespace rockfill {
 
+// The critical time step and the body that sets it (-1: no body).
+struct CriticalStep {
+    double dt;
+    int body;
+};
+
 class Scene {
 public:
     // --- building ---------------------------------------------------------------------
@@ -51,6 +57,9 @@ public:
     // Critical step: min over bodies of sqrt(m/Kt) and sqrt(I/Kr), with Kt, Kr summed over the
     // body's current and potential contacts (the Verlet list). See docs/engine.md.
     double criticalDt();
+    // The same over the current pair list and pair physics, without updating either (the
+    // stability guard's check must not move a rebuild of the pair list).
+    CriticalStep criticalStep() const;
     // Called when the pair list or pair physics changed: with autoDtSafety > 0 sets
     // dt = autoDtSafety * criticalDt, otherwise throws SimulationError if dt > criticalDt.
     void checkDtAfterPairsChanged();
@@ -132,6 +141,7 @@ public:
     void updateMemberPositions(std::size_t body);
 
 private:
+    friend struct Checkpoint;   // saves and restores the private state (Checkpoint.hpp)
     void buildBondIndex();
     void refreshBondStrengthFactors();
     double dt_ = 1e-8;

@@ -19,6 +19,7 @@ public:
     double margin(const Scene& s) const;
 
 private:
+    friend struct Checkpoint;   // the reference positions decide the next rebuild: saved with the scene
     void rebuild(Scene& s);
     void buildBodyIndex(Scene& s);
     std::vector<double> x0_, y0_, th0_;   // body positions at the last rebuild

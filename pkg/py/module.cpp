@@ -12,10 +12,12 @@
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+#include "../core/Checkpoint.hpp"
 #include "../core/ClumpMassProperties.hpp"
 #include "../core/Engines.hpp"
 #include "../core/Error.hpp"
 #include "../core/Scene.hpp"
+#include "../core/StabilityGuard.hpp"
 #include "../dem/InteractionLoop.hpp"
 #include "../dem/NewtonIntegrator.hpp"
 
@@ -28,6 +30,21 @@ namespace {
 void translateInput(const InputError& e) { PyErr_SetString(PyExc_ValueError, e.what()); }
 void translateIndex(const IndexError& e) { PyErr_SetString(PyExc_IndexError, e.what()); }
 void translateSim(const SimulationError& e) { PyErr_SetString(PyExc_RuntimeError, e.what()); }
+
+// rockfill.StabilityError (a RuntimeError) with the diagnostic's step, criterion, bodies, disks.
+PyObject* stabilityErrorType = nullptr;
+void translateStability(const StabilityError& e) {
+    py::object type(py::handle<>(py::borrowed(stabilityErrorType)));
+    py::object err = type(std::string(e.what()));
+    err.attr("step") = e.iter;
+    err.attr("criterion") = e.criterion;
+    py::list bodies, disks;
+    for (int b : e.bodies) bodies.append(b);
+    for (int d : e.disks) disks.append(d);
+    err.attr("bodies") = bodies;
+    err.attr("disks") = disks;
+    PyErr_SetObject(stabilityErrorType, err.ptr());
+}
 
 // ------------------------------------------------------------------ GIL
 struct ReleaseGIL {
@@ -67,6 +84,20 @@ py::object tableOf(const Items& items, Keep keep, Row row) {
         v.insert(v.end(), r.begin(), r.end());
     }
     return bytesOf(v);
+}
+
+py::object rawBytes(const std::string& s) {
+    PyObject* b = PyBytes_FromStringAndSize(s.data(), Py_ssize_t(s.size()));
+    if (!b) py::throw_error_already_set();
+    return py::object(py::handle<>(b));
+}
+
+std::string bytesArg(py::object o, const char* name) {
+    char* p = nullptr;
+    Py_ssize_t n = 0;
+    if (!PyBytes_Check(o.ptr()) || PyBytes_AsStringAndSize(o.ptr(), &p, &n) != 0)
+        throw InputError(std::string(name) + ": expected bytes");
+    return std::string(p, std::size_t(n));
 }
 
 py::object bytesOf(const std::vector<double>& v) {
@@ -269,6 +300,27 @@ py::dict energyDict(Scene& s) {
 }
 void resetEnergy(Scene& s) { s.energy = EnergyTotals(); }
 
+// ------------------------------------------------------------------ checkpoints
+void saveCheckpoint(Scene& s, const std::string& path, py::object data) { Checkpoint::save(s, path, bytesArg(data, "data")); }
+py::object restoreCheckpoint(Scene& s, const std::string& path, bool recreateEngines) {
+    return rawBytes(Checkpoint::restore(s, path, recreateEngines ? EngineRestore::Recreate : EngineRestore::MatchExisting));
+}
+
+// StabilityGuard settings, checked when set (and left as they were when refused).
+template <class T, T StabilityGuard::*M>
+T getGuard(StabilityGuard& g) { return g.*M; }
+template <class T, T StabilityGuard::*M>
+void setGuard(StabilityGuard& g, T v) {
+    const T old = g.*M;
+    g.*M = v;
+    try {
+        g.validate();
+    } catch (...) {
+        g.*M = old;
+        throw;
+    }
+}
+
 void run(Scene& s, long n) {
     bool interruptedByPython = false;
     {
@@ -424,6 +476,14 @@ BOOST_PYTHON_MODULE(_rockfill) {
     py::register_exception_translator<InputError>(translateInput);
     py::register_exception_translator<IndexError>(translateIndex);
     py::register_exception_translator<SimulationError>(translateSim);
+    // Registered after its base: Boost.Python tries the latest translator first.
+    stabilityErrorType = PyErr_NewExceptionWithDoc(
+        "rockfill.StabilityError",
+        "The stability guard stopped a run (NaN or inf, time step above critical, runaway speed, overlap or energy); "
+        "attributes step, criterion, bodies, disks.",
+        PyExc_RuntimeError, nullptr);
+    py::scope().attr("StabilityError") = py::object(py::handle<>(py::borrowed(stabilityErrorType)));
+    py::register_exception_translator<StabilityError>(translateStability);
 
     py::def("setNumThreads", setNumThreads);
     py::def("numThreads", numThreads);
@@ -524,6 +584,15 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .def("rightStress", &OedometerServo::rightStress)
         .def("width", &OedometerServo::width)
         .def("height", &OedometerServo::height);
+    py::class_<StabilityGuard, py::bases<Engine>, std::shared_ptr<StabilityGuard>, boost::noncopyable>("StabilityGuard")
+        .add_property("interval", getGuard<long, &StabilityGuard::interval>, setGuard<long, &StabilityGuard::interval>)
+        .add_property("maxOverlap", getGuard<double, &StabilityGuard::maxOverlap>, setGuard<double, &StabilityGuard::maxOverlap>)
+        .add_property("maxStepFraction", getGuard<double, &StabilityGuard::maxStepFraction>,
+                      setGuard<double, &StabilityGuard::maxStepFraction>)
+        .add_property("dtFactor", getGuard<double, &StabilityGuard::dtFactor>, setGuard<double, &StabilityGuard::dtFactor>)
+        .add_property("energyGrowth", getGuard<double, &StabilityGuard::energyGrowth>,
+                      setGuard<double, &StabilityGuard::energyGrowth>)
+        .def("check", &StabilityGuard::check);
     py::class_<InteractionLoop, py::bases<Engine>, std::shared_ptr<InteractionLoop>, boost::noncopyable>("InteractionLoop", py::no_init)
         .def("__init__", py::make_constructor(makeLoop))
         .def("checkDispatch", &InteractionLoop::checkDispatch);
@@ -633,6 +702,9 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .add_property("effects", getEffects)
         .def("setEffects", &Scene::setEffects)
         .def("advanceLabTime", &Scene::advanceLabTime)
+        .def("_saveCheckpoint", saveCheckpoint)
+        .def("_restoreCheckpoint", restoreCheckpoint)
+        .def("checkStability", checkStability)
         .def_readwrite("labTime", &Scene::labTime)
         .def_readwrite("stage", &Scene::stage);
 }

@@ -26,6 +26,7 @@ __version__ = "0.1.0"
 
 setNumThreads = _rf.setNumThreads
 numThreads = _rf.numThreads
+StabilityError = _rf.StabilityError  # a RuntimeError: the stability guard stopped a run (docs/checkpoint.md)
 
 # Blocked degrees of freedom (YADE's blockedDOFs in the plane).
 BLOCK_X, BLOCK_Y, BLOCK_ROT = 1, 2, 4
@@ -110,6 +111,9 @@ GlobalStiffnessTimeStepper = _engine(_rf.GlobalStiffnessTimeStepper,
 PyRunner = _engine(_rf.PyRunner, "Calls command (a callable or code string) every iterPeriod steps.")
 OedometerServo = _engine(_rf.OedometerServo,
                          "Top and bottom walls servo-controlled to targetStress [Pa], speed <= maxVelocity [m/s].")
+StabilityGuard = _engine(_rf.StabilityGuard,
+                         "Stops a run with StabilityError on NaN/inf, dt above critical, runaway speed, overlap beyond "
+                         "maxOverlap or energy growth; checked every interval steps (docs/checkpoint.md).")
 InteractionLoop = _rf.InteractionLoop
 Ig2_Disk_Disk_ScGeom2D = _rf.Ig2_Disk_Disk_ScGeom2D
 Ig2_Wall_Disk_ScGeom2D = _rf.Ig2_Wall_Disk_ScGeom2D
@@ -308,6 +312,25 @@ class Scene(_rf.Scene):
     def effectValues(self):
         e = self.effects
         return {k: getattr(e, k) for k in EFFECT_PARAMETERS}
+
+    # ---- checkpoints (docs/checkpoint.md)
+    def saveCheckpoint(self, path, data=b""):
+        """Save the whole state (bodies, contacts, collider, bonds, suction, effects, time, engine
+        settings) to `path`, atomically; `data`: bytes stored with it (a runner's own state)."""
+        self._saveCheckpoint(_os.fspath(path), bytes(data))
+
+    def restoreCheckpoint(self, path):
+        """Restore this scene from a checkpoint; its engine list must be the file's (same classes in
+        the same order: their settings are restored, the objects kept). Returns the stored data.
+        A file of another version, truncated or corrupted raises ValueError and changes nothing."""
+        return self._restoreCheckpoint(_os.fspath(path), False)
+
+    @classmethod
+    def loadCheckpoint(cls, path):
+        """A new scene from a checkpoint, engines recreated (not possible for a PyRunner)."""
+        S = cls()
+        S._restoreCheckpoint(_os.fspath(path), True)
+        return S
 
     def totalEnergy(self):
         """Kinetic + elastic + dissipated - external work (constant in an exact integration)."""

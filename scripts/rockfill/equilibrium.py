@@ -11,25 +11,30 @@ The same policy drives our engine and the stock-YADE reference (engine-neutral c
 
 
 def servo_then_hold(run, stress, unbalanced, hold, target, tolerance, threshold, max_steps, chunk=1000,
-                    on_chunk=None):
+                    on_chunk=None, resume=None):
     """Run chunks of `chunk` steps until equilibrium at `target` or `max_steps`.
 
     run(n): advance n steps; stress(): current wall stress; unbalanced(): force ratio;
     hold(flag): True stops the walls, False hands them back to the servo.
+    on_chunk(steps, held): called after each chunk (a checkpoint may be taken there);
+    resume=(steps, held): continue a call from a state restored as it was at such an on_chunk.
     Returns (steps, converged); the servo is active again on return."""
     if tolerance <= 0 or threshold <= 0 or chunk < 1:
         raise ValueError(f"tolerance = {tolerance}, threshold = {threshold}, chunk = {chunk}: must be > 0")
     band = tolerance * max(abs(target), 1.0)
-    steps, held = 0, False
-    hold(False)
+    steps, held = (0, False) if resume is None else (int(resume[0]), bool(resume[1]))
+    hold(held)
+    pending = resume is not None  # a resumed call re-enters just after its last on_chunk
     try:
-        while steps < max_steps:
-            n = min(chunk, max_steps - steps)
-            run(n)
-            steps += n
+        while pending or steps < max_steps:
+            if not pending:
+                n = min(chunk, max_steps - steps)
+                run(n)
+                steps += n
             within = abs(stress() - target) <= band
-            if on_chunk:
+            if on_chunk and not pending:
                 on_chunk(steps, held)
+            pending = False
             if within and held and unbalanced() < threshold:
                 return steps, True
             if within != held:

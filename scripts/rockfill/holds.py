@@ -14,14 +14,17 @@ def log_times(start, duration, first, per_decade=4):
     return [start + first * ratio ** k for k in range(n + 1)]
 
 
-def hold(S, duration, first=1.0, per_decade=4, equilibrate=None, on_step=None):
+def hold(S, duration, first=1.0, per_decade=4, equilibrate=None, on_step=None, start=None, advance=None):
     """Advance S.labTime by `duration` s in log-spaced increments (first one `first` s,
     `per_decade` per decade); after each, call equilibrate(S) (default: 5000 steps) and
-    on_step(S) if given. Returns the number of bonds broken by delay during the hold."""
+    on_step(S) if given. Returns the number of bonds broken by delay during the hold.
+    start: the hold's starting lab time (default S.labTime); advance(dt): what advances the lab
+    time (default S.advanceLabTime): a run resumed mid-hold passes both (checkpoint.py)."""
     equilibrate = equilibrate or (lambda s: s.run(5000))
+    advance = advance or S.advanceLabTime
     broken = 0
-    for t in log_times(S.labTime, duration, first, per_decade):
-        broken += S.advanceLabTime(t - S.labTime)
+    for t in log_times(S.labTime if start is None else start, duration, first, per_decade):
+        broken += advance(t - S.labTime)
         equilibrate(S)
         if on_step:
             on_step(S)

@@ -9,7 +9,7 @@ import numpy as np
 
 import rockfill as rf
 
-from . import equilibrium, forcechains, holds, params, runio
+from . import checkpoint, equilibrium, forcechains, holds, params, runio
 from .atomic import atomic_write_text
 from .specimen import BOTTOM, LEFT, RIGHT, TOP
 
@@ -46,12 +46,13 @@ class Oedometer:
                                        rightWall=walls[RIGHT], targetStress=0.0, maxVelocity=L["wall_speed"],
                                        band=L["servo_band"], deadband=0.5 * L["stress_tolerance"])
         eng = rf.defaultEngines(damping=L["damping"], timeStepper=0.5)
-        S.engines = eng[:-1] + [self.servo, eng[-1]]
+        S.engines = eng[:-1] + [self.servo, eng[-1], rf.StabilityGuard()]  # guard: docs/checkpoint.md
         S.dt = 0.5 * S.criticalDt()
         self.solid = float(np.sum(np.pi * spec.a["disk_r"] ** 2))
         self.bonds0 = S.nIntactBonds
         self.h0 = None
         self.e0 = None
+        self.checkpoints = None  # a checkpoint.RunCheckpoints, when run() attaches one
 
     # ---- measurements
     def height(self):
@@ -71,8 +72,12 @@ class Oedometer:
         """Servo, then hold, at `target` Pa until in equilibrium (or the step cap): docs/oedometer.md."""
         S, L = self.S, self.p["loading"]
         self.servo.targetStress = target
-        return equilibrium.servo_then_hold(S.run, self.sigma_v, S.unbalancedForce, self.hold, target,
-                                           L["stress_tolerance"], L["unbalanced_force"], self.max_stage_steps)
+
+        def call(**hooks):  # on_chunk, resume: the checkpoints' (checkpoint.py)
+            return equilibrium.servo_then_hold(S.run, self.sigma_v, S.unbalancedForce, self.hold, target,
+                                               L["stress_tolerance"], L["unbalanced_force"], self.max_stage_steps,
+                                               **hooks)
+        return self.checkpoints.call(call) if self.checkpoints else call()
 
     def hold(self, flag):
         self.servo.active = not flag
@@ -102,7 +107,8 @@ class Oedometer:
 
             def settle(S):
                 steps[0] += self.equilibrate(target)[0]
-            holds.hold(self.S, hours * 3600.0, first=min(60.0, hours * 3600.0), per_decade=4, equilibrate=settle)
+            holds.hold(self.S, hours * 3600.0, first=min(60.0, hours * 3600.0), per_decade=4, equilibrate=settle,
+                       **(self.checkpoints.hold_hooks() if self.checkpoints else {}))
             return steps[0]
         self.S.advanceLabTime(hours * 3600.0)
         return 0
@@ -160,8 +166,11 @@ def default_snapshot_stages(protocol):
 
 
 def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=None, max_stage_steps=2_000_000,
-        progress=True, specimen_path=None, seed=None, log=print):
-    """Run a protocol; returns the curve rows. Output files appear in `outdir` as stages end."""
+        progress=True, specimen_path=None, seed=None, log=print, checkpoint_every_steps=None, checkpoint_every_s=None,
+        resume=False):
+    """Run a protocol; returns the curve rows. Output files appear in `outdir` as stages end.
+    checkpoint_every_steps / checkpoint_every_s: save a checkpoint (outdir/checkpoint.rfck) that
+    often; resume: continue from it, bit-identically (docs/checkpoint.md)."""
     t0 = time.perf_counter()
     os.makedirs(outdir, exist_ok=True)
     oed = Oedometer(spec, p, effects=effects, threads=threads, max_stage_steps=max_stage_steps, log=log)
@@ -175,24 +184,33 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
                                    "grains": spec.n_grains, "clumps": spec.n_clumps, "disks": spec.n_disks,
                                    "bonds": spec.n_bonds}}
     run_seed = spec.header.get("seed") if seed is None else seed
+    ck = checkpoint.RunCheckpoints(oed, outdir, checkpoint.run_identity(manifest_extra, p, max_stage_steps, snaps),
+                                   checkpoint_every_steps, checkpoint_every_s, log)
+    if resume:
+        ck.resume()
+    rows, grains, strong = ck.rows, ck.grains, ck.strong
     runio.write_manifest(outdir, p, run_seed, dict(manifest_extra, status="running"))
     bar = runio.Progress(len(stages) + 1, protocol["name"], force=progress)
 
     init = protocol["initial"]
-    S.setRelativeHumidity(init["relative_humidity"])
-    steps, ok = oed.equilibrate(init["stress"])
-    rows = [oed.row(0, "seating", init["stress"], steps, ok)]
-    grains = [_grain_row(S, 0)]
-    strong = []
-    _write_curve(rows, os.path.join(outdir, "curve.csv"))
+    if ck.enter(0):
+        S.setRelativeHumidity(init["relative_humidity"])
+    if not ck.done(0):
+        steps, ok = oed.equilibrate(init["stress"])
+        rows.append(oed.row(0, "seating", init["stress"], steps, ok))
+        grains.append(_grain_row(S, 0))
+        _write_curve(rows, os.path.join(outdir, "curve.csv"))
     bar.update(1, f"seating {init['stress'] / 1e3:.0f} kPa, e0 = {rows[0]['e']:.4f}")
     for i, st in enumerate(stages, start=1):
+        if ck.done(i):  # ended before the checkpoint the run resumed from
+            continue
+        fresh = ck.enter(i)
         S.stage = i
         ph = st["phase"]
         target = oed.servo.targetStress
         if "stress" in st:
             target = st["stress"]
-        if "relative_humidity" in st:
+        if "relative_humidity" in st and fresh:
             S.setRelativeHumidity(st["relative_humidity"])
         steps, ok = oed.equilibrate(target)
         steps += oed.lab_hours(st.get("hours", 0.0))
@@ -213,11 +231,13 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
         bar.update(i + 1, f"stage {i}/{len(stages)} {ph} {r['sigma_v_kPa']:7.1f} kPa e {r['e']:.4f} "
                           f"broken {r['broken_bonds']}")
     bar.close()
+    ck.finish()
     _write_breaks(S, os.path.join(outdir, "breaks.csv"))
     from . import plots
     plots.curve_plot(rows, os.path.join(outdir, "curve.png"), protocol["name"])
     runio.write_manifest(outdir, p, run_seed, dict(manifest_extra, status="finished",
-                                                   run_seconds=time.perf_counter() - t0, steps=S.iter))
+                                                   run_seconds=time.perf_counter() - t0, steps=S.iter,
+                                                   checkpoints=ck.summary(time.perf_counter() - t0)))
     return rows
 
 

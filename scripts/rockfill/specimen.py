@@ -122,6 +122,21 @@ def group_clumps(centres, r, size, rng):
     return label
 
 
+def _force_preserving_shift(overlaps, k_old, k_new, iterations=100):
+    """The outward wall shift s with k_new * sum((d - s)+) = k_old * sum(d) over the overlaps d."""
+    if len(overlaps) == 0 or k_new <= k_old:
+        return 0.0
+    want = k_old * float(np.sum(overlaps))
+    lo, hi = 0.0, float(np.max(overlaps))
+    for _ in range(iterations):  # the force falls monotonically with s
+        mid = 0.5 * (lo + hi)
+        if k_new * float(np.sum(np.maximum(overlaps - mid, 0.0))) > want:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 # ---------------------------------------------------------------- the specimen
 class Specimen:
     """Arrays (see ARRAYS) plus a header: parameters, seed, scale, code version, statistics."""
@@ -150,6 +165,24 @@ class Specimen:
     def box(self):
         w = self.a["wall_point"]
         return w[LEFT, 0], w[RIGHT, 0], w[BOTTOM, 1], w[TOP, 1]
+
+    def test_box(self, p):
+        """The box with the test properties: each wall moved out so that its total contact force
+        stays what it was with the preparation's wall stiffness. The test walls are 400 times
+        stiffer; left where they are, the preparation's wall overlaps would push the grains
+        away from the walls at once and unload the specimen."""
+        def series(a, b):
+            return a * b / (a + b) if a + b > 0 else 0.0
+        k_prep = series(p["preparation"]["wall_stiffness"], p["preparation"]["normal_stiffness"])
+        k_test = series(p["test"]["wall_stiffness"], p["test"]["normal_stiffness"])
+        a = self.a
+        x, y, r = a["disk_x"], a["disk_y"], a["disk_r"]
+        x0, x1, y0, y1 = self.box()
+        out = []
+        for gap, sign in ((x - x0, -1.0), (x1 - x, 1.0), (y - y0, -1.0), (y1 - y, 1.0)):
+            delta = r - gap
+            out.append(sign * _force_preserving_shift(delta[delta > 0], k_prep, k_test))
+        return x0 + out[0], x1 + out[1], y0 + out[2], y1 + out[3]
 
     def void_ratio(self):
         """e = (box area - solid area) / solid area, solids = total (sub-)disk area."""
@@ -189,7 +222,7 @@ class Specimen:
         a = self.a
         S.addClumps(a["disk_x"], a["disk_y"], a["disk_r"], a["disk_clump"].astype(float), mat)
         S.setGrains(a["clump_grain"].astype(float))
-        x0, x1, y0, y1 = self.box()
+        x0, x1, y0, y1 = self.box() if stage == "preparation" else self.test_box(p)
         walls = rf.box(S, x0, y0, x1, y1, wmat)
         S.setWallLateral(walls[LEFT], True)
         S.setWallLateral(walls[RIGHT], True)
@@ -327,8 +360,11 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     # they replace, so the packing is loose sideways as well; with the lateral walls fixed, the
     # vertical load runs down a few columns that buckle for millions of steps (lateral stress near 0).
     servo.lateral = True
-    S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
+    S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)  # walls driven by hand
     S.dt = 0.5 * S.criticalDt()
+    pre = _homogeneous_compaction(S, servo, walls, (1.0 - p["loading"]["servo_band"]) * prep["stress"],
+                                  prep["wall_speed"], int(prep["max_steps"]), say)
+    S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
     tol = p["loading"]["stress_tolerance"]
 
     def worst_stress():  # the wall stress furthest from the target
@@ -345,7 +381,8 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
                 f"{time.perf_counter() - t0:.0f} s")
     steps, converged = equilibrium.servo_then_hold(
         S.run, worst_stress, S.unbalancedForce, lambda h: setattr(servo, "active", not h),
-        prep["stress"], tol, thr, int(prep["max_steps"]), chunk=500, on_chunk=report)
+        prep["stress"], tol, thr, max(int(prep["max_steps"]) - pre, 1000), chunk=500, on_chunk=report)
+    steps += pre
     # At the step cap the walls may be held while the packing creeps (docs/oedometer.md): the
     # stress is then a little off target, which the test's seating stage corrects (a warning);
     # off by half the target, something is wrong (an error).
@@ -368,6 +405,75 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
                         "preparation_stress": [servo.verticalStress(S), servo.lateralStress(S)]})
     say(f"prepared: e = {spec.void_ratio():.3f}, {nb} bonds, {steps} steps at {prep['stress'] / 1e3:.0f} kPa")
     return spec
+
+
+def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, chunk=500):
+    """Compact the grain gas left by the hexagonal replacement until the packing itself carries
+    `pressure` (Love-Weber, internal_pressure). A wall servo alone jams only the grains next to
+    the walls: at full scale the interior then had no contact at all while each soft wall rested
+    on a single grain and read the target stress. So the walls close at a constant isotropic
+    strain rate (top and bottom at `speed`) and every grain moves rigidly with their affine
+    field, re-imposed every `chunk` steps, so the gaps close everywhere at once (as a periodic
+    cell compacts). Returns the steps taken."""
+    steps = 0  # the servo only measures here: it would stop each wall at the first grain it touches
+    try:
+        while steps < max_steps:
+            h = S.wallPoint(walls[TOP])[1] - S.wallPoint(walls[BOTTOM])[1]
+            w = S.wallPoint(walls[RIGHT])[0] - S.wallPoint(walls[LEFT])[0]
+            rate = 2.0 * speed / h
+            S.setWallVelocity(walls[TOP], 0.0, -0.5 * rate * h)
+            S.setWallVelocity(walls[BOTTOM], 0.0, 0.5 * rate * h)
+            S.setWallVelocity(walls[LEFT], 0.5 * rate * w, 0.0)
+            S.setWallVelocity(walls[RIGHT], -0.5 * rate * w, 0.0)
+            p_int = internal_pressure(S, walls)
+            if p_int >= pressure:
+                break
+            _affine_grain_velocities(S, walls)
+            S.run(chunk)
+            steps += chunk
+            if steps % 20000 == 0:
+                say(f"homogeneous compaction: packing pressure {p_int:.0f} Pa (wall {servo.verticalStress(S):.0f}, "
+                    f"{servo.lateralStress(S):.0f} Pa), box {w:.4f} x {h:.4f} m, {steps} steps")
+    finally:
+        for wall in walls:
+            S.setWallVelocity(wall, 0.0, 0.0)
+    return steps
+
+
+def internal_pressure(S, walls):
+    """Mean stress of the packing from its interactions (Love-Weber), compression positive:
+    p = sum(fn d) / (2 A) over touching disk contacts and intact bonds (fn the normal force, d
+    the centre distance, A the box area; walls excluded)."""
+    xy = S.diskPositions()
+    total = 0.0
+    for t in (S.contacts(), S.bonds()):
+        keep = t["intact"] > 0 if "intact" in t else np.ones(len(t["fn"]), bool)
+        d = np.linalg.norm(xy[t["b"][keep]] - xy[t["a"][keep]], axis=1)
+        total += float(np.sum(t["fn"][keep] * d))
+    x0, x1 = S.wallPoint(walls[LEFT])[0], S.wallPoint(walls[RIGHT])[0]
+    y0, y1 = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
+    return total / (2.0 * abs((x1 - x0) * (y1 - y0)))
+
+
+def _affine_grain_velocities(S, walls):
+    """Each grain translates rigidly with the affine velocity field between the moving walls,
+    taken at its centroid: every clump of a grain gets that velocity and no spin, so the field
+    strains no bond."""
+    xl, xr = S.wallPoint(walls[LEFT])[0], S.wallPoint(walls[RIGHT])[0]
+    yb, yt = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
+    vl, vr = S.wallVelocity(walls[LEFT])[0], S.wallVelocity(walls[RIGHT])[0]
+    vb, vt = S.wallVelocity(walls[BOTTOM])[1], S.wallVelocity(walls[TOP])[1]
+    pos, grain, mass = S.bodyPositions(), S.bodyGrains(), S.bodyMasses()
+    g = np.maximum(grain, 0)
+    w = mass * (grain >= 0)
+    total = np.maximum(np.bincount(g, w), 1e-300)
+    cx, cy = np.bincount(g, w * pos[:, 0]) / total, np.bincount(g, w * pos[:, 1]) / total
+    x = np.where(grain >= 0, cx[g], pos[:, 0])
+    y = np.where(grain >= 0, cy[g], pos[:, 1])
+    vx = vl + (vr - vl) * (x - xl) / (xr - xl)
+    vy = vb + (vt - vb) * (y - yb) / (yt - yb)
+    for b in range(len(vx)):
+        S.setBodyVelocity(b, float(vx[b]), float(vy[b]), 0.0)
 
 
 def _with_servo(engines, servo):

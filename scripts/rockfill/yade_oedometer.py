@@ -167,7 +167,7 @@ def specimen_to_case(spec, p, test, unbreakable=False, bond_stiffness=None, dt=N
     counts = np.bincount(clump[clump >= 0]) if np.any(clump >= 0) else np.zeros(0, dtype=np.int64)
     single = (clump >= 0) & (counts[np.maximum(clump, 0)] == 1) if len(counts) else np.zeros(len(clump), bool)
     clump[single] = -1
-    x0, x1, y0, y1 = (float(v) for v in spec.box())
+    x0, x1, y0, y1 = (float(v) for v in spec.test_box(p))
     kw = float(q["wall_stiffness"])
     ksw = kw if q["shear_stiffness"] > 0 else 0.0
     muw = float(q.get("wall_friction", 0.0))

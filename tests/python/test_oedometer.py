@@ -120,8 +120,12 @@ def test_servo_reaches_targets_and_lateral_walls_stay(small_specimen, tmp_path):
     # Compression on loading, partial recovery on unloading.
     assert rows[2]["eps_v"] > rows[1]["eps_v"] > 0
     assert rows[3]["eps_v"] < rows[2]["eps_v"]
+    # The lateral walls start where the specimen puts them for the test and do not move.
     oed = oedometer.Oedometer(spec, p)
-    x0, x1, _, _ = spec.box()
+    x0, x1, _, _ = spec.test_box(p)
+    assert oed.S.wallPoint(oed.walls[0])[0] == x0 and oed.S.wallPoint(oed.walls[1])[0] == x1
+    oed.S.setRelativeHumidity(0.5)
+    assert oed.equilibrate(100e3)[1]
     assert oed.S.wallPoint(oed.walls[0])[0] == x0 and oed.S.wallPoint(oed.walls[1])[0] == x1
 
 
@@ -194,7 +198,7 @@ def test_rate_independence(small_specimen, tmp_path):
     q["loading"]["wall_speed"] *= 0.5
     slow = oedometer.run(spec, q, pr, str(tmp_path / "slow"), progress=False, snapshot_stages=[], log=lambda m: None)
     for a, b in zip(fast[1:], slow[1:]):
-        assert abs(a["eps_v"] - b["eps_v"]) < 0.05 * a["eps_v"]
+        assert abs(a["eps_v"] - b["eps_v"]) < 0.05 * a["eps_v"], (a["eps_v"], b["eps_v"])
 
 
 # ---------------------------------------------------------------- bad input

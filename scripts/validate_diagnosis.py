@@ -1,0 +1,94 @@
+#!/usr/bin/python3
+"""Validate the gap diagnosis on synthetic twins (docs/diagnosis.md; not a CI test: many model runs).
+
+    /usr/bin/python3 scripts/validate_diagnosis.py twins --hidden weakeningLoss=0.6 --hidden corrosionRate=5e-3 \\
+        --seeds 101,102,103,104,105 --null-seeds 201,202,203,204,205,206,207,208,209,210 --out out/diagnosis/validation
+    /usr/bin/python3 scripts/validate_diagnosis.py heldout --hidden weakeningLoss=0.6 --seeds 101
+    /usr/bin/python3 scripts/validate_diagnosis.py twins --stand-in ...        # the analytic stand-in, seconds
+
+twins: each hidden effect on each seed (is it ranked first and flagged?) and null twins (is
+nothing flagged?), all on one test (--test, default DU50.2), diagnosed with one set of model runs
+and emulators; writes OUT/twins.json and OUT/twins.md (confusion matrix, run times).
+heldout: twins of DU50.1, DU50.2 and DU50.3 with the hidden effect; the diagnosis calibrates and
+chooses on DU50.1 and DU50.3 and predicts DU50.2; writes OUT/heldout.json.
+Model options (--scale, --cache, --candidate, --calibrate, design sizes) as in diagnose.py.
+"""
+import argparse
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
+
+import diagnose as cli  # noqa: E402
+from rockfill.atomic import atomic_write_text  # noqa: E402
+from rockfill.diagnosis import report, validation  # noqa: E402
+from rockfill.params import InputFileError  # noqa: E402
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.split("\n")[2:]))
+    ap.add_argument("mode", choices=("twins", "heldout"))
+    ap.add_argument("--hidden", action="append", default=[], metavar="NAME=VALUE", help="hidden effect (engine value)")
+    ap.add_argument("--seeds", default="101,102,103,104,105", help="twin specimen seeds")
+    ap.add_argument("--null-seeds", default="", help="seeds of the null twins (twins mode)")
+    ap.add_argument("--true", action="append", default=[], metavar="NAME=VALUE",
+                    help="the twins' calibration (default test.bond_strength=5e6)")
+    ap.add_argument("--sigma-e", type=float, default=1e-4)
+    ap.add_argument("--test", default="DU50.2", help="twins mode: the test")
+    ap.add_argument("--out", default=os.path.join("out", "diagnosis", "validation"))
+    cli.add_model_options(ap)
+    a = ap.parse_args(argv)
+    cli.check_model_options(ap, a)
+    return a
+
+
+def _pairs(items):
+    out = []
+    for item in items:
+        name, _, value = item.partition("=")
+        try:
+            out.append((name.strip(), float(value)))
+        except ValueError:
+            raise InputFileError(f"{item!r}: expected NAME=VALUE with a number") from None
+    return out
+
+
+def _seeds(text):
+    return [int(s) for s in text.split(",") if s.strip()]
+
+
+def main(argv):
+    a = parse_args(argv)
+    log = (lambda m: None) if a.quiet else (lambda m: print(m, flush=True))
+    try:
+        space, evaluator, options = cli.space_for(a), cli.evaluator_for(a, log), cli.options_for(a)
+        hidden, calibration = _pairs(a.hidden), dict(_pairs(a.true) or [("test.bond_strength", 5e6)])
+        folder = os.path.join(a.out, "twins" if a.mode == "twins" else "heldout-twins")
+        os.makedirs(folder, exist_ok=True)
+        if a.mode == "twins":
+            twins = validation.make_twins(evaluator, folder, a.test, hidden, _seeds(a.seeds), _seeds(a.null_seeds),
+                                          calibration, a.sigma_e, log)
+            summary = validation.validate_twins(evaluator, space, options, twins, log)
+            atomic_write_text(os.path.join(a.out, "twins.json"), json.dumps(report.jsonable(summary), indent=1) + "\n")
+            atomic_write_text(os.path.join(a.out, "twins.md"), validation.markdown(summary) + "\n")
+            log(validation.markdown(summary))
+            return 0
+        paths = []
+        for test in ("DU50.1", "DU50.3", "DU50.2"):
+            made = validation.make_twins(evaluator, folder, test, hidden, _seeds(a.seeds)[:1], [], calibration,
+                                         a.sigma_e, log)
+            paths.append(made[0][0])
+        res = validation.validate_heldout(evaluator, space, options, paths, "DU50.2", log)
+        atomic_write_text(os.path.join(a.out, "heldout.json"), json.dumps(report.jsonable(res), indent=1) + "\n")
+        log(json.dumps(report.jsonable(res), indent=1))
+        return 0 if res["status"] == "done" else 3
+    except InputFileError as e:
+        print(f"validate_diagnosis: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    from rockfill.yadeentry import run_main
+    run_main(main)
