@@ -1,0 +1,153 @@
+#!/usr/bin/python3
+"""Sim-to-real gap diagnosis of the DEM against lab tables or the study's facts (docs/diagnosis.md).
+
+    /usr/bin/python3 scripts/diagnose.py data/lab/DU50.2.csv --out out/diagnosis/DU50.2
+    /usr/bin/python3 scripts/diagnose.py twin.csv --candidate weakeningLoss=0.8 --candidate corrosionRate=0.01
+    /usr/bin/python3 scripts/diagnose.py --facts data/lab/study_facts.json --facts-tests DU50.2 --out out/diagnosis/facts
+    yade-double -n -x scripts/diagnose.py twin.csv --scale 0.03 --workers 1
+
+Builds a noise model from replicate DEM packings, trains and checks GP emulators of the DEM
+over the calibration (--calibrate) and each candidate effect (--candidate), calibrates, tests
+for a gap, locates it (test x phase x stress band), says which candidates are testable, which
+one explains the gap and how far it shrinks. Writes OUT/report.md, report.html, report.json
+and OUT/figures/. DEM runs go through the study runner (local pool, or --scheduler for dask)
+into --cache, and a rerun reuses every finished run.
+Exit status: 0 done, 2 bad input, 3 the emulator check failed (the report says why).
+"""
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
+
+from rockfill import labdata, params  # noqa: E402
+from rockfill.diagnosis import candidates, emulation, facts, observations, pipeline, report, runs, synthetic  # noqa: E402
+from rockfill.params import InputFileError  # noqa: E402
+
+
+def add_model_options(ap):
+    """The options of the model runs, the design and the tests (shared with validate_diagnosis.py)."""
+    ap.add_argument("--candidate", action="append", metavar="NAME[=HI]",
+                    help=f"candidate effect switch and strength range (default: all of {', '.join(candidates.SWITCHES)})")
+    ap.add_argument("--calibrate", action="append", metavar="NAME=LO:HI[:log]",
+                    help=f"base calibration parameter (default {candidates.DEFAULT_CALIBRATION})")
+    ap.add_argument("--nominal", action="append", metavar="NAME=VALUE", help="calibration of the replicate runs "
+                    "(default: the centre of the box)")
+    ap.add_argument("--effect-setting", action="append", metavar="NAME=VALUE", help="fixed effect shape parameter")
+    ap.add_argument("--cache", default=os.path.join("out", "diagnosis", "dem-cache"),
+                    help="DEM runs (shared by diagnoses: a rerun reuses them)")
+    ap.add_argument("--scale", type=float, default=0.03, help="specimen scale (default 0.03: 10 grains)")
+    ap.add_argument("--max-stage-steps", type=int, default=50_000)
+    ap.add_argument("--workers", type=int, default=None, help="local worker processes (default one per CPU)")
+    ap.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="dask.distributed scheduler")
+    ap.add_argument("--specimens", default=None, help="specimen cache (default CACHE/specimens)")
+    ap.add_argument("--replicates", type=int, default=5, help="replicate specimen seeds (noise model)")
+    ap.add_argument("--train-base", type=int, default=10)
+    ap.add_argument("--train-candidate", type=int, default=14)
+    ap.add_argument("--holdout", type=int, default=10, help="held-out runs per emulator (>= 10)")
+    ap.add_argument("--design-seed", type=int, default=2024)
+    ap.add_argument("--alpha", type=float, default=0.05)
+    ap.add_argument("--power", type=float, default=0.8)
+    ap.add_argument("--stand-in", action="store_true", help="use the analytic stand-in instead of the DEM (seconds)")
+    ap.add_argument("--quiet", action="store_true")
+
+
+def check_model_options(ap, a):
+    for name in ("replicates", "train_base", "train_candidate", "holdout", "max_stage_steps"):
+        if getattr(a, name) < (2 if name != "holdout" else 10):
+            ap.error(f"--{name.replace('_', '-')} = {getattr(a, name)}: too small")
+    if a.workers is not None and a.workers < 1:
+        ap.error(f"--workers = {a.workers}: must be >= 1")
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.split("\n")[2:]))
+    ap.add_argument("tables", nargs="*", help="lab tables (rockfill-lab/1 CSV, sidecar beside)")
+    ap.add_argument("--facts", default=None, help="diagnose against reported facts (rockfill-facts/1) instead")
+    ap.add_argument("--facts-tests", default="DU50.2", help="tests run for --facts (comma-separated; default DU50.2)")
+    ap.add_argument("--out", default=None, help="report folder (default out/diagnosis/NAME)")
+    ap.add_argument("--bands", default=",".join(f"{b:g}" for b in observations.DEFAULT_BANDS_KPA),
+                    help="stress band edges of the heat map, kPa")
+    add_model_options(ap)
+    a = ap.parse_args(argv)
+    if bool(a.tables) == bool(a.facts):
+        ap.error("give lab tables or --facts (one of them)")
+    check_model_options(ap, a)
+    return a
+
+
+def evaluator_for(a, log):
+    if a.stand_in:
+        return synthetic.synthetic_evaluator
+    return runs.DEMEvaluator(a.cache, scale=a.scale, max_stage_steps=a.max_stage_steps, specimens=a.specimens,
+                             workers=a.workers, scheduler=a.scheduler,
+                             settings=candidates.parse_settings(a.effect_setting), progress=not a.quiet, log=log)
+
+
+def space_for(a):
+    p = params.load_study()
+    space = emulation.Space(candidates.parse_calibrations(a.calibrate, p), candidates.parse_candidates(a.candidate))
+    nominal = {}
+    for item in a.nominal or []:
+        name, _, v = item.partition("=")
+        if name not in [c.name for c in space.calibration]:
+            raise InputFileError(f"--nominal {item!r}: {name} is not a --calibrate parameter")
+        nominal[name] = float(v)
+    space.nominal = pipeline.nominal_from(space, nominal)
+    return space
+
+
+def options_for(a):
+    sizes = emulation.DesignSizes(base_train=a.train_base, candidate_train=a.train_candidate, holdout=a.holdout,
+                                  replicates=a.replicates, seed=a.design_seed)
+    return pipeline.Options(alpha=a.alpha, power=a.power, sizes=sizes)
+
+
+def run_tables(a, space, evaluator, log):
+    bands = [float(x) for x in a.bands.split(",") if x.strip()]
+    dataset = observations.load_dataset(a.tables, bands)
+    out = a.out or os.path.join("out", "diagnosis", "_".join(dataset.names))
+    result = pipeline.diagnose(dataset, space, evaluator, options_for(a), log=log, progress=not a.quiet)
+    doc = report.write_report(result, dataset, out)
+    log(f"diagnosis: {doc['status']}; report: {out}/report.md (also report.html, report.json, figures/)")
+    if doc["status"] == "done":
+        w = doc["which"]
+        log(f"diagnosis: gap at base: {'yes' if doc['base']['gap']['remains'] else 'no'}; best: {w['best']}")
+        for k, v in w["verdicts"].items():
+            log(f"  {k}: {v}")
+    return 0 if doc["status"] == "done" else 3
+
+
+def run_facts(a, space, evaluator, log):
+    doc_facts = labdata.load_facts(a.facts)
+    tests = [t.strip() for t in a.facts_tests.split(",") if t.strip()]
+    for t in tests:
+        params.load_protocol(t)
+    out = a.out or os.path.join("out", "diagnosis", "facts")
+    doc = facts.diagnose_facts(doc_facts, tests, space, evaluator, options_for(a), log)
+    doc["inputs"] = {"facts": a.facts, "calibration": [c.describe() for c in space.calibration],
+                     "candidates": [c.describe_range() for c in space.candidates], "scale": a.scale,
+                     "stand_in": a.stand_in, "max_stage_steps": a.max_stage_steps}
+    report.write_facts_report(doc, out)
+    log(f"diagnosis (facts): {doc['status']}; report: {out}/report.md")
+    for line in doc.get("conclusions", []):
+        log(f"  {line}")
+    return 0 if doc["status"] == "done" else 3
+
+
+def main(argv):
+    a = parse_args(argv)
+    log = (lambda m: None) if a.quiet else (lambda m: print(m, flush=True))
+    try:
+        space = space_for(a)
+        evaluator = evaluator_for(a, log)
+        return run_facts(a, space, evaluator, log) if a.facts else run_tables(a, space, evaluator, log)
+    except InputFileError as e:
+        print(f"diagnose: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    from rockfill.yadeentry import run_main
+    run_main(main)

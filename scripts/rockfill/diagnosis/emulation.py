@@ -1,0 +1,248 @@
+"""Designs of model runs and the emulators the diagnosis uses (docs/diagnosis.md).
+
+Inputs are in the unit box: the calibration parameters (candidates.CalibrationParameter) and,
+for a candidate, its strength s / hi. The base emulator is over the calibration only; each
+candidate's emulator is over calibration + strength, trained on its own Latin hypercube plus the
+base runs (strength 0), so that its slice at strength 0 is the null model of that candidate's
+test. Every emulator is checked on its own held-out runs (GPEmulator.check); one that fails stops
+the diagnosis (EmulatorInvalid).
+
+Fits use each emulator's mean with a fixed emulator variance per reading: the mean square of its
+predictive s.d. over its held-out design (typical_sd). With the s.d. of each input point
+instead, a fit far from the data would drift to where the emulator knows least (a larger
+variance excuses a larger misfit), and an effect would seem to help by that alone."""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .emulator import EmulatorInvalid, GPEmulator, latin_hypercube
+from .fitting import Predictor
+from .runs import RunRequest
+
+BASE = "base"
+
+
+@dataclass
+class Space:
+    """The calibration parameters, the candidates and the nominal calibration (unit box)."""
+    calibration: list
+    candidates: list
+    nominal: np.ndarray = None
+
+    def __post_init__(self):
+        if self.nominal is None:
+            self.nominal = np.full(len(self.calibration), 0.5)
+
+    @property
+    def p(self):
+        return len(self.calibration)
+
+    def candidate(self, name):
+        return next(c for c in self.candidates if c.name == name)
+
+    def calibration_values(self, u):
+        return {c.name: c.from_unit(float(x)) for c, x in zip(self.calibration, u)}
+
+    def request_inputs(self, u, strengths=None):
+        """(calibration tuple, effects tuple) of a RunRequest at unit calibration u and
+        {candidate: unit strength}."""
+        calib = tuple(sorted(self.calibration_values(u).items()))
+        effects = []
+        for name, su in (strengths or {}).items():
+            c = self.candidate(name)
+            effects.append((name, c.engine_value(float(su) * c.hi)))
+        return calib, tuple(sorted(effects))
+
+
+class CurveEmulator:
+    """Independent GPs (GPEmulator) for the outputs that vary over the training runs; the others
+    are constants (a reading that no run moves, e.g. the strain at seating)."""
+
+    def __init__(self, X, Y, seed=0, n_restarts=1):
+        X, Y = np.asarray(X, float), np.asarray(Y, float)
+        self.d, self.n_out = X.shape[1], Y.shape[1]
+        spread = Y.max(0) - Y.min(0)
+        self.varying = spread > 1e-12 * max(1.0, float(np.abs(Y).max()))
+        self.constant = Y.mean(0)
+        self.gp = None
+        if self.varying.any():
+            self.gp = GPEmulator(bounds=[(0.0, 1.0)] * self.d, n_restarts=n_restarts, seed=seed)
+            self.gp.fit(X, Y[:, self.varying])
+        self.n_train = len(X)
+
+    def predict(self, U, include_noise=False):
+        """(mean, sd) of shape (k, n_out) at unit inputs U (k x d); sd of the mean response unless
+        include_noise (a new run, seed noise included)."""
+        U = np.atleast_2d(np.asarray(U, float))
+        mean = np.tile(self.constant, (len(U), 1))
+        sd = np.zeros_like(mean)
+        if self.gp is not None:
+            m, s = self.gp.predict(U, include_noise=include_noise)
+            mean[:, self.varying], sd[:, self.varying] = m.reshape(len(U), -1), s.reshape(len(U), -1)
+        return mean, sd
+
+    def predict_mean(self, U):
+        """The mean only (k, n_out), without the predictive variance (what fits need, and much
+        cheaper). Reads GPEmulator's output scaling (its _y_mean, _y_sd: inputs are already in
+        the unit box, so no input scaling is needed)."""
+        U = np.atleast_2d(np.asarray(U, float))
+        mean = np.tile(self.constant, (len(U), 1))
+        if self.gp is not None:
+            z = np.column_stack([gp.predict(U) for gp in self.gp.gps])
+            mean[:, self.varying] = z * self.gp._y_sd + self.gp._y_mean
+        return mean
+
+    def seed_variance(self):
+        """The fitted nugget of each output (the run-to-run scatter the GP did not explain): the
+        seed-to-seed variance pooled over the design; 0 for constant outputs."""
+        out = np.zeros(self.n_out)
+        if self.gp is not None:
+            out[self.varying] = self.gp.noise_variance()
+        return out
+
+    def set_typical_sd(self, X):
+        """The RMS over inputs X (the held-out design) of the s.d. of the mean response."""
+        self.typical_sd = np.sqrt(np.mean(self.predict(X)[1] ** 2, axis=0)) if len(X) else np.zeros(self.n_out)
+
+    def check(self, X, Y):
+        """GPEmulator.check on the varying outputs (EmulatorInvalid when it fails)."""
+        if self.gp is None:
+            raise EmulatorInvalid("no output varies over the training runs: nothing to emulate")
+        v = self.gp.check(np.asarray(X, float), np.asarray(Y, float)[:, self.varying])
+        for name in ("coverage_90_per_output", "coverage_95_per_output", "rmse_per_output"):
+            full = np.full(self.n_out, np.nan)  # constant outputs are not checked
+            full[self.varying] = getattr(v, name)
+            setattr(v, name, full)
+        return v
+
+
+@dataclass
+class DesignSizes:
+    base_train: int = 10
+    candidate_train: int = 14
+    holdout: int = 10
+    replicates: int = 5
+    seed: int = 2024
+
+
+@dataclass
+class Design:
+    """Unit inputs of the runs of each emulator: train and held-out."""
+    train: dict = field(default_factory=dict)
+    holdout: dict = field(default_factory=dict)
+
+    @staticmethod
+    def make(space, sizes):
+        d = Design()
+        p = space.p
+        d.train[BASE] = latin_hypercube([(0.0, 1.0)] * p, sizes.base_train, sizes.seed)
+        d.holdout[BASE] = latin_hypercube([(0.0, 1.0)] * p, sizes.holdout, sizes.seed + 1)
+        for i, c in enumerate(space.candidates):
+            d.train[c.name] = latin_hypercube([(0.0, 1.0)] * (p + 1), sizes.candidate_train, sizes.seed + 10 + 2 * i)
+            d.holdout[c.name] = latin_hypercube([(0.0, 1.0)] * (p + 1), sizes.holdout, sizes.seed + 11 + 2 * i)
+        return d
+
+
+def _requests(space, dataset, u, strengths, seed):
+    calib, effects = space.request_inputs(u, strengths)
+    return [RunRequest(t.test, tuple(t.points()), calib, effects, int(seed)) for t in dataset.tests]
+
+
+def run_points(evaluator, space, dataset, points, outputs):
+    """Evaluate design points [(unit calibration, {candidate: unit strength}, seed)] on every test
+    in one batch; returns the outputs (one row per point, NaN rows for failed runs)."""
+    reqs = [r for u, s, seed in points for r in _requests(space, dataset, u, s, seed)]
+    res = evaluator(reqs)
+    k = len(dataset.tests)
+    rows = []
+    for i in range(len(points)):
+        per_test = res[i * k:(i + 1) * k]
+        rows.append(outputs(dict(zip(dataset.names, per_test))) if all(r is not None for r in per_test) else None)
+    width = next((len(r) for r in rows if r is not None), 0)
+    return np.array([r if r is not None else np.full(width, np.nan) for r in rows])
+
+
+def strain_outputs(results_by_test):
+    """The default outputs: eps_v at every reading, tests concatenated."""
+    return np.concatenate([np.asarray(r["eps_v"], float) for r in results_by_test.values()])
+
+
+@dataclass
+class Emulators:
+    """The fitted emulators, their held-out validations and the runs they came from."""
+    space: Space
+    base: CurveEmulator
+    candidates: dict
+    validation: dict
+    runs: dict                 # model -> {"train": (X, Y), "holdout": (X, Y)}
+    failed_runs: int = 0
+
+    def emulator(self, name):
+        return self.base if name in (None, BASE) else self.candidates[name]
+
+    def predictor(self, name=None):
+        """The emulator's mean with its typical s.d. (module docstring): what fits use."""
+        emu = self.emulator(name)
+
+        def predict(U):
+            mean = emu.predict_mean(U)
+            return mean, np.tile(emu.typical_sd, (len(mean), 1))
+        return Predictor(name or BASE, emu.d, predict)
+
+
+def _design_points(space, design, seeds):
+    """[(model, role, unit inputs)] -> design points with seeds cycled over the replicate seeds."""
+    entries = []
+    for model in design.train:
+        for role, X in (("train", design.train[model]), ("holdout", design.holdout[model])):
+            for x in X:
+                entries.append((model, role, x))
+    points = []
+    for i, (model, _, x) in enumerate(entries):
+        u, strengths = (x, {}) if model == BASE else (x[:space.p], {model: x[space.p]})
+        points.append((u, strengths, seeds[i % len(seeds)]))
+    return entries, points
+
+
+def _split(entries, Y, model, role, p):
+    rows = [i for i, e in enumerate(entries) if e[0] == model and e[1] == role and not np.isnan(Y[i]).any()]
+    X = np.array([entries[i][2] for i in rows]).reshape(len(rows), -1)
+    return X, Y[rows]
+
+
+def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, outputs=strain_outputs, log=print,
+                  restarts=1):
+    """Run the design (one batch), fit and check every emulator. replicates_Y: outputs of the
+    replicate runs at the nominal calibration (extra base training runs). Raises EmulatorInvalid
+    naming every emulator that failed its check (the validations are on the exception)."""
+    entries, points = _design_points(space, design, seeds)
+    Y = run_points(evaluator, space, dataset, points, outputs)
+    failed = int(np.isnan(Y).any(axis=1).sum())
+    runs = {m: {r: _split(entries, Y, m, r, space.p) for r in ("train", "holdout")} for m in design.train}
+    Xb, Yb = runs[BASE]["train"]
+    if replicates_Y is not None and len(replicates_Y):
+        Xb = np.vstack([Xb, np.tile(space.nominal, (len(replicates_Y), 1))])
+        Yb = np.vstack([Yb, replicates_Y])
+    runs[BASE]["train"] = (Xb, Yb)
+    emus, validation, refused = {}, {}, []
+    for m in design.train:
+        X, Yt = runs[m]["train"]
+        if m != BASE:
+            X = np.vstack([X, np.hstack([Xb, np.zeros((len(Xb), 1))])])
+            Yt = np.vstack([Yt, Yb])
+        emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts)
+        emus[m].set_typical_sd(runs[m]["holdout"][0])
+        try:
+            validation[m] = emus[m].check(*runs[m]["holdout"]).summary()
+        except EmulatorInvalid as e:
+            validation[m] = {"refused": str(e)}
+            refused.append(f"{m}: {e}")
+        log(f"diagnosis: emulator {m}: {len(X)} training runs, " + (
+            f"held-out coverage 95 % {validation[m]['coverage_95']:.0%}" if "refused" not in validation[m]
+            else "REFUSED"))
+    em = Emulators(space, emus.pop(BASE), emus, validation, runs, failed)
+    if refused:
+        err = EmulatorInvalid("; ".join(refused))
+        err.emulators = em
+        raise err
+    return em

@@ -1,0 +1,288 @@
+"""Diagnosis against the study's reported facts (data/lab/study_facts.json; docs/diagnosis.md).
+
+The facts are statements, not curves: the collapse of DU50.2 on flooding, the stress at which its
+lab curve bends (clastic yield), the ordering of compressibility, a bound on broken bonds (the
+study's DEM). The question is which candidate effects can reproduce them, and at which
+parameter values. Each fact maps to a feature of a model run (diagnosis.features; broken bonds
+from the run); the features are emulated over calibration x strength (the same designs and held
+-out checks as the curve diagnosis), and on a grid over each model's inputs every fact gets a
+z-score (rockfill.labdata.fact_zscore, the model's s.d. = seed spread of the feature and the
+emulator's s.d.). A model reproduces the quantitative lab facts where all |z| <= Z_OK (and,
+for the yield stress, where the model's curve bends at all)."""
+import math
+
+import numpy as np
+
+from .. import labdata
+from ..params import load_protocol
+from .emulation import BASE, Design, fit_emulators, run_points
+from .emulator import EmulatorInvalid
+from .features import curve_features
+from .pipeline import fitted
+from .twin import carried, reading_points
+
+Z_OK = 2.0
+BEND_MIN = 1.5  # slope after / before the breakpoint for a curve to count as bending
+GRID = {1: 101, 2: 41, 3: 17}
+
+
+def _layout(test):
+    """Readings of a whole protocol (stage ends, holds read over time) and their labels."""
+    protocol = load_protocol(test)
+    points = reading_points(protocol)
+    stage = np.array([s for s, _ in points])
+    phase = ["seating" if s == 0 else protocol["stages"][s - 1]["phase"] for s in stage]
+    sigma = np.array([carried(protocol, s, "stress") / 1e3 for s in stage])
+    return {"points": points, "stage": stage, "phase": phase, "sigma": sigma,
+            "time": np.array([t for _, t in points]), "protocol": protocol}
+
+
+class _Readings:
+    def __init__(self, test, points):
+        self.test, self._points = test, points
+
+    def points(self):
+        return self._points
+
+
+class FactTests:
+    """Stands in for a Dataset in the design code: the tests and their readings."""
+
+    def __init__(self, tests):
+        self.layout = {t: _layout(t) for t in tests}
+        self.names = list(tests)
+        self.tests = [_Readings(t, self.layout[t]["points"]) for t in tests]
+
+
+def fact_features(layout, results_by_test):
+    """{test.feature: value} of one run on every test (features and broken fraction at stage 10)."""
+    out = {}
+    for test, r in results_by_test.items():
+        lay = layout[test]
+        f = curve_features(lay["stage"], lay["phase"], lay["sigma"], lay["time"], np.asarray(r["eps_v"], float))
+        i10 = [i for i, s in enumerate(lay["stage"]) if s == 10]
+        if i10:
+            f["broken_fraction_stage10"] = float(r["broken_fraction"][i10[-1]])
+        ratio = f.pop("bend_ratio", math.nan)
+        if ratio > 0:
+            f["log_bend_ratio"] = math.log(ratio)  # smoother to emulate than the ratio
+        out.update({f"{test}.{k}": v for k, v in f.items()})
+    return out
+
+
+class FeatureVector:
+    """A fixed list of feature names: runs -> vectors (a feature a run lacks is NaN: the run is
+    then dropped from the design, as a failed run)."""
+
+    def __init__(self, layout, names=None):
+        self.layout, self.names = layout, names
+
+    def __call__(self, results_by_test):
+        f = fact_features(self.layout, results_by_test)
+        if self.names is None:
+            self.names = sorted(f)
+        return np.array([f.get(k, math.nan) for k in self.names])
+
+
+# ---------------------------------------------------------------- facts -> features
+def fact_targets(fact, tests):
+    """The feature names a fact is compared with, or the reason it cannot be evaluated."""
+    q = fact["quantity"]
+    missing = [t for t in fact["tests"] if t not in tests]
+    if q == "broken_bond_fraction" and len(missing) < len(fact["tests"]):
+        return [f"{t}.broken_fraction_stage10" for t in fact["tests"] if t in tests], None  # any test it names
+    if missing:
+        return None, f"needs model runs of {', '.join(missing)} (not in --facts-tests)"
+    if q == "collapse_strain":
+        wet = min(fact["stages"])
+        return [f"{fact['tests'][0]}.collapse_stage{wet}"], None
+    if q == "clastic_yield_stress_kPa":
+        return [f"{fact['tests'][0]}.yield_stress_kPa", f"{fact['tests'][0]}.log_bend_ratio"], None
+    if q == "compressibility":
+        return [f"{t}.Cc_eps" for t in fact["value"]], None
+    if q == "swelling_strain_on_flooding":
+        return None, ("the test starts flooded: the model is flooded before seating, so it has no wetting step "
+                      "whose swelling could be compared")
+    return None, f"quantity {q!r}: no model feature for it"
+
+
+def fact_z(fact, targets, names, mean, sd):
+    """z per grid point (k,) of a quantitative fact (eq/lt/gt) compared with its target features
+    (the worst of them); +inf where a yield stress is asked of a curve that does not bend."""
+    j = names.index
+    if fact["quantity"] == "clastic_yield_stress_kPa":
+        y, b = mean[:, j(f"{fact['tests'][0]}.yield_stress_kPa")], mean[:, j(f"{fact['tests'][0]}.log_bend_ratio")]
+        s = sd[:, j(f"{fact['tests'][0]}.yield_stress_kPa")]
+        z = np.array([labdata.fact_zscore(fact, yi, si) for yi, si in zip(y, s)])
+        return np.where(b >= math.log(BEND_MIN), z, np.inf)
+    cols = [j(n) for n in targets]
+    zs = [np.array([labdata.fact_zscore(fact, m, s) for m, s in zip(mean[:, c], sd[:, c])]) for c in cols]
+    return zs[int(np.argmax([np.max(np.abs(z)) for z in zs]))] if len(zs) > 1 else zs[0]
+
+
+def order_ok(fact, names, mean):
+    cols = {t: names.index(f"{t}.Cc_eps") for t in fact["value"]}
+    return np.array([labdata.order_holds(fact, {t: row[c] for t, c in cols.items()}) for row in mean])
+
+
+# ---------------------------------------------------------------- the diagnosis
+def _grid(d):
+    n = GRID.get(d, 9)
+    axes = [np.linspace(0, 1, n)] * d
+    return np.array(np.meshgrid(*axes, indexing="ij")).reshape(d, -1).T
+
+
+def _z_maps(facts, evaluable, names, mean, sd):
+    """{fact id: z per grid point} of the quantitative lab facts."""
+    quant = [f for f in facts if f["id"] in evaluable and f["relation"] in ("eq", "lt", "gt") and f["origin"] == "lab"]
+    return {f["id"]: fact_z(f, evaluable[f["id"]], names, mean, sd) for f in quant}
+
+
+def _agreement(z, n):
+    """(all |z| <= Z_OK, chi2) per grid point."""
+    if not z:
+        return np.ones(n, bool), np.zeros(n)
+    ok = np.all([np.abs(v) <= Z_OK for v in z.values()], axis=0)
+    return ok, np.sum([np.minimum(v, 1e6) ** 2 for v in z.values()], axis=0)
+
+
+def _model_verdict(space, name, emu, names, seed_sd, facts, evaluable):
+    """Where in its box a model agrees with the facts, two ways: 'matches' with the model's mean
+    response and its seed-to-seed spread (the lab specimen is one specimen), 'consistent' when the
+    emulator's uncertainty is added too (not excluded by the facts, possibly only because too
+    little is known of the model there). evaluable: {fact id: target feature names}."""
+    U = _grid(emu.d)
+    mean, sd_em = emu.predict(U)
+    spread = np.maximum(seed_sd, np.sqrt(emu.seed_variance()))[None]
+    z_match = _z_maps(facts, evaluable, names, mean, np.broadcast_to(spread, mean.shape))
+    sd = np.sqrt(sd_em ** 2 + spread ** 2)
+    z = _z_maps(facts, evaluable, names, mean, sd)
+    match, chi2_match = _agreement(z_match, len(U))
+    ok, chi2 = _agreement(z, len(U))
+    k = int(np.argmin(chi2_match))
+    side = {f["id"]: fact_z(f, evaluable[f["id"]], names, mean, sd) for f in facts
+            if f["id"] in evaluable and f["origin"] == "numerical"}
+    orders = {f["id"]: order_ok(f, names, mean) for f in facts if f["id"] in evaluable and f["relation"] == "order"}
+    return {"model": name, "reproduces": bool(match.any()), "consistent": bool(ok.any()),
+            "share_reproducing": float(match.mean()), "share_consistent": float(ok.mean()),
+            "best": _point(space, name, U[k]), "best_z": {i: float(v[k]) for i, v in z_match.items()},
+            "best_z_with_emulator": {i: float(v[k]) for i, v in z.items()},
+            "best_side_z": {i: float(v[k]) for i, v in side.items()},
+            "best_order_holds": {i: bool(v[k]) for i, v in orders.items()},
+            "region": _region(space, name, U[match]) if match.any() else None,
+            "consistent_region": _region(space, name, U[ok]) if ok.any() else None,
+            "best_features": {n: float(mean[k, i]) for i, n in enumerate(names)},
+            "best_spread": {n: float(spread[0, i]) for i, n in enumerate(names)},
+            "best_emulator_sd": {n: float(sd_em[k, i]) for i, n in enumerate(names)}}
+
+
+def _point(space, name, u):
+    out = fitted(space, u, None if name == BASE else name)
+    if name != BASE:
+        out["described"] = space.candidate(name).describe_strength(out["strength"])
+    return out
+
+
+def _region(space, name, U):
+    """Ranges (min, max) of each input over the grid points that reproduce the facts."""
+    lo, hi = U.min(0), U.max(0)
+    out = {c.name: [c.from_unit(a), c.from_unit(b)] for c, a, b in zip(space.calibration, lo, hi)}
+    if name != BASE:
+        c = space.candidate(name)
+        out[c.name + " (strength)"] = [float(lo[-1] * c.hi), float(hi[-1] * c.hi)]
+    return out
+
+
+def diagnose_facts(facts_doc, tests, space, evaluator, options, log=print):
+    """Which models reproduce the facts; the document of report.json (facts mode)."""
+    layout_tests = FactTests(tests)
+    facts = facts_doc["facts"]
+    evaluable, not_evaluated = {}, {}
+    for f in facts:
+        targets, why = fact_targets(f, tests)
+        if targets:
+            evaluable[f["id"]] = targets
+        else:
+            not_evaluated[f["id"]] = why
+    needed = sorted({n for targets in evaluable.values() for n in targets})
+    outputs = FeatureVector(layout_tests.layout, needed)
+    seeds = list(range(1, options.sizes.replicates + 1))
+    rep = run_points(evaluator, space, layout_tests, [(space.nominal, {}, s) for s in seeds], outputs)
+    rep = rep[~np.isnan(rep).any(axis=1)]
+    doc = {"format": "rockfill-diagnosis-facts/1", "tests": tests, "facts_evaluated": list(evaluable),
+           "facts_not_evaluated": not_evaluated, "features": outputs.names, "replicates": len(rep)}
+    if len(rep) < 2:
+        return dict(doc, status="refused", error="fewer than two replicate runs produced every feature")
+    seed_sd = rep.std(0, ddof=1)
+    doc["replicate_features"] = {n: [float(rep[:, i].mean()), float(seed_sd[i])] for i, n in enumerate(outputs.names)}
+    try:
+        em = fit_emulators(evaluator, space, layout_tests, Design.make(space, options.sizes), seeds, rep, outputs, log,
+                           options.gp_restarts)
+    except EmulatorInvalid as e:
+        em = getattr(e, "emulators", None)
+        return dict(doc, status="refused", error=str(e), emulators=em.validation if em else None)
+    doc["emulators"] = em.validation
+    models = [(BASE, em.base)] + [(c.name, em.candidates[c.name]) for c in space.candidates]
+    doc["models"] = [_model_verdict(space, n, e, outputs.names, seed_sd, facts, evaluable) for n, e in models]
+    doc["fact_targets"] = evaluable
+    doc["status"] = "done"
+    doc["conclusions"] = conclusions(doc, facts)
+    return doc
+
+
+def _per_fact(doc, fid):
+    """Which models agree with one fact somewhere in their box (mean and seed spread only)."""
+    return [m["model"] for m in doc["models"] if fid in m["best_z"] and abs(m["best_z"][fid]) <= Z_OK]
+
+
+def _emulator_caveats(doc, facts, models):
+    """Where an emulator's held-out error on a fact's feature exceeds the fact's s.d., the region
+    in which that model reproduces the fact is not well located (its check is pooled over outputs)."""
+    out = []
+    names = doc["features"]
+    for m in models:
+        rmse = doc["emulators"][m]["rmse_per_output"]
+        for f in facts:
+            for feat in doc["fact_targets"].get(f["id"], []):
+                if f["origin"] != "lab" or f.get("sigma") is None or feat not in names or "bend" in feat:
+                    continue
+                ratio = (rmse[names.index(feat)] or 0.0) / f["sigma"]  # None: a constant output
+                if ratio > 1:
+                    out.append(f"{m}: the emulator's held-out error on {feat} is {ratio:.1f} times the s.d. of "
+                               f"{f['id']}: where in the box {m} reproduces it is not well located (more runs needed).")
+    return out
+
+
+def conclusions(doc, facts):
+    """Plain statements of what the facts decide and what they cannot."""
+    out = []
+    models = doc["models"]
+    quant = [f["id"] for f in facts if f["id"] in doc["facts_evaluated"] and f["origin"] == "lab" and f["relation"] != "order"]
+    out.append(f"Quantitative lab facts compared: {', '.join(quant) or 'none'}; each is one number with its stated "
+               f"s.d.: together they constrain at most {len(quant)} combinations of parameters.")
+    base = next(m for m in models if m["model"] == BASE)
+    out.append("The base model (calibration only) " + ("reproduces them." if base["reproduces"] else
+                                                       "does not reproduce them anywhere in its box."))
+    repro = [m["model"] for m in models if m["reproduces"] and m["model"] != BASE]
+    maybe = [m["model"] for m in models if m["consistent"] and not m["reproduces"] and m["model"] != BASE]
+    out.append("Candidates whose mean response reproduces them (within 2 s.d. of fact and seed spread) somewhere "
+               "in their box: " + (", ".join(repro) or "none") + ".")
+    if maybe:
+        out.append("Not excluded, but only through the emulator's uncertainty (too few or too scattered runs "
+                   "there): " + ", ".join(maybe) + ".")
+    for fid in quant:
+        agree = _per_fact(doc, fid)
+        if len(agree) == len(models):
+            out.append(f"{fid}: every model agrees with it somewhere: on its own it decides nothing here.")
+        else:
+            out.append(f"{fid}: agreed with by {', '.join(agree) or 'no model'}; it excludes "
+                       f"{', '.join(m['model'] for m in models if m['model'] not in agree)} (alone).")
+    out += _emulator_caveats(doc, facts, repro)
+    if len(repro) > 1:
+        out.append("More than one candidate reproduces the facts: the facts alone cannot tell them apart; curves "
+                   "(lab tables) or other tests are needed.")
+    for fid, why in doc["facts_not_evaluated"].items():
+        out.append(f"{fid}: not evaluated: {why}.")
+    out.append("A model that reproduces the facts has not been shown to be right: a fact is a summary of a curve, "
+               "and the study gives no uncertainty (each sigma is our judgement, labdata.md).")
+    return out

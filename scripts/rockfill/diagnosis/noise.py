@@ -1,0 +1,55 @@
+"""The noise model of the diagnosis (docs/diagnosis.md): the seed-to-seed spread of the DEM
+(replicate packings at the nominal calibration) and the lab's uncertainty.
+
+Readings along one curve share most of their packing noise (a looser packing compresses more
+at every stress), so the seed part is a covariance, not a list of variances: the sample
+covariance of the replicate curves, its correlation shrunk towards the identity by Ledoit &
+Wolf's rule (2004; the replicates are few). The lab part is diagonal (independent readings)."""
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.covariance import ledoit_wolf
+
+
+def shrunk_covariance(Y):
+    """(covariance, shrinkage) of the rows of Y (replicates x readings): the s.d. of each reading
+    (ddof 1) times the Ledoit-Wolf shrunk correlation. Readings that do not vary get 0 variance."""
+    Y = np.asarray(Y, float)
+    if len(Y) < 2:
+        raise ValueError("a seed-to-seed spread needs at least two replicate runs")
+    sd = Y.std(0, ddof=1)
+    varying = sd > 1e-12 * max(1.0, float(np.abs(Y).max()))
+    corr = np.eye(Y.shape[1])
+    shrinkage = 1.0
+    if varying.sum() >= 2:
+        Z = (Y[:, varying] - Y[:, varying].mean(0)) / Y[:, varying].std(0)
+        c, shrinkage = ledoit_wolf(Z)
+        d = np.sqrt(np.diag(c))
+        corr[np.ix_(varying, varying)] = c / np.outer(d, d)
+    return corr * np.outer(sd, sd), float(shrinkage)
+
+
+@dataclass
+class NoiseModel:
+    """Per test: replicate runs (R x n readings), their mean and shrunk covariance."""
+    seeds: list
+    replicates: dict
+    cov_seed: dict
+    shrinkage: dict
+
+    def sd_seed(self, test):
+        return np.sqrt(np.diag(self.cov_seed[test]))
+
+    def summary(self, dataset):
+        return {t.test: {"replicates": int(len(self.replicates[t.test])), "shrinkage": self.shrinkage[t.test],
+                         "median_sd_seed": float(np.median(self.sd_seed(t.test))),
+                         "max_sd_seed": float(np.max(self.sd_seed(t.test))),
+                         "median_sd_lab": float(np.median(t.sigma))} for t in dataset.tests}
+
+
+def noise_model(replicates_by_test, seeds):
+    """replicates_by_test: {test: (R x n) eps_v of the replicate runs}."""
+    cov, shrink = {}, {}
+    for test, Y in replicates_by_test.items():
+        cov[test], shrink[test] = shrunk_covariance(Y)
+    return NoiseModel(list(seeds), {k: np.asarray(v, float) for k, v in replicates_by_test.items()}, cov, shrink)

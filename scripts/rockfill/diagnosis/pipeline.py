@@ -1,0 +1,221 @@
+"""The sim-to-real gap diagnosis (SPEC section 8; docs/diagnosis.md), on lab tables:
+
+1. noise: replicate runs (several specimen seeds) at the nominal calibration, and the lab's s.d.;
+2. emulators of the model over the calibration and each candidate's strength, checked on
+   held-out runs (EmulatorInvalid stops the diagnosis: the report says why);
+3. base calibration and a chi2 test of whether a gap remains;
+4. WHERE: heat-map cells (BH) and feature residuals;
+5. TESTABILITY per candidate;
+6. WHICH: refit with each candidate, boundary LRT + Holm, ranking by held-out skill, pairs;
+7. HOW FAR: RMSE ratio, chi2/n and coverage per phase, on held-out tests.
+
+The model is an injectable evaluator (diagnosis.runs): the DEM in scripts, a stand-in in tests."""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats
+
+from ..runio import Progress
+from .attribution import compare_candidates, held_out, testability, try_pairs
+from .emulation import BASE, Design, DesignSizes, fit_emulators, run_points, strain_outputs
+from .emulator import EmulatorInvalid
+from .fitting import Likelihood, fit, state_at
+from .localise import feature_residuals, where
+from .noise import noise_model
+from .shrinkage import shrinkage
+
+FORMAT = "rockfill-diagnosis/1"
+
+
+@dataclass
+class Options:
+    alpha: float = 0.05
+    power: float = 0.8
+    sizes: DesignSizes = field(default_factory=DesignSizes)
+    n_sobol: int = 128
+    mde_grid: int = 24
+    mde_tol: float = 0.01
+    pair_pool: int = 3
+    gp_restarts: int = 1
+    feature_draws: int = 200
+    seed: int = 0
+
+    def summary(self):
+        d = dict(self.__dict__)
+        d["sizes"] = dict(self.sizes.__dict__)
+        return d
+
+
+@dataclass
+class Result:
+    doc: dict                                   # report.json
+    figures: dict = field(default_factory=dict)  # arrays for the figures (not in the JSON)
+
+
+# ---------------------------------------------------------------- steps
+def replicate_noise(evaluator, space, dataset, sizes, log=print):
+    """Replicate runs at the nominal calibration, specimen seeds 1..R; a seed whose run fails is
+    dropped. Returns (NoiseModel, seeds that ran)."""
+    seeds = list(range(1, sizes.replicates + 1))
+    Y = run_points(evaluator, space, dataset, [(space.nominal, {}, s) for s in seeds], strain_outputs)
+    ok = [i for i in range(len(seeds)) if not np.isnan(Y[i]).any()]
+    if len(ok) < 2:
+        raise RuntimeError(f"replicate runs: only {len(ok)} of seeds {seeds} ran: a seed-to-seed spread needs two")
+    if len(ok) < len(seeds):
+        log(f"diagnosis: replicate seeds {[seeds[i] for i in range(len(seeds)) if i not in ok]} failed and are dropped")
+    sl = dataset.slices()
+    noise = noise_model({t: Y[ok][:, sl[t]] for t in dataset.names}, [seeds[i] for i in ok])
+    return noise, Y[ok]
+
+
+def gap_test(state, dataset, n_parameters):
+    """chi2 = sum of squared innovations against chi2 with n - (fitted parameters) d.o.f."""
+    chi2 = state.chi2(dataset.names)
+    df = max(dataset.n - n_parameters, 1)
+    p = float(stats.chi2.sf(chi2, df))
+    return {"chi2": chi2, "n": dataset.n, "df": df, "chi2_per_n": chi2 / dataset.n, "p": p}
+
+
+def fitted(space, u, candidate=None):
+    out = {"u": [float(x) for x in u], "calibration": space.calibration_values(u[:space.p])}
+    if candidate is not None:
+        c = space.candidate(candidate)
+        out["strength"] = float(u[space.p] * c.hi)
+        out["effect_value"] = c.engine_value(out["strength"])
+    return out
+
+
+def verdict(row, test, candidate):
+    if row["flagged"]:
+        return (f"detected: rank {row['rank']}, {candidate.describe_strength(row['strength'])}, Lambda "
+                f"{row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g}")
+    if not test["testable"]:
+        return ("not testable with these data: no strength in the range moves the readings by the detection "
+                "threshold beyond what the calibration absorbs (this is not evidence of absence)")
+    return (f"not detected; testable: an effect of {candidate.describe_strength(test['mde'])} (strength "
+            f"{test['mde']:.3g}) or stronger would be found with the stated power (Lambda {row['Lambda']:.2f}, "
+            f"Holm-adjusted p {row['p_holm']:.3g})")
+
+
+def _strip(row):
+    return {k: v for k, v in row.items() if k != "heldout_pointwise"}
+
+
+def _inputs(dataset, space, options):
+    return {"tests": [{"test": t.test, "path": t.path, "readings": t.n} for t in dataset.tests],
+            "calibration": [c.describe() for c in space.calibration],
+            "candidates": [{"name": c.name, "effect": c.effect, "range": c.describe_range()} for c in space.candidates],
+            "nominal_calibration": space.calibration_values(space.nominal), "bands_kPa": list(dataset.bands_kPa),
+            "options": options.summary()}
+
+
+def _refused(doc, error, emulators):
+    doc.update(status="refused", error=str(error))
+    if emulators is not None:
+        doc["emulators"] = emulators.validation
+    return Result(doc)
+
+
+# ---------------------------------------------------------------- the diagnosis
+@dataclass
+class Prepared:
+    """The noise model and the checked emulators: what depends on the model runs only, so that
+    several datasets with the same readings (twins) share them."""
+    noise: object
+    emulators: object = None
+    error: Exception = None
+
+
+def prepare(dataset, space, evaluator, options=None, log=print):
+    """Replicate runs, design runs, emulators and their check (Prepared.error: the refusal)."""
+    options = options or Options()
+    noise, rep_Y = replicate_noise(evaluator, space, dataset, options.sizes, log)
+    design = Design.make(space, options.sizes)
+    try:
+        em = fit_emulators(evaluator, space, dataset, design, noise.seeds, rep_Y, log=log, restarts=options.gp_restarts)
+    except EmulatorInvalid as e:
+        log(f"diagnosis: refused: {e}")
+        return Prepared(noise, getattr(e, "emulators", None), e)
+    return Prepared(noise, em)
+
+
+def diagnose(dataset, space, evaluator, options=None, log=print, progress=True, prepared=None):
+    """Run the diagnosis (prepared: reuse the runs and emulators of an earlier prepare() on the
+    same readings); returns a Result (doc: what report.json holds)."""
+    options = options or Options()
+    bar = Progress(7, "diagnosis", force=progress)
+    doc = {"format": FORMAT, "inputs": _inputs(dataset, space, options)}
+    prepared = prepared or prepare(dataset, space, evaluator, options, log)
+    doc["noise"] = dict(prepared.noise.summary(dataset), seeds=prepared.noise.seeds)
+    bar.update(2, "noise model, emulators")
+    if prepared.error is not None:
+        bar.close()
+        return _refused(doc, prepared.error, prepared.emulators)
+    em = prepared.emulators
+    doc["emulators"], doc["failed_runs"] = em.validation, em.failed_runs
+    result = _analyse(dataset, space, em, prepared.noise, options, doc, bar)
+    bar.close()
+    result.figures["emulators"] = em
+    return result
+
+
+def _analyse(dataset, space, em, noise, options, doc, bar):
+    rng = np.random.default_rng(options.seed)
+    lik = Likelihood(dataset, noise)
+    base_fit = fit(em.predictor(), lik)
+    base = state_at(em.predictor().predict, base_fit.u, lik)
+    doc["base"] = dict(fitted(space, base_fit.u), loglik=base_fit.loglik, gap=gap_test(base, dataset, space.p))
+    doc["base"]["gap"]["remains"] = doc["base"]["gap"]["p"] < options.alpha
+    bar.update(3, "base calibration")
+    cells_before = where(dataset, base, options.alpha)
+    doc["where"] = {"cells": cells_before,
+                    "features": feature_residuals(dataset, noise, base, options.feature_draws, options.seed)}
+    bar.update(4, "where")
+    tests = {c.name: testability(em.predictor(c.name), c, lik, base_fit.u, cells_before, options, rng)
+             for c in space.candidates}
+    doc["testability"] = tests
+    bar.update(5, "testability")
+    ranked, ranking_by, _ = compare_candidates(em, lik, noise, options)
+    best = next((r for r in ranked if r["flagged"]), None)
+    doc["which"] = {"ranking_by": ranking_by, "candidates": [_strip(r) for r in ranked],
+                    "best": best["candidate"] if best else None,
+                    "verdicts": {r["candidate"]: verdict(r, tests[r["candidate"]], space.candidate(r["candidate"]))
+                                 for r in ranked},
+                    "pairs": try_pairs(em, lik, ranked, options) if len(ranked) >= 2 else []}
+    bar.update(6, "which")
+    figures = {"base": base, "cells_before": cells_before, "noise": noise}
+    if best is not None:
+        after = state_at(em.predictor(best["candidate"]).predict, np.array(best["u"]), lik)
+        doc["which"]["best_fit"] = dict(fitted(space, after.u, best["candidate"]),
+                                        gap=gap_test(after, dataset, space.p + 1))
+        doc["which"]["best_fit"]["gap"]["remains"] = doc["which"]["best_fit"]["gap"]["p"] < options.alpha
+        doc["where_after"] = {"cells": where(dataset, after, options.alpha),
+                              "features": feature_residuals(dataset, noise, after, options.feature_draws, options.seed)}
+        figures.update(best=after, cells_after=doc["where_after"]["cells"])
+    doc["how_far"] = _how_far(dataset, em, noise, base, best, figures)
+    bar.update(7, "how far")
+    doc["status"] = "done"
+    return Result(doc, figures)
+
+
+def _how_far(dataset, em, noise, base, best, figures):
+    """Before/after on held-out tests (two or more tests), else in-sample."""
+    if len(dataset.names) >= 2:
+        before = held_out(em.predictor(), dataset, noise)[1]
+        after = held_out(em.predictor(best["candidate"]), dataset, noise)[1] if best else None
+        figures.update(heldout_before=before, heldout_after=after)
+        return {"held_out": True, "by_phase": shrinkage(dataset, before, after)}
+    after = {t: figures["best"] for t in dataset.names} if best else None
+    return {"held_out": False, "by_phase": shrinkage(dataset, {t: base for t in dataset.names}, after)}
+
+
+def nominal_from(space, values):
+    """Unit nominal calibration from {name: value} (default: the centre of the box)."""
+    u = np.full(space.p, 0.5)
+    for i, c in enumerate(space.calibration):
+        if c.name in values:
+            u[i] = c.to_unit(values[c.name])
+    if np.any((u < 0) | (u > 1)):
+        raise ValueError("the nominal calibration lies outside the calibration ranges")
+    return u

@@ -1,0 +1,290 @@
+"""The gap diagnosis pipeline (docs/diagnosis.md). Its logic runs on the analytic stand-in of
+the DEM (rockfill.diagnosis.synthetic: same evaluator interface, seconds per diagnosis): a
+hidden effect in a twin is ranked first and flagged, a null twin flags nothing, an untestable
+candidate is reported as such and not mistaken for another, a failed emulator check stops the
+diagnosis. The DEM evaluator (through the study runner) and the twin generator run once on a
+tiny specimen. Bad inputs give errors naming the file, the row and the field."""
+import json
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rockfill import labdata
+from rockfill.diagnosis import candidates, emulation, facts, observations, pipeline, report, runs, synthetic, twin
+from rockfill.params import InputFileError
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SCRIPTS = os.path.join(REPO, "scripts")
+CANDIDATES = ["weakeningLoss=0.8", "corrosionRate=0.01", "sideWallFriction=0.5", "rollingCoefficient=0.5"]
+TRUE_BOND = {"test.bond_strength": 5e6}
+SIZES = emulation.DesignSizes(base_train=10, candidate_train=18, holdout=10, replicates=5)
+
+
+def space():
+    return emulation.Space(candidates.parse_calibrations(None), candidates.parse_candidates(CANDIDATES))
+
+
+def make(folder, name, effect=None, strength=0.0, seed=101, test="DU50.2"):
+    path = str(folder / f"{name}.csv")
+    twin.make_twin(synthetic.synthetic_evaluator, test, path, effect=effect, strength=strength, seed=seed,
+                   calibration=TRUE_BOND, noise_seed=seed)
+    return path
+
+
+def diagnose(paths, evaluator=synthetic.synthetic_evaluator, sizes=SIZES):
+    ds = observations.load_dataset(paths)
+    return ds, pipeline.diagnose(ds, space(), evaluator, pipeline.Options(sizes=sizes), log=lambda m: None,
+                                 progress=False)
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("diagnosis")
+
+
+@pytest.fixture(scope="module")
+def hidden(folder):
+    return diagnose([make(folder, "e1", "weakeningLoss", 0.4)])
+
+
+# ---------------------------------------------------------------- the logic, on the stand-in
+def test_hidden_effect_is_ranked_first_flagged_and_located(hidden):
+    ds, res = hidden
+    d = res.doc
+    assert d["status"] == "done" and d["base"]["gap"]["remains"]
+    top = d["which"]["candidates"][0]
+    assert top["candidate"] == "weakeningLoss" and top["flagged"] and d["which"]["best"] == "weakeningLoss"
+    lo, hi = top["strength_ci95"]
+    assert lo - 0.05 <= 0.4 <= hi + 0.05  # the hidden strength, within the interval and the grid's resolution
+    flagged = {(c["phase"], c["band"]) for c in d["where"]["cells"] if c["flagged"]}
+    assert ("wetting", ">= 750 kPa") in flagged and ("hold", ">= 750 kPa") in flagged
+    assert not any(c["flagged"] for c in d["where"]["cells"] if c["phase"] == "loading")
+    collapse = next(f for f in d["where"]["features"] if f["feature"] == "collapse_stage19")
+    assert collapse["z"] > 3
+    assert not d["which"]["best_fit"]["gap"]["remains"]
+    assert d["how_far"]["by_phase"]["all"]["rmse_ratio"] > 3
+    assert d["how_far"]["by_phase"]["wetting"]["after"]["coverage_95"] == 1.0
+
+
+def test_null_twin_flags_nothing(folder):
+    _, res = diagnose([make(folder, "null", seed=103)])
+    d = res.doc
+    assert not d["base"]["gap"]["remains"]
+    assert not any(r["flagged"] for r in d["which"]["candidates"]) and d["which"]["best"] is None
+    assert not any(c["flagged"] for c in d["where"]["cells"])
+
+
+def test_untestable_candidate_is_reported_as_such_and_not_mistaken(folder, hidden):
+    """E5 moves nothing the readings see; E4 is the same as a change of bond strength. A twin
+    with E5 hidden flags nothing, and both are 'not testable', not 'absent'."""
+    _, res = diagnose([make(folder, "e5", "rollingCoefficient", 0.5, seed=104)])
+    for d in (res.doc, hidden[1].doc):
+        for name in ("rollingCoefficient", "sideWallFriction"):
+            assert not d["testability"][name]["testable"]
+            assert d["which"]["verdicts"][name].startswith("not testable with these data")
+        assert d["testability"]["weakeningLoss"]["testable"]
+    assert not any(r["flagged"] for r in res.doc["which"]["candidates"])
+    assert "not detected; testable" in res.doc["which"]["verdicts"]["weakeningLoss"]
+
+
+def test_held_out_test_prediction(folder):
+    """Two tests: the ranking is by leave-one-test-out skill and HOW FAR is on held-out tests."""
+    paths = [make(folder, "h2", "weakeningLoss", 0.4, seed=105), make(folder, "h3", "weakeningLoss", 0.4, seed=106,
+                                                                      test="DU50.3")]
+    _, res = diagnose(paths)
+    w = res.doc["which"]
+    assert w["ranking_by"].startswith("held-out skill") and w["candidates"][0]["candidate"] == "weakeningLoss"
+    assert w["candidates"][0]["skill"] > 2 * w["candidates"][0]["skill_se"]
+    assert res.doc["how_far"]["held_out"] and res.doc["how_far"]["by_phase"]["all"]["rmse_ratio"] > 1.5
+
+
+def test_failed_emulator_check_stops_the_diagnosis(folder, tmp_path):
+    """Runs at the top of the bond-strength range fail (as a DEM run may): too few held-out runs
+    remain to validate the emulator, and the diagnosis refuses to go on."""
+    def flaky(requests):
+        out = synthetic.synthetic_evaluator(requests)
+        return [None if dict(r.calibration)["test.bond_strength"] > 1.5e7 else o for r, o in zip(requests, out)]
+    ds, res = diagnose([make(folder, "e1", "weakeningLoss", 0.4)], flaky)
+    assert res.doc["status"] == "refused" and "held-out runs: at least 10" in res.doc["error"]
+    doc = report.write_report(res, ds, str(tmp_path / "rep"))
+    assert doc["status"] == "refused" and "stopped" in open(tmp_path / "rep" / "report.md").read()
+
+
+def test_report_files_and_cli(folder, tmp_path):
+    out = tmp_path / "cli"
+    r = subprocess.run([sys.executable, os.path.join(SCRIPTS, "diagnose.py"), "--stand-in",
+                        str(folder / "e1.csv"), "--out", str(out), "--train-candidate", "18", "--quiet",
+                        *sum((["--candidate", c] for c in CANDIDATES[:2]), [])],
+                       capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr
+    doc = json.load(open(out / "report.json"))
+    assert doc["format"] == "rockfill-diagnosis/1" and doc["which"]["best"] == "weakeningLoss"
+    assert "# Sim-to-real gap diagnosis" in open(out / "report.md").read()
+    assert "<table" in open(out / "report.html").read()
+    for f in ("curves", "heatmap", "ranking", "emulator_check", "coverage"):
+        assert os.path.getsize(out / "figures" / f"{f}.png") > 1000
+    assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
+
+
+def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot_evaluate(tmp_path):
+    """The stand-in's base collapses too little on flooding; E1 (weakening) can reproduce the
+    collapse and the bend together, E5 (moves nothing) cannot."""
+    opts = pipeline.Options(sizes=emulation.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
+    sp = emulation.Space(candidates.parse_calibrations(None),
+                         candidates.parse_candidates(["weakeningLoss=0.8", "rollingCoefficient=0.5"]))
+    doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.2"], sp, synthetic.synthetic_evaluator, opts, lambda m: None)
+    assert doc["status"] == "done"
+    assert {m["model"]: m["reproduces"] for m in doc["models"]} == {"base": False, "weakeningLoss": True,
+                                                                    "rollingCoefficient": False}
+    e1 = next(m for m in doc["models"] if m["model"] == "weakeningLoss")
+    assert all(abs(z) <= facts.Z_OK for z in e1["best_z"].values()) and e1["region"]["weakeningLoss (strength)"][0] > 0
+    assert set(doc["facts_evaluated"]) == {"DU50.2.collapse_on_flooding", "DU50.2.clastic_yield", "broken_bonds_at_1MPa"}
+    assert "DU50.3" in doc["facts_not_evaluated"]["compressibility_order"]
+    assert "flooded" in doc["facts_not_evaluated"]["DU50.3.no_swelling_on_flooding"] or \
+        "DU50.3" in doc["facts_not_evaluated"]["DU50.3.no_swelling_on_flooding"]
+    assert any("not evaluated" in c for c in doc["conclusions"])
+    report.write_facts_report(doc, str(tmp_path))
+    assert "reproduce" in open(tmp_path / "report.md").read() and os.path.getsize(tmp_path / "figures" / "facts.png") > 1000
+
+
+# ---------------------------------------------------------------- twins, readings, protocols
+def test_twin_is_a_lab_table_and_its_truth_is_apart(folder):
+    path = make(folder, "t", "corrosionRate", 5e-3, seed=107)
+    frame, meta = labdata.load_lab(path)
+    assert meta["uncertainty_of"] == "eps_v" and meta["rows"] == len(frame) == 29
+    sidecar = open(path[:-4] + ".json").read()
+    assert "corrosion" not in sidecar and "E2" not in sidecar
+    truth = json.load(open(path[:-4] + ".truth.json"))
+    assert truth["hidden_effect"] == "corrosionRate" and truth["hidden_strength"] == 5e-3 and truth["twin_seed"] == 107
+    noise = frame["eps_v"].to_numpy() - np.array(truth["clean_eps_v"])
+    assert np.std(noise[1:]) == pytest.approx(1e-4, rel=0.5) and noise[0] == 0.0
+    assert list(frame["time_in_stage_h"][frame["stage"] == 20]) == [1.0, 6.0, 24.0, 120.0]
+
+
+def test_sub_protocol_cuts_stages_at_their_readings():
+    protocol = {"format": "rockfill-protocol/1", "name": "x", "initial": {"relative_humidity": 0.5, "stress": 5e3},
+                "stages": [{"phase": "loading", "stress": 1e5, "hours": 24}, {"phase": "hold", "hours": 10},
+                           {"phase": "loading", "stress": 2e5, "hours": 24}]}
+    run, rows = runs.sub_protocol(protocol, [(0, 0.0), (1, 24.0), (2, 1.0), (2, 4.0)])
+    assert [(s["phase"], s.get("hours")) for s in run["stages"]] == [("loading", 24.0), ("hold", 1.0), ("hold", 3.0),
+                                                                     ("hold", 6.0)]
+    assert rows == [0, 1, 2, 3]  # the last stage (not read) is not run
+
+
+def test_void_ratio_table_is_converted_to_strain(folder, tmp_path):
+    src = folder / "e1.csv"
+    text = open(src).read()
+    (tmp_path / "v.csv").write_text(text)
+    meta = json.load(open(str(src)[:-4] + ".json"))
+    meta["uncertainty_of"] = "e"
+    (tmp_path / "v.json").write_text(json.dumps(meta))
+    t = observations.load_test(str(tmp_path / "v.csv"))
+    ref = observations.load_test(str(src))
+    np.testing.assert_allclose(t.value, ref.value, atol=1e-12)
+    e0 = labdata.load_lab(str(src))[0]["e"].iloc[0]
+    np.testing.assert_allclose(t.sigma, 1e-4 / (1 + e0))
+    (tmp_path / "v.csv").write_text("\n".join(l for l in text.splitlines() if ",seating," not in l) + "\n")
+    with pytest.raises(InputFileError, match=r"v.csv: row 1: stage: .*seating reading"):
+        observations.load_test(str(tmp_path / "v.csv"))
+
+
+# ---------------------------------------------------------------- bad inputs
+def _mutated(folder, tmp_path, change):
+    text = open(folder / "e1.csv").read().splitlines()
+    header, rows = text[0].split(","), [r.split(",") for r in text[1:]]
+    header, rows = change(header, rows)
+    (tmp_path / "bad.csv").write_text("\n".join(",".join(r) for r in [header] + rows) + "\n")
+    (tmp_path / "bad.json").write_text(open(folder / "e1.json").read())
+    return str(tmp_path / "bad.csv")
+
+
+def _set(row_index, column, value):
+    def change(header, rows):
+        rows[row_index][header.index(column)] = value
+        return header, rows
+    return change
+
+
+def _drop(column):
+    def change(header, rows):
+        i = header.index(column)
+        return header[:i] + header[i + 1:], [r[:i] + r[i + 1:] for r in rows]
+    return change
+
+
+@pytest.mark.parametrize("change, match", [
+    (_drop("sigma_e"), r"header: sigma_e: missing column"),
+    (_drop("time_in_stage_h"), r"header: time_in_stage_h: missing column"),
+    (_set(3, "phase", "squeezing"), r"row 4: phase: 'squeezing': unknown phase label"),
+    (_set(4, "sigma_v_kPa", "150.0"), r"row 5: sigma_v_kPa: 150.0 after 300.0: sigma_v decreases within a loading"),
+    (_set(2, "sigma_e", "0"), r"row 3: sigma_e: 0.0: an uncertainty \(1 s.d.\) must be > 0"),
+    (_set(2, "sigma_e", "-1e-4"), r"row 3: sigma_e: -0.0001: an uncertainty"),
+    (_set(5, "test", "DU99.9"), r"row 6: test: 'DU99.9': no protocol for this test"),
+])
+def test_bad_tables_name_file_row_and_field(folder, tmp_path, change, match):
+    path = _mutated(folder, tmp_path, change)
+    with pytest.raises(InputFileError, match=f"^{re.escape(path)}: {match}"):
+        observations.load_dataset([path])
+
+
+def test_dataset_for_an_undefined_test_and_a_test_given_twice(folder, tmp_path):
+    path = _mutated(folder, tmp_path, lambda h, r: (h, r))
+    meta = json.load(open(tmp_path / "bad.json"))
+    (tmp_path / "bad.json").write_text(json.dumps(dict(meta, test="DU77")))
+    with pytest.raises(InputFileError, match=r"bad.json: sidecar: test: 'DU77': no protocol for this test"):
+        observations.load_dataset([path])
+    with pytest.raises(InputFileError, match=r"e1.csv: sidecar: test: DU50.2 is also given by .*e1.csv"):
+        observations.load_dataset([str(folder / "e1.csv")] * 2)
+
+
+@pytest.mark.parametrize("spec, match", [
+    ("weakening=0.5", r"unknown candidate 'weakening'"),
+    ("weakeningSuction=1e6", r"weakeningSuction shapes an effect but does not switch it on"),
+    ("weakeningLoss=0.2:0.5", r"the range must start at 0"),
+    ("weakeningLoss=abc", r"'abc' is not a number"),
+    ("sideWallFriction=-1", r"the upper end must be > 0"),
+    ("weibullModulus=0", r"give the smallest modulus"),
+])
+def test_bad_candidates_are_named(spec, match):
+    with pytest.raises(InputFileError, match=match):
+        candidates.parse_candidate(spec)
+
+
+def test_bad_calibration_and_cli_exit_status(folder):
+    with pytest.raises(InputFileError, match=r"'grains.count' is not a test parameter"):
+        candidates.parse_calibration("grains.count=10:20")
+    with pytest.raises(InputFileError, match=r"need LO < HI"):
+        candidates.parse_calibration("test.friction=0.7:0.3")
+    r = subprocess.run([sys.executable, os.path.join(SCRIPTS, "diagnose.py"), "--stand-in", str(folder / "e1.csv"),
+                        "--candidate", "frobnication=1"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "unknown candidate 'frobnication'" in r.stderr
+
+
+def test_empty_lab_table_is_refused():
+    with pytest.raises(InputFileError, match=r"DU50.2.csv: no readings"):
+        observations.load_dataset([os.path.join(REPO, "data", "lab", "DU50.2.csv")])
+
+
+# ---------------------------------------------------------------- the DEM, tiny
+TINY_POINTS = ((0, 0.0), (1, 24.0), (2, 24.0))
+
+
+def test_dem_evaluator_runs_through_the_study_runner_and_resumes(tmp_path):
+    ev = runs.DEMEvaluator(str(tmp_path / "cache"), scale=0.02, max_stage_steps=3000, workers=1, progress=False,
+                           log=lambda m: None)
+    reqs = [runs.RunRequest("DU50.1", TINY_POINTS, (("test.bond_strength", 1e7),), (), 1),
+            runs.RunRequest("DU50.1", TINY_POINTS, (("test.bond_strength", 1e7),), (("weakeningLoss", 0.5),), 1)]
+    first = ev(reqs)
+    assert ev.runs_done == 2 and all(r is not None for r in first)
+    assert first[0]["eps_v"][0] == 0.0 and np.all(np.isfinite(first[0]["eps_v"]))
+    again = ev(reqs)
+    assert ev.runs_done == 2  # nothing ran again: both read back from the cache
+    np.testing.assert_array_equal(again[1]["eps_v"], first[1]["eps_v"])
+    path = str(tmp_path / "twin.csv")
+    truth = twin.make_twin(ev, "DU50.1", path, seed=1, calibration={"test.bond_strength": 1e7}, last_stage=2)
+    assert ev.runs_done == 2  # the twin's run is the first request's run
+    assert labdata.load_lab(path)[1]["rows"] == 3 and truth["hidden_effect"] is None
