@@ -442,14 +442,20 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, ch
 
 def internal_pressure(S, walls):
     """Mean stress of the packing from its interactions (Love-Weber), compression positive:
-    p = sum(fn d) / (2 A) over touching disk contacts and intact bonds (fn the normal force, d
-    the centre distance, A the box area; walls excluded)."""
-    xy = S.diskPositions()
+    p = sum(f . l) / (2 A) over touching disk contacts and intact bonds, f the force on the
+    second body, l the branch vector between the two bodies' centroids (clumps are rigid, so the
+    lever arm is the body's, not the disk's), A the box area; walls excluded."""
+    centre = S.bodyPositions()[S.diskBodies()]
     total = 0.0
-    for t in (S.contacts(), S.bonds()):
-        keep = t["intact"] > 0 if "intact" in t else np.ones(len(t["fn"]), bool)
-        d = np.linalg.norm(xy[t["b"][keep]] - xy[t["a"][keep]], axis=1)
-        total += float(np.sum(t["fn"][keep] * d))
+    c = S.contacts()
+    l = centre[c["b"]] - centre[c["a"]]
+    total += float(np.sum(c["fx"] * l[:, 0] + c["fy"] * l[:, 1]))
+    b = S.bonds()
+    k = b["intact"] > 0
+    fx = b["nx"] * b["fn"] - b["ny"] * b["fs"]  # normal n fn plus tangent (-ny, nx) fs
+    fy = b["ny"] * b["fn"] + b["nx"] * b["fs"]
+    l = centre[b["b"]] - centre[b["a"]]
+    total += float(np.sum((fx * l[:, 0] + fy * l[:, 1])[k]))
     x0, x1 = S.wallPoint(walls[LEFT])[0], S.wallPoint(walls[RIGHT])[0]
     y0, y1 = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
     return total / (2.0 * abs((x1 - x0) * (y1 - y0)))

@@ -12,7 +12,8 @@ stronger"). None: "not testable with these data" (never "absent"). Also per heat
 the strength on the misfit of the flagged cells.
 
 Which: each candidate refitted with the base (theta, s), against its own strength-0 slice: the
-boundary LRT p = 0.5 P(chi2_1 > Lambda), Holm over the candidates; ranked by held-out skill
+boundary LRT p = 0.5 P(chi2_1 > Lambda), Holm over the candidates, flagged only if testable too;
+ranked by held-out skill
 (leave one test out; with one test, by Lambda); pairs of the top candidates additively."""
 import itertools
 import math
@@ -144,8 +145,12 @@ def skill_difference(pointwise_x, pointwise_base):
     return float(d.sum()), float(math.sqrt(len(d)) * d.std(ddof=1)) if len(d) > 1 else math.nan
 
 
-def compare_candidates(emulators, likelihood, noise, options):
-    """Fit base + each candidate; LRT, Holm, held-out skill; the ranked rows."""
+def compare_candidates(emulators, likelihood, noise, options, testable=None):
+    """Fit base + each candidate; LRT, Holm, held-out skill; the ranked rows. A candidate is
+    flagged when Holm rejects its strength 0 AND it is testable (testable: {name: bool}, default
+    all): a significant fit gain from a candidate whose effect no strength in its range shows
+    reliably comes from the emulator's bumps or from a packing outside the noise model, not from
+    the effect (the row keeps lrt_significant)."""
     dataset, p = likelihood.dataset, emulators.space.p
     loto = len(dataset.names) >= 2
     base_ho = held_out(emulators.predictor(), dataset, noise)[0] if loto else None
@@ -163,7 +168,8 @@ def compare_candidates(emulators, likelihood, noise, options):
         rows.append(row)
     adjusted, reject = holm([r["p"] for r in rows], options.alpha)
     for r, a, f in zip(rows, adjusted, reject):
-        r["p_holm"], r["flagged"] = float(a), bool(f)
+        r["p_holm"], r["lrt_significant"] = float(a), bool(f)
+        r["flagged"] = bool(f) and (testable or {}).get(r["candidate"], True)
     key = (lambda r: r["skill"]) if loto else (lambda r: r["Lambda"])
     rows.sort(key=key, reverse=True)
     for i, r in enumerate(rows, start=1):

@@ -91,8 +91,11 @@ def verdict(row, test, candidate):
         return (f"detected: rank {row['rank']}, {candidate.describe_strength(row['strength'])}, Lambda "
                 f"{row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g}")
     if not test["testable"]:
+        gain = (f"; its fit gain is significant (Lambda {row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g}) but "
+                "is not attributed to it: with no reliably detectable strength it comes from the emulator or from "
+                "a packing outside the noise model") if row["lrt_significant"] else ""
         return ("not testable with these data: no strength in the range moves the readings by the detection "
-                "threshold beyond what the calibration absorbs (this is not evidence of absence)")
+                "threshold beyond what the calibration absorbs (this is not evidence of absence)" + gain)
     return (f"not detected; testable: an effect of {candidate.describe_strength(test['mde'])} (strength "
             f"{test['mde']:.3g}) or stronger would be found with the stated power (Lambda {row['Lambda']:.2f}, "
             f"Holm-adjusted p {row['p_holm']:.3g})")
@@ -176,7 +179,7 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
              for c in space.candidates}
     doc["testability"] = tests
     bar.update(5, "testability")
-    ranked, ranking_by, _ = compare_candidates(em, lik, noise, options)
+    ranked, ranking_by, _ = compare_candidates(em, lik, noise, options, {k: v["testable"] for k, v in tests.items()})
     best = next((r for r in ranked if r["flagged"]), None)
     doc["which"] = {"ranking_by": ranking_by, "candidates": [_strip(r) for r in ranked],
                     "best": best["candidate"] if best else None,

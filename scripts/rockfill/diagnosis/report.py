@@ -122,9 +122,10 @@ def _which_md(doc):
     w = doc["which"]
     rows = [(r["rank"], r["effect"], r["candidate"], f"{_g(r['strength'])} ({r['described']})",
              f"[{_g(r['strength_ci95'][0])}, {_g(r['strength_ci95'][1])}]", f"{r['Lambda']:.2f}", _g(r["p"]),
-             _g(r["p_holm"]), "yes" if r["flagged"] else "no",
+             _g(r["p_holm"]), "yes" if r["flagged"] else ("no (not testable)" if r["lrt_significant"] else "no"),
              f"{r['skill']:+.1f} ± {_g(r['skill_se'], '.1f')}" if "skill" in r else "–") for r in w["candidates"]]
-    parts = ["## Which effect", f"Ranked by {w['ranking_by']}; flagged = boundary LRT, Holm over the candidates.",
+    parts = ["## Which effect", f"Ranked by {w['ranking_by']}; flagged = boundary LRT significant after Holm over the candidates, "
+             "and the candidate testable.",
              _table(["rank", "effect", "candidate", "strength", "95 % interval", "Lambda", "p", "p Holm", "flagged",
                      "held-out skill vs base"], rows),
              "\n".join(f"- **{k}**: {v}" for k, v in w["verdicts"].items())]
