@@ -420,11 +420,11 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, ch
         while steps < max_steps:
             h = S.wallPoint(walls[TOP])[1] - S.wallPoint(walls[BOTTOM])[1]
             w = S.wallPoint(walls[RIGHT])[0] - S.wallPoint(walls[LEFT])[0]
-            rate = 2.0 * speed / h
-            S.setWallVelocity(walls[TOP], 0.0, -0.5 * rate * h)
-            S.setWallVelocity(walls[BOTTOM], 0.0, 0.5 * rate * h)
-            S.setWallVelocity(walls[LEFT], 0.5 * rate * w, 0.0)
-            S.setWallVelocity(walls[RIGHT], -0.5 * rate * w, 0.0)
+            lateral = speed * w / h  # the same strain rate sideways
+            S.setWallVelocity(walls[TOP], 0.0, -speed)
+            S.setWallVelocity(walls[BOTTOM], 0.0, speed)
+            S.setWallVelocity(walls[LEFT], lateral, 0.0)
+            S.setWallVelocity(walls[RIGHT], -lateral, 0.0)
             p_int = internal_pressure(S, walls)
             if p_int >= pressure:
                 break
