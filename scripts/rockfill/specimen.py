@@ -407,58 +407,105 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     return spec
 
 
-def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, chunk=500):
-    """Compact the grain gas left by the hexagonal replacement until the packing itself carries
-    `pressure` (Love-Weber, internal_pressure). A wall servo alone jams only the grains next to
-    the walls: at full scale the interior then had no contact at all while each soft wall rested
-    on a single grain and read the target stress. So the walls close at a constant isotropic
-    strain rate (top and bottom at `speed`) and every grain moves rigidly with their affine
-    field, re-imposed every `chunk` steps, so the gaps close everywhere at once (as a periodic
-    cell compacts). Returns the steps taken."""
+def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, increment=0.005, relax=30000,
+                            min_increment=0.0005, coordination=4.0):
+    """Compact the grain gas left by the hexagonal replacement until the packing is jammed: at
+    rest, with the walls fixed, it still carries `pressure` (Love-Weber between grains,
+    internal_pressure). Returns the steps taken.
+
+    A wall servo alone jams only the grains next to the walls (at full scale each soft wall then
+    rested on a single grain and read the target stress). So the box closes in increments of
+    `increment` (linear strain) at a constant isotropic strain rate (top and bottom walls at
+    `speed`), every grain starting each increment with the walls' affine velocity field (no
+    spin, so the field strains no bond), and the gaps close everywhere at once. A pressure
+    reached while compacting is partly viscous: frictionless grains flow at any density below
+    jamming (at scale 0.3 the packing carried 2-4 kPa while compacting at 3-6 mm/s and kept
+    under 0.3 kPa at rest, with about one contact per grain). So the jamming test is made only
+    once the pressure reaches the target and the grains have `coordination` disk contacts each
+    with other grains on average (6 would make frictionless non-circular grains isostatic;
+    rattlers lower it: at scale 0.3 the packing had 2 at a false 5 kPa at rest and jammed at
+    4.3-5.4): the walls stop, the grains are brought to rest and the packing relaxes for `relax`
+    steps. If it then carries less than `pressure`, compaction goes on with the increment
+    halved (down to `min_increment`). What is left of the relaxation, the servo-then-hold at
+    the target finishes."""
     steps = 0  # the servo only measures here: it would stop each wall at the first grain it touches
     try:
         while steps < max_steps:
             h = S.wallPoint(walls[TOP])[1] - S.wallPoint(walls[BOTTOM])[1]
             w = S.wallPoint(walls[RIGHT])[0] - S.wallPoint(walls[LEFT])[0]
-            lateral = speed * w / h  # the same strain rate sideways
-            S.setWallVelocity(walls[TOP], 0.0, -speed)
-            S.setWallVelocity(walls[BOTTOM], 0.0, speed)
-            S.setWallVelocity(walls[LEFT], lateral, 0.0)
-            S.setWallVelocity(walls[RIGHT], -lateral, 0.0)
-            p_int = internal_pressure(S, walls)
-            if p_int >= pressure:
-                break
+            n = min(max(1, int(round(0.5 * increment * h / speed / S.dt))), max_steps - steps)
+            _set_wall_velocities(S, walls, speed, speed * w / h)  # the same strain rate sideways
             _affine_grain_velocities(S, walls)
-            S.run(chunk)
-            steps += chunk
-            if steps % 20000 == 0:
-                say(f"homogeneous compaction: packing pressure {p_int:.0f} Pa (wall {servo.verticalStress(S):.0f}, "
-                    f"{servo.lateralStress(S):.0f} Pa), box {w:.4f} x {h:.4f} m, {steps} steps")
+            S.run(n)
+            steps += n
+            p_moving, z = internal_pressure(S, walls), _grain_coordination(S)
+            if p_moving < pressure or z < coordination or steps >= max_steps:
+                say(f"homogeneous compaction: packing pressure {p_moving:.0f} Pa while compacting, {z:.2f} contacts "
+                    f"per grain, box {w:.4f} x {h:.4f} m, {steps} steps")
+                continue
+            _set_wall_velocities(S, walls, 0.0, 0.0)
+            _affine_grain_velocities(S, walls)  # all at rest
+            n = min(relax, max_steps - steps)
+            S.run(n)
+            steps += n
+            p_rest, unbalanced = internal_pressure(S, walls), S.unbalancedForce()
+            say(f"homogeneous compaction: packing pressure {p_moving:.0f} Pa while compacting, {p_rest:.0f} Pa after "
+                f"{n} steps at rest (walls {servo.verticalStress(S):.0f}, {servo.lateralStress(S):.0f} Pa), unbalanced "
+                f"{unbalanced:.3g}, box {w:.4f} x {h:.4f} m, {steps} steps")
+            if p_rest >= pressure:
+                break
+            increment = max(0.5 * increment, min_increment)
     finally:
-        for wall in walls:
-            S.setWallVelocity(wall, 0.0, 0.0)
+        _set_wall_velocities(S, walls, 0.0, 0.0)
     return steps
 
 
-def internal_pressure(S, walls):
-    """Mean stress of the packing from its interactions (Love-Weber), compression positive:
-    p = sum(f . l) / (2 A) over touching disk contacts and intact bonds, f the force on the
-    second body, l the branch vector between the two bodies' centroids (clumps are rigid, so the
-    lever arm is the body's, not the disk's), A the box area; walls excluded."""
-    centre = S.bodyPositions()[S.diskBodies()]
-    total = 0.0
+def _grain_coordination(S):
+    """Mean number of disk contacts a grain has with other grains and walls (the constraints
+    that jam it)."""
+    g = S.bodyGrains()[S.diskBodies()]
     c = S.contacts()
-    l = centre[c["b"]] - centre[c["a"]]
-    total += float(np.sum(c["fx"] * l[:, 0] + c["fy"] * l[:, 1]))
-    b = S.bonds()
-    k = b["intact"] > 0
-    fx = b["nx"] * b["fn"] - b["ny"] * b["fs"]  # normal n fn plus tangent (-ny, nx) fs
-    fy = b["ny"] * b["fn"] + b["nx"] * b["fs"]
-    l = centre[b["b"]] - centre[b["a"]]
-    total += float(np.sum((fx * l[:, 0] + fy * l[:, 1])[k]))
+    walls = len(S.wallContacts()["disk"])
+    return (2.0 * float(np.sum(g[c["a"]] != g[c["b"]])) + walls) / max(int(g.max()) + 1, 1)
+
+
+def _set_wall_velocities(S, walls, vertical, lateral):
+    """Close the box: top and bottom at `vertical`, left and right at `lateral` (m/s)."""
+    S.setWallVelocity(walls[TOP], 0.0, -vertical)
+    S.setWallVelocity(walls[BOTTOM], 0.0, vertical)
+    S.setWallVelocity(walls[LEFT], lateral, 0.0)
+    S.setWallVelocity(walls[RIGHT], -lateral, 0.0)
+
+
+def internal_pressure(S, walls):
+    """Mean stress carried between grains (Love-Weber), compression positive:
+    p = sum(f . l) / (2 A) over touching contacts between disks of different grains, f the force
+    on the second disk, l the branch vector between the two grains' centroids (a bonded grain
+    is nearly rigid), A the box area; walls excluded. Forces inside a grain (its contacts and
+    bonds) are left out: in equilibrium their sum is zero (a self-stressed body carries no
+    mean stress), and while the clumps of a grain vibrate they only add noise (measured at scale
+    0.3: a 'pressure' of 5 kPa from grains with one contact each)."""
+    grain = S.bodyGrains()
+    g = grain[S.diskBodies()]
+    c = S.contacts()
+    k = g[c["a"]] != g[c["b"]]
+    if not np.any(k):
+        return 0.0
+    centre = _grain_centroids(S)
+    l = centre[g[c["b"][k]]] - centre[g[c["a"][k]]]
+    total = float(np.sum(c["fx"][k] * l[:, 0] + c["fy"][k] * l[:, 1]))
     x0, x1 = S.wallPoint(walls[LEFT])[0], S.wallPoint(walls[RIGHT])[0]
     y0, y1 = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
     return total / (2.0 * abs((x1 - x0) * (y1 - y0)))
+
+
+def _grain_centroids(S):
+    """Mass centroid of each grain (rows indexed by grain id)."""
+    pos, grain, mass = S.bodyPositions(), S.bodyGrains(), S.bodyMasses()
+    g = np.maximum(grain, 0)
+    w = mass * (grain >= 0)
+    total = np.maximum(np.bincount(g, w), 1e-300)
+    return np.column_stack([np.bincount(g, w * pos[:, 0]) / total, np.bincount(g, w * pos[:, 1]) / total])
 
 
 def _affine_grain_velocities(S, walls):
@@ -469,13 +516,10 @@ def _affine_grain_velocities(S, walls):
     yb, yt = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
     vl, vr = S.wallVelocity(walls[LEFT])[0], S.wallVelocity(walls[RIGHT])[0]
     vb, vt = S.wallVelocity(walls[BOTTOM])[1], S.wallVelocity(walls[TOP])[1]
-    pos, grain, mass = S.bodyPositions(), S.bodyGrains(), S.bodyMasses()
-    g = np.maximum(grain, 0)
-    w = mass * (grain >= 0)
-    total = np.maximum(np.bincount(g, w), 1e-300)
-    cx, cy = np.bincount(g, w * pos[:, 0]) / total, np.bincount(g, w * pos[:, 1]) / total
-    x = np.where(grain >= 0, cx[g], pos[:, 0])
-    y = np.where(grain >= 0, cy[g], pos[:, 1])
+    pos, grain = S.bodyPositions(), S.bodyGrains()
+    centre = _grain_centroids(S)[np.maximum(grain, 0)]
+    x = np.where(grain >= 0, centre[:, 0], pos[:, 0])
+    y = np.where(grain >= 0, centre[:, 1], pos[:, 1])
     vx = vl + (vr - vl) * (x - xl) / (xr - xl)
     vy = vb + (vt - vb) * (y - yb) / (yt - yb)
     for b in range(len(vx)):

@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from rockfill import equilibrium, params, specimen_cache
@@ -92,3 +93,69 @@ def test_prep_per_test_needs_the_test_in_the_table(tmp_path):
                        timeout=120)
     assert r.returncode == 2 and "MINE.1" in r.stderr and "bond_stiffness_by_test" in r.stderr
     assert not (tmp_path / "o").exists()
+
+
+def _two_grain_scene(overlap, inner=0.0):
+    """Two grains of two bonded disk-clumps each, the grains pressed together along x by
+    `overlap` and the clumps of grain 0 by `inner`; walls far away. Returns (S, walls, centres
+    of the two grains)."""
+    import numpy as np
+    import rockfill as rf
+    from rockfill import specimen
+    S = rf.Scene()
+    m = S.addMaterial(rf.BondedClumpMat(density=2000.0, kn=1e8, ks=0.0, mu=0.0, bondKn=1e9, bondKs=1e9,
+                                        bondTensile=1e9, bondShear=1e9, radiusMultiplier=0.5))
+    r = 0.01
+    # grain 0: clumps at x = 0 and x = 2r (touching); grain 1 starts at 4r - overlap
+    xs = np.array([0.0, 2 * r - inner, 4 * r - overlap, 6 * r - overlap])
+    S.addClumps(xs, np.zeros(4), np.full(4, r), np.arange(4, dtype=float), m)
+    S.setGrains(np.array([0.0, 0.0, 1.0, 1.0]))
+    walls = rf.box(S, -1.0, -1.0, 1.0, 1.0, m)
+    S.bondGrains(0.01)
+    S.engines = rf.defaultEngines(damping=0.7)
+    S.dt = 0.1 * S.criticalDt()
+    S.run(1)
+    return S, walls, np.array([[r - inner / 2, 0.0], [5 * r - overlap, 0.0]])
+
+
+def test_internal_pressure_is_the_love_weber_sum_between_grains():
+    from rockfill import specimen
+    S, walls, centre = _two_grain_scene(overlap=1e-5)
+    c = S.contacts()
+    g = S.bodyGrains()[S.diskBodies()]
+    between = g[c["a"]] != g[c["b"]]
+    assert between.sum() == 1
+    f = float(np.hypot(c["fx"][between], c["fy"][between])[0])
+    assert f > 0
+    # p = f |l| / (2 A): one contact, branch vector between the grain centroids (4r - overlap),
+    # box 2 m x 2 m. Forces inside grain 0 and 1 (their contact and bond) are left out.
+    expected = f * (centre[1, 0] - centre[0, 0]) / (2.0 * 4.0)
+    assert specimen.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-9)
+    assert specimen._grain_coordination(S) == pytest.approx(1.0)  # one contact each
+
+
+def test_internal_pressure_ignores_forces_inside_a_grain():
+    from rockfill import specimen
+    S, walls, _ = _two_grain_scene(overlap=-1e-3, inner=1e-5)  # grains apart, grain 0 squeezed
+    c = S.contacts()
+    assert len(c["fn"]) == 1 and c["fn"][0] > 0  # the contact inside grain 0 pushes
+    assert specimen.internal_pressure(S, walls) == 0.0
+    assert specimen._grain_coordination(S) == 0.0
+
+
+def test_prepared_specimen_is_jammed_and_holds_its_stress_at_rest(small_specimen):
+    """Reloaded at rest with its walls fixed, the prepared packing keeps carrying the preparation
+    stress (a grain gas read through soft walls would unload within a few 10^4 steps)."""
+    import rockfill as rf
+    from rockfill import specimen
+    p, spec, _ = small_specimen
+    S, walls = spec.scene(p, stage="preparation")
+    S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)
+    S.dt = 0.5 * S.criticalDt()
+    S.run(50000)
+    x0, x1, y0, y1 = spec.box()
+    top = abs(S.wallForce(walls[specimen.TOP])[1]) / (x1 - x0)
+    side = abs(S.wallForce(walls[specimen.LEFT])[0]) / (y1 - y0)
+    target = p["preparation"]["stress"]
+    assert top > 0.5 * target and side > 0.5 * target
+    assert specimen.internal_pressure(S, walls) > 0.3 * target
