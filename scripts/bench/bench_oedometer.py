@@ -60,9 +60,13 @@ def main(argv):
     ap.add_argument("--specimen", default=None, help="a saved specimen (default: built or reused for scale and seed)")
     ap.add_argument("--yade-stages", type=int, default=None, help="YADE runs the seating and the first K stages only")
     ap.add_argument("--no-yade", action="store_true")
+    ap.add_argument("--no-full", action="store_true",
+                    help="skip our full run (with --yade-stages: time only the shortened protocol, both engines)")
     a = ap.parse_args(argv)
     if a.yade_stages is not None and a.yade_stages < 1:
         ap.error(f"--yade-stages = {a.yade_stages}: must be >= 1")
+    if a.no_full and (a.yade_stages is None or a.no_yade):
+        ap.error("--no-full needs --yade-stages K (and YADE): it skips our full run only")
     p = params.load_study()
     protocol = params.load_protocol(a.test)
     if a.specimen:
@@ -74,10 +78,12 @@ def main(argv):
     res = {"scale": spec.header.get("scale"), "disks": spec.n_disks, "bonds": spec.n_bonds, "test": protocol["name"],
            "rockfill_threads": a.threads, "code_version": runio.code_version(), "machine": " ".join(os.uname()),
            "specimen": os.path.abspath(spath)}
-    full_s, full_steps, _ = ours(spec, spath, p, protocol, os.path.join(a.out, "rockfill"), a.max_stage_steps)
-    res.update(rockfill_seconds=full_s, rockfill_steps=full_steps)
-    print(f"rockfill: {protocol['name']} ({spec.n_disks} disks) in {full_s:.0f} s, {full_steps} steps "
-          f"({a.threads} thread(s))")
+    full_s = full_steps = None
+    if not a.no_full:
+        full_s, full_steps, _ = ours(spec, spath, p, protocol, os.path.join(a.out, "rockfill"), a.max_stage_steps)
+        res.update(rockfill_seconds=full_s, rockfill_steps=full_steps)
+        print(f"rockfill: {protocol['name']} ({spec.n_disks} disks) in {full_s:.0f} s, {full_steps} steps "
+              f"({a.threads} thread(s))")
     if a.no_yade:
         runio.atomic_write_text(os.path.join(a.out, "bench.json"), json.dumps(res, indent=2) + "\n")
         return 0

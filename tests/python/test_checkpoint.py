@@ -125,9 +125,17 @@ def test_resume_inside_an_e2_hold(tiny, tmp_path, monkeypatch):
     ref = oedometer.run(spec, p, pr, str(tmp_path / "ref"), **kw)
     chunk = checkpoint.RunCheckpoints._chunk
 
+    saved_in_hold = []
+
     def interrupted(self, steps, held):
+        # Stop one chunk after a checkpoint saved inside the hold (from its second increment on),
+        # so the resumed run has steps of that increment to redo.
         chunk(self, steps, held)
-        if self.stage == 1 and len(self.results) == 3 and self.S.iter - self._last_iter == 1000:
+        if self.stage != 1 or len(self.results) < 2 or self.hold_start is None:
+            return
+        if self.S.iter == self._last_iter:
+            saved_in_hold.append(self.S.iter)
+        elif saved_in_hold:
             raise Interrupt()
     monkeypatch.setattr(checkpoint.RunCheckpoints, "_chunk", interrupted)
     with pytest.raises(Interrupt):

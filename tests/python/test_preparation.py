@@ -129,7 +129,11 @@ def test_internal_pressure_is_the_love_weber_sum_between_grains():
     assert f > 0
     # p = f |l| / (2 A): one contact, branch vector between the grain centroids (4r - overlap),
     # box 2 m x 2 m. Forces inside grain 0 and 1 (their contact and bond) are left out.
-    expected = f * (centre[1, 0] - centre[0, 0]) / (2.0 * 4.0)
+    pos = S.bodyPositions()  # equal clumps: a grain's centroid is the mean of its two clumps'
+    assert np.allclose([pos[:2].mean(0), pos[2:].mean(0)], centre, atol=1e-6)
+    l = pos[2:].mean(0) - pos[:2].mean(0)
+    expected = (c["fx"][between][0] * l[0] + c["fy"][between][0] * l[1]) / (2.0 * 4.0)
+    assert expected == pytest.approx(f * (centre[1, 0] - centre[0, 0]) / 8.0, rel=1e-4)
     assert specimen.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-9)
     assert specimen._grain_coordination(S) == pytest.approx(1.0)  # one contact each
 
@@ -138,7 +142,7 @@ def test_internal_pressure_ignores_forces_inside_a_grain():
     from rockfill import specimen
     S, walls, _ = _two_grain_scene(overlap=-1e-3, inner=1e-5)  # grains apart, grain 0 squeezed
     c = S.contacts()
-    assert len(c["fn"]) == 1 and c["fn"][0] > 0  # the contact inside grain 0 pushes
+    assert c["fn"].max() == pytest.approx(1e8 * 1e-5 / 2, rel=1e-3)  # grain 0 squeezed (kn in series)
     assert specimen.internal_pressure(S, walls) == 0.0
     assert specimen._grain_coordination(S) == 0.0
 
