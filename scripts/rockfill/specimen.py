@@ -423,8 +423,8 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, in
     under 0.3 kPa at rest, with about one contact per grain). So the jamming test is made only
     once the pressure reaches the target and the grains have `coordination` disk contacts each
     with other grains on average (6 would make frictionless non-circular grains isostatic;
-    rattlers lower it: at scale 0.3 the packing had 2 at a false 5 kPa at rest and jammed at
-    4.3-5.4): the walls stop, the grains are brought to rest and the packing relaxes for `relax`
+    rattlers lower it: at scale 0.3, counting contacts between grains only, the packing had 2
+    at a false 5 kPa at rest and jammed at 4.3-5.4): the walls stop, the grains are brought to rest and the packing relaxes for `relax`
     steps. If it then carries less than `pressure`, compaction goes on with the increment
     halved (down to `min_increment`). What is left of the relaxation, the servo-then-hold at
     the target finishes."""
@@ -463,10 +463,11 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, in
 def _grain_coordination(S):
     """Mean number of disk contacts a grain has with other grains and walls (the constraints
     that jam it)."""
-    g = S.bodyGrains()[S.diskBodies()]
+    key = _grain_keys(S)
+    g = key[S.diskBodies()]
     c = S.contacts()
     walls = len(S.wallContacts()["disk"])
-    return (2.0 * float(np.sum(g[c["a"]] != g[c["b"]])) + walls) / max(int(g.max()) + 1, 1)
+    return (2.0 * float(np.sum(g[c["a"]] != g[c["b"]])) + walls) / max(int(key.max()) + 1 if key.size else 0, 1)
 
 
 def _set_wall_velocities(S, walls, vertical, lateral):
@@ -485,8 +486,7 @@ def internal_pressure(S, walls):
     bonds) are left out: in equilibrium their sum is zero (a self-stressed body carries no
     mean stress), and while the clumps of a grain vibrate they only add noise (measured at scale
     0.3: a 'pressure' of 5 kPa from grains with one contact each)."""
-    grain = S.bodyGrains()
-    g = grain[S.diskBodies()]
+    g = _grain_keys(S)[S.diskBodies()]
     c = S.contacts()
     k = g[c["a"]] != g[c["b"]]
     if not np.any(k):
@@ -499,13 +499,20 @@ def internal_pressure(S, walls):
     return total / (2.0 * abs((x1 - x0) * (y1 - y0)))
 
 
+def _grain_keys(S):
+    """A grain id per body; a body outside any grain (id -1) is a grain of its own."""
+    grain = S.bodyGrains()
+    alone = grain < 0
+    key = grain.copy()
+    key[alone] = (grain.max() + 1 if grain.size else 0) + np.arange(int(alone.sum()))
+    return key
+
+
 def _grain_centroids(S):
-    """Mass centroid of each grain (rows indexed by grain id)."""
-    pos, grain, mass = S.bodyPositions(), S.bodyGrains(), S.bodyMasses()
-    g = np.maximum(grain, 0)
-    w = mass * (grain >= 0)
-    total = np.maximum(np.bincount(g, w), 1e-300)
-    return np.column_stack([np.bincount(g, w * pos[:, 0]) / total, np.bincount(g, w * pos[:, 1]) / total])
+    """Mass centroid of each grain (rows indexed by _grain_keys)."""
+    pos, key, mass = S.bodyPositions(), _grain_keys(S), S.bodyMasses()
+    total = np.maximum(np.bincount(key, mass), 1e-300)
+    return np.column_stack([np.bincount(key, mass * pos[:, 0]) / total, np.bincount(key, mass * pos[:, 1]) / total])
 
 
 def _affine_grain_velocities(S, walls):
@@ -516,10 +523,8 @@ def _affine_grain_velocities(S, walls):
     yb, yt = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
     vl, vr = S.wallVelocity(walls[LEFT])[0], S.wallVelocity(walls[RIGHT])[0]
     vb, vt = S.wallVelocity(walls[BOTTOM])[1], S.wallVelocity(walls[TOP])[1]
-    pos, grain = S.bodyPositions(), S.bodyGrains()
-    centre = _grain_centroids(S)[np.maximum(grain, 0)]
-    x = np.where(grain >= 0, centre[:, 0], pos[:, 0])
-    y = np.where(grain >= 0, centre[:, 1], pos[:, 1])
+    centre = _grain_centroids(S)[_grain_keys(S)]
+    x, y = centre[:, 0], centre[:, 1]
     vx = vl + (vr - vl) * (x - xl) / (xr - xl)
     vy = vb + (vt - vb) * (y - yb) / (yt - yb)
     for b in range(len(vx)):

@@ -163,3 +163,22 @@ def test_prepared_specimen_is_jammed_and_holds_its_stress_at_rest(small_specimen
     target = p["preparation"]["stress"]
     assert top > 0.5 * target and side > 0.5 * target
     assert specimen.internal_pressure(S, walls) > 0.3 * target
+
+
+def test_a_body_outside_any_grain_counts_as_a_grain_of_its_own():
+    from rockfill import specimen
+    S, walls, _ = _two_grain_scene(overlap=1e-5)
+    S.setGrains(np.array([0.0, 0.0, -1.0, -1.0]))  # clumps 2 and 3: free bodies, no grain
+    S.run(1)
+    c = S.contacts()
+    body = S.diskBodies()
+    pos = S.bodyPositions()
+    centre = {0: pos[:2].mean(0), 2: pos[2], 3: pos[3]}  # grain 0; the free clumps on their own
+    key = {0: 0, 1: 0, 2: 2, 3: 3}
+    expected = 0.0
+    for a, b, fx, fy in zip(body[c["a"]], body[c["b"]], c["fx"], c["fy"]):
+        if key[a] != key[b]:  # between grain 0 and clump 2, and between clumps 2 and 3
+            l = centre[key[b]] - centre[key[a]]
+            expected += (fx * l[0] + fy * l[1]) / 8.0
+    assert expected > 0 and ((body[c["a"]] == 1) & (body[c["b"]] == 2)).sum() == 1
+    assert specimen.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-6)
