@@ -424,10 +424,10 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, in
     once the pressure reaches the target and the grains have `coordination` disk contacts each
     with other grains on average (6 would make frictionless non-circular grains isostatic;
     rattlers lower it: at scale 0.3, counting contacts between grains only, the packing had 2
-    at a false 5 kPa at rest and jammed at 4.3-5.4): the walls stop, the grains are brought to rest and the packing relaxes for `relax`
-    steps. If it then carries less than `pressure`, compaction goes on with the increment
-    halved (down to `min_increment`). What is left of the relaxation, the servo-then-hold at
-    the target finishes."""
+    at a false 5 kPa at rest and jammed at 4.3-5.4): the walls stop, the grains are brought to
+    rest and the packing relaxes for `relax` steps. If it then carries less than `pressure`,
+    compaction goes on with the increment halved (down to `min_increment`). What is left of
+    the relaxation, the servo-then-hold at the target finishes."""
     steps = 0  # the servo only measures here: it would stop each wall at the first grain it touches
     try:
         while steps < max_steps:
@@ -486,12 +486,13 @@ def internal_pressure(S, walls):
     bonds) are left out: in equilibrium their sum is zero (a self-stressed body carries no
     mean stress), and while the clumps of a grain vibrate they only add noise (measured at scale
     0.3: a 'pressure' of 5 kPa from grains with one contact each)."""
-    g = _grain_keys(S)[S.diskBodies()]
+    key = _grain_keys(S)
+    g = key[S.diskBodies()]
     c = S.contacts()
     k = g[c["a"]] != g[c["b"]]
     if not np.any(k):
         return 0.0
-    centre = _grain_centroids(S)
+    centre = _grain_centroids(S, key)
     l = centre[g[c["b"][k]]] - centre[g[c["a"][k]]]
     total = float(np.sum(c["fx"][k] * l[:, 0] + c["fy"][k] * l[:, 1]))
     x0, x1 = S.wallPoint(walls[LEFT])[0], S.wallPoint(walls[RIGHT])[0]
@@ -508,9 +509,9 @@ def _grain_keys(S):
     return key
 
 
-def _grain_centroids(S):
-    """Mass centroid of each grain (rows indexed by _grain_keys)."""
-    pos, key, mass = S.bodyPositions(), _grain_keys(S), S.bodyMasses()
+def _grain_centroids(S, key):
+    """Mass centroid of each grain (rows indexed by the bodies' `key`, from _grain_keys)."""
+    pos, mass = S.bodyPositions(), S.bodyMasses()
     total = np.maximum(np.bincount(key, mass), 1e-300)
     return np.column_stack([np.bincount(key, mass * pos[:, 0]) / total, np.bincount(key, mass * pos[:, 1]) / total])
 
@@ -523,7 +524,8 @@ def _affine_grain_velocities(S, walls):
     yb, yt = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
     vl, vr = S.wallVelocity(walls[LEFT])[0], S.wallVelocity(walls[RIGHT])[0]
     vb, vt = S.wallVelocity(walls[BOTTOM])[1], S.wallVelocity(walls[TOP])[1]
-    centre = _grain_centroids(S)[_grain_keys(S)]
+    key = _grain_keys(S)
+    centre = _grain_centroids(S, key)[key]
     x, y = centre[:, 0], centre[:, 1]
     vx = vl + (vr - vl) * (x - xl) / (xr - xl)
     vy = vb + (vt - vb) * (y - yb) / (yt - yb)

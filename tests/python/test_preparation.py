@@ -99,9 +99,7 @@ def _two_grain_scene(overlap, inner=0.0):
     """Two grains of two bonded disk-clumps each, the grains pressed together along x by
     `overlap` and the clumps of grain 0 by `inner`; walls far away. Returns (S, walls, centres
     of the two grains)."""
-    import numpy as np
     import rockfill as rf
-    from rockfill import specimen
     S = rf.Scene()
     m = S.addMaterial(rf.BondedClumpMat(density=2000.0, kn=1e8, ks=0.0, mu=0.0, bondKn=1e9, bondKs=1e9,
                                         bondTensile=1e9, bondShear=1e9, radiusMultiplier=0.5))
