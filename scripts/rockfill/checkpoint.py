@@ -88,7 +88,7 @@ class RunCheckpoints:
         self.path = checkpoint_path(outdir)
         self.identity = _normalized(identity)
         self.every_steps, self.every_s = every_steps, every_s
-        self.rows, self.grains, self.strong = [], [], []
+        self.rows, self.grains, self.strong, self.packing = [], [], [], []
         self.stage, self.results, self.call_state, self.hold_start = None, [], None, None
         self._resume = None  # the position resumed from, until the run reaches it
         self._last_iter, self._last_time = self.S.iter, time.monotonic()
@@ -115,6 +115,7 @@ class RunCheckpoints:
                 raise ValueError(f"checkpoint {self.path}: written by a run with another {k}; resume with the same "
                                  f"test, specimen, parameters, effects and options")
         self.rows[:], self.grains[:], self.strong[:] = st["rows"], st["grains"], st["strong"]
+        self.packing[:] = st.get("packing", [])  # absent from checkpoints written before packing.csv
         self.oed.h0, self.oed.e0, self.oed.bonds0 = st["h0"], st["e0"], st["bonds0"]
         self._resume = st["position"]
         self._last_iter, self._last_time = self.S.iter, time.monotonic()
@@ -195,7 +196,7 @@ class RunCheckpoints:
             position = {"stage": self.stage, "results": self.results, "call_state": self.call_state,
                         "hold_start": self.hold_start}
         state = {"format": FORMAT, "identity": self.identity, "position": position, "rows": self.rows,
-                 "grains": self.grains, "strong": self.strong, "h0": self.oed.h0, "e0": self.oed.e0,
+                 "grains": self.grains, "strong": self.strong, "packing": self.packing, "h0": self.oed.h0, "e0": self.oed.e0,
                  "bonds0": self.oed.bonds0, "threads": rf.numThreads()}
         self.S.saveCheckpoint(self.path, json.dumps(state, default=_plain).encode("utf-8"))
         self.seconds += time.perf_counter() - t

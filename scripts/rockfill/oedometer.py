@@ -9,7 +9,7 @@ import numpy as np
 
 import rockfill as rf
 
-from . import checkpoint, equilibrium, forcechains, holds, params, runio
+from . import checkpoint, equilibrium, forcechains, holds, packing, params, runio
 from .atomic import atomic_write_text
 from .specimen import BOTTOM, LEFT, RIGHT, TOP
 
@@ -188,7 +188,8 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
                                    checkpoint_every_steps, checkpoint_every_s, log)
     if resume:
         ck.resume()
-    rows, grains, strong = ck.rows, ck.grains, ck.strong
+    rows, grains, strong, packed = ck.rows, ck.grains, ck.strong, ck.packing
+    friction = p["test"]["friction"]
     runio.write_manifest(outdir, p, run_seed, dict(manifest_extra, status="running"))
     bar = runio.Progress(len(stages) + 1, protocol["name"], force=progress)
 
@@ -199,7 +200,11 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
         steps, ok = oed.equilibrate(init["stress"])
         rows.append(oed.row(0, "seating", init["stress"], steps, ok))
         grains.append(_grain_row(S, 0))
+        packed.append(packing.packing_row(S, oed.walls, friction, 0))
+        if not ok:
+            _warn_cap(log, "seating", max_stage_steps, rows[-1], packed[-1])
         _write_curve(rows, os.path.join(outdir, "curve.csv"))
+        _write_rows(packed, packing.COLUMNS, os.path.join(outdir, "packing.csv"))
     bar.update(1, f"seating {init['stress'] / 1e3:.0f} kPa, e0 = {rows[0]['e']:.4f}")
     for i, st in enumerate(stages, start=1):
         if ck.done(i):  # ended before the checkpoint the run resumed from
@@ -214,12 +219,13 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
             S.setRelativeHumidity(st["relative_humidity"])
         steps, ok = oed.equilibrate(target)
         steps += oed.lab_hours(st.get("hours", 0.0))
-        if not ok:
-            log(f"warning: stage {i} ({ph}, {target / 1e3:.0f} kPa) hit the step cap ({max_stage_steps}) before "
-                f"equilibrium: sigma_v {oed.sigma_v() / 1e3:.1f} kPa, unbalanced {S.unbalancedForce():.3g}")
         rows.append(oed.row(i, ph, target, steps, ok))
         grains.append(_grain_row(S, i))
+        packed.append(packing.packing_row(S, oed.walls, friction, i))
+        if not ok:
+            _warn_cap(log, f"stage {i} ({ph}, {target / 1e3:.0f} kPa)", max_stage_steps, rows[-1], packed[-1])
         _write_curve(rows, os.path.join(outdir, "curve.csv"))
+        _write_rows(packed, packing.COLUMNS, os.path.join(outdir, "packing.csv"))
         _write_breaks(S, os.path.join(outdir, "breaks.csv"))
         _write_rows(grains, list(grains[0]), os.path.join(outdir, "grain_sizes.csv"))
         if i in snaps:
@@ -239,6 +245,13 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
                                                    run_seconds=time.perf_counter() - t0, steps=S.iter,
                                                    checkpoints=ck.summary(time.perf_counter() - t0)))
     return rows
+
+
+def _warn_cap(log, what, cap, row, pk):
+    log(f"warning: {what} hit the step cap ({cap}) before equilibrium: sigma_v {row['sigma_v_kPa']:.1f} kPa, "
+        f"unbalanced {row['unbalanced']:.3g}; between grains {pk['grain_coordination']:.2f} contacts per grain, "
+        f"{100 * pk['sliding_fraction']:.0f} % of them sliding (near 3 and sliding: the packing creeps at its "
+        f"frictional limit, docs/run-outputs.md)")
 
 
 def _box(oed):

@@ -84,7 +84,7 @@ def assert_same_run_files(a, b, files):
 
 
 def assert_same_run(a, b):
-    assert_same_run_files(a, b, ("curve.csv", "breaks.csv", "grain_sizes.csv", "strong_network.csv",
+    assert_same_run_files(a, b, ("curve.csv", "breaks.csv", "grain_sizes.csv", "packing.csv", "strong_network.csv",
                                  "forcechains/stage_02.csv"))
     x, y = scene_arrays(a / checkpoint.FILENAME), scene_arrays(b / checkpoint.FILENAME)
     for k in x:

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from rockfill import oedometer, params, specimen
+from rockfill import oedometer, packing, params, specimen
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -160,8 +160,8 @@ def test_outputs_exist_and_reread(small_specimen, tmp_path):
     p, spec, _ = small_specimen
     out = tmp_path / "out"
     rows = oedometer.run(spec, p, short_protocol(), str(out), progress=False, snapshot_stages=[2], log=lambda m: None)
-    for f in ("manifest.json", "curve.csv", "curve.png", "breaks.csv", "grain_sizes.csv", "strong_network.csv",
-              "forcechains/stage_02.csv", "forcechains/stage_02.vtp", "forcechains/stage_02.png"):
+    for f in ("manifest.json", "curve.csv", "curve.png", "breaks.csv", "grain_sizes.csv", "packing.csv",
+              "strong_network.csv", "forcechains/stage_02.csv", "forcechains/stage_02.vtp", "forcechains/stage_02.png"):
         assert (out / f).exists(), f
     df = oedometer.read_curve(str(out / "curve.csv"))
     assert list(df.columns) == list(oedometer.CURVE_COLUMNS)
@@ -171,6 +171,10 @@ def test_outputs_exist_and_reread(small_specimen, tmp_path):
                 assert df[c][i] == r[c]
             else:
                 assert float(df[c][i]) == pytest.approx(float(r[c]), rel=1e-9, abs=1e-12)
+    pk = oedometer.read_curve(str(out / "packing.csv"))  # any CSV of the run
+    assert list(pk.columns) == list(packing.COLUMNS) and list(pk["stage"]) == [r["stage"] for r in rows]
+    assert np.all((pk["sliding_fraction"] >= 0) & (pk["sliding_fraction"] <= 1))
+    assert np.all(pk["inter_grain_contacts"] > 0) and np.all(pk["grain_coordination"] > 0)
     m = json.load(open(out / "manifest.json"))
     assert m["seed"] == 1 and m["status"] == "finished" and m["code_version"].startswith("0.")
     assert m["specimen"]["sha256"] == spec._digest()
@@ -245,3 +249,14 @@ def test_bad_parameter_overrides():
     with pytest.raises(params.InputFileError, match="test.friction"):
         params.override(p, ["test.friction=-1"])
     assert params.override(p, ["test.friction=0.4"])["test"]["friction"] == 0.4
+
+
+def test_a_stage_at_its_step_cap_warns_with_the_packing_state(small_specimen, tmp_path):
+    p, spec, _ = small_specimen
+    said = []
+    rows = oedometer.run(spec, p, short_protocol(), str(tmp_path / "cap"), progress=False, snapshot_stages=[],
+                         max_stage_steps=1000, log=said.append)
+    capped = [r for r in rows if not r["converged"]]
+    warnings = [m for m in said if "hit the step cap (1000)" in m]
+    assert capped and len(warnings) == len(capped)
+    assert all("contacts per grain" in m and "sliding" in m for m in warnings)
