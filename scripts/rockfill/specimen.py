@@ -363,7 +363,10 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)  # walls driven by hand
     S.dt = 0.5 * S.criticalDt()
     pre = _homogeneous_compaction(S, servo, walls, (1.0 - p["loading"]["servo_band"]) * prep["stress"],
-                                  prep["wall_speed"], int(prep["max_steps"]), say)
+                                  prep["wall_speed"], int(prep["max_steps"]), say, jammed=prep["jammed_unbalanced"])
+    # Down from the jamming overshoot (hundreds of kPa) slowly: backed off at the compaction
+    # speed, the packing springs open and loses a third of its contacts (below).
+    servo.maxVelocity = prep["unloading_speed"]
     S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
     tol = p["loading"]["stress_tolerance"]
 
@@ -407,11 +410,11 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     return spec
 
 
-def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, increment=0.005, relax=30000,
+def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, jammed, increment=0.005, relax=30000,
                             min_increment=0.0005, coordination=4.0):
     """Compact the grain gas left by the hexagonal replacement until the packing is jammed: at
     rest, with the walls fixed, it still carries `pressure` (Love-Weber between grains,
-    internal_pressure). Returns the steps taken.
+    internal_pressure) and its unbalanced-force ratio is below `jammed`. Returns the steps taken.
 
     A wall servo alone jams only the grains next to the walls (at full scale each soft wall then
     rested on a single grain and read the target stress). So the box closes in increments of
@@ -426,8 +429,12 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, in
     rattlers lower it: at scale 0.3, counting contacts between grains only, the packing had 2
     at a false 5 kPa at rest and jammed at 4.3-5.4): the walls stop, the grains are brought to
     rest and the packing relaxes for `relax` steps. If it then carries less than `pressure`,
-    compaction goes on with the increment halved (down to `min_increment`). What is left of
-    the relaxation, the servo-then-hold at the target finishes."""
+    compaction goes on with the increment halved (down to `min_increment`); if it carries it but
+    is still moving (unbalanced force >= `jammed`), at the same increment (at full scale, halving
+    there too left 0.05 % steps that each spent 3e4 steps at rest). Pressure alone is not enough: at scale 0.3 the packing read
+    82 kPa at rest with unbalanced 0.41 at e = 0.41 and flowed on for 10^6 steps at 5 kPa; it
+    was jammed (unbalanced 0.015, walls and interior agreeing) only at e = 0.356, 403 kPa. What
+    is left of the relaxation, the servo-then-hold at the target finishes."""
     steps = 0  # the servo only measures here: it would stop each wall at the first grain it touches
     try:
         while steps < max_steps:
@@ -452,9 +459,10 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, in
             say(f"homogeneous compaction: packing pressure {p_moving:.0f} Pa while compacting, {p_rest:.0f} Pa after "
                 f"{n} steps at rest (walls {servo.verticalStress(S):.0f}, {servo.lateralStress(S):.0f} Pa), unbalanced "
                 f"{unbalanced:.3g}, box {w:.4f} x {h:.4f} m, {steps} steps")
-            if p_rest >= pressure:
+            if p_rest >= pressure and unbalanced < jammed:
                 break
-            increment = max(0.5 * increment, min_increment)
+            if p_rest < pressure:  # overshot into a packing that cannot yet carry it: finer steps
+                increment = max(0.5 * increment, min_increment)
     finally:
         _set_wall_velocities(S, walls, 0.0, 0.0)
     return steps
