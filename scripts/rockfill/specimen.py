@@ -365,7 +365,7 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     pre = _homogeneous_compaction(S, servo, walls, (1.0 - p["loading"]["servo_band"]) * prep["stress"],
                                   prep["wall_speed"], int(prep["max_steps"]), say, jammed=prep["jammed_unbalanced"])
     # Down from the jamming overshoot (hundreds of kPa) slowly: backed off at the compaction
-    # speed, the packing springs open and loses a third of its contacts (below).
+    # speed the packing sprang open (scale 0.3: unbalanced 0.16 against 0.05; oedometer.md).
     servo.maxVelocity = prep["unloading_speed"]
     S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
     tol = p["loading"]["stress_tolerance"]
@@ -431,8 +431,8 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, ja
     rest and the packing relaxes for `relax` steps. If it then carries less than `pressure`,
     compaction goes on with the increment halved (down to `min_increment`); if it carries it but
     is still moving (unbalanced force >= `jammed`), at the same increment (at full scale, halving
-    there too left 0.05 % steps that each spent 3e4 steps at rest). Pressure alone is not enough: at scale 0.3 the packing read
-    82 kPa at rest with unbalanced 0.41 at e = 0.41 and flowed on for 10^6 steps at 5 kPa; it
+    there too left 0.05 % steps that each spent 3e4 steps at rest). Pressure alone is not
+    enough: at scale 0.3 the packing read 82 kPa at rest with unbalanced 0.41 at e = 0.41 and flowed on for 10^6 steps at 5 kPa; it
     was jammed (unbalanced 0.015, walls and interior agreeing) only at e = 0.356, 403 kPa. What
     is left of the relaxation, the servo-then-hold at the target finishes."""
     steps = 0  # the servo only measures here: it would stop each wall at the first grain it touches
