@@ -285,7 +285,7 @@ def _equilibrate(S, threshold, min_steps, max_steps, chunk=500):
 
 def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None):
     """Build the specimen (deterministic per parameters, scale and seed). monitor(S, servo, steps),
-    if given, is called every 1000 steps of the final equilibrium (diagnostics)."""
+    if given, is called after every 500-step chunk of the final equilibrium (diagnostics)."""
     if not (scale > 0 and math.isfinite(scale)):
         raise ValueError(f"scale = {scale!r}: must be > 0 (1 = the study's 0.5 m x 0.474 m box)")
     say = progress or (lambda msg: None)
@@ -364,32 +364,13 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     S.dt = 0.5 * S.criticalDt()
     pre = _homogeneous_compaction(S, servo, walls, (1.0 - p["loading"]["servo_band"]) * prep["stress"],
                                   prep["wall_speed"], int(prep["max_steps"]), say, jammed=prep["jammed_unbalanced"])
-    # Down from the jamming overshoot (hundreds of kPa) slowly: backed off at the compaction
-    # speed the packing sprang open (scale 0.3: unbalanced 0.16 against 0.05; oedometer.md).
-    servo.maxVelocity = prep["unloading_speed"]
-    S.engines = _with_servo(rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5), servo)
-    tol = p["loading"]["stress_tolerance"]
-
-    def worst_stress():  # the wall stress furthest from the target
-        return max((servo.verticalStress(S), servo.lateralStress(S)), key=lambda x: abs(x - prep["stress"]))
-    t0 = time.perf_counter()
-
-    def report(steps, held):
-        if monitor:
-            monitor(S, servo, steps)
-        if steps % 20000 == 0:
-            say(f"equilibrating at {prep['stress'] / 1e3:.0f} kPa: vertical {servo.verticalStress(S) / 1e3:.2f} kPa, "
-                f"lateral {servo.lateralStress(S) / 1e3:.2f} kPa, width {servo.width(S):.4f} m, "
-                f"unbalanced {S.unbalancedForce():.3g}, walls {'held' if held else 'servo'}, {steps} steps, "
-                f"{time.perf_counter() - t0:.0f} s")
-    steps, converged = equilibrium.servo_then_hold(
-        S.run, worst_stress, S.unbalancedForce, lambda h: setattr(servo, "active", not h),
-        prep["stress"], tol, thr, max(int(prep["max_steps"]) - pre, 1000), chunk=500, on_chunk=report)
+    steps, converged = equilibrate_after_jamming(S, servo, prep, p["loading"], thr, max(int(prep["max_steps"]) - pre, 1000),
+                                                 say, monitor)
     steps += pre
     # At the step cap the walls may be held while the packing creeps (docs/oedometer.md): the
     # stress is then a little off target, which the test's seating stage corrects (a warning);
     # off by half the target, something is wrong (an error).
-    if abs(worst_stress() - prep["stress"]) > 0.5 * prep["stress"]:
+    if abs(_worst_stress(S, servo, prep["stress"]) - prep["stress"]) > 0.5 * prep["stress"]:
         raise PreparationError(f"the preparation stress was not reached in {steps} steps: vertical "
                                f"{servo.verticalStress(S):.0f} Pa, lateral {servo.lateralStress(S):.0f} Pa against "
                                f"{prep['stress']:.0f} Pa")
@@ -408,6 +389,48 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
                         "preparation_stress": [servo.verticalStress(S), servo.lateralStress(S)]})
     say(f"prepared: e = {spec.void_ratio():.3f}, {nb} bonds, {steps} steps at {prep['stress'] / 1e3:.0f} kPa")
     return spec
+
+
+def equilibrate_after_jamming(S, servo, prep, loading, threshold, max_steps, say, monitor=None):
+    """Bring the jammed packing down to the preparation stress and to rest there (servo, then
+    hold: equilibrium.servo_then_hold). Returns (steps, converged).
+
+    The walls come down at a speed proportional to the stress they still carry
+    (unloading_speed): the wall overlaps that hold the load are in proportion to it, so a
+    constant speed slow enough for the last kPa (preparation.unloading_speed; faster, the
+    packing springs open) spends most of the unloading far above the target. Study scale, seed
+    1, from 2.0 MPa: at a constant 0.01 m/s the stress fell linearly, 65 kPa per 2e4 steps
+    (about 6e5 steps to 5 kPa); proportional, 5 kPa within 1e5 steps."""
+    servo.maxVelocity = unloading_speed(servo, S, prep)
+    S.engines = _with_servo(rf.defaultEngines(damping=loading["damping"], timeStepper=0.5), servo)
+    t0 = time.perf_counter()
+
+    def report(steps, held):
+        servo.maxVelocity = unloading_speed(servo, S, prep)
+        if monitor:
+            monitor(S, servo, steps)
+        if steps % 20000 == 0:
+            say(f"equilibrating at {prep['stress'] / 1e3:.0f} kPa: vertical {servo.verticalStress(S) / 1e3:.2f} kPa, "
+                f"lateral {servo.lateralStress(S) / 1e3:.2f} kPa, width {servo.width(S):.4f} m, "
+                f"unbalanced {S.unbalancedForce():.3g}, walls {'held' if held else 'servo'} "
+                f"(speed {servo.maxVelocity:.3g} m/s), {steps} steps, {time.perf_counter() - t0:.0f} s")
+    return equilibrium.servo_then_hold(
+        S.run, lambda: _worst_stress(S, servo, prep["stress"]), S.unbalancedForce,
+        lambda h: setattr(servo, "active", not h), prep["stress"], loading["stress_tolerance"], threshold,
+        max_steps, chunk=500, on_chunk=report)
+
+
+def unloading_speed(servo, S, prep):
+    """The walls' speed limit while they come down to the preparation stress: unloading_speed at
+    the target, in proportion to the stress above it, at most the compaction's wall_speed. The
+    pair of walls nearer the target sets it (both pairs share one limit)."""
+    nearer = min(servo.verticalStress(S), servo.lateralStress(S))
+    return min(prep["wall_speed"], prep["unloading_speed"] * max(1.0, nearer / prep["stress"]))
+
+
+def _worst_stress(S, servo, target):
+    """The wall stress (vertical or lateral) furthest from the target."""
+    return max((servo.verticalStress(S), servo.lateralStress(S)), key=lambda x: abs(x - target))
 
 
 def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, jammed, increment=0.005, relax=30000,

@@ -180,3 +180,28 @@ def test_a_body_outside_any_grain_counts_as_a_grain_of_its_own():
             expected += (fx * l[0] + fy * l[1]) / 8.0
     assert expected > 0 and ((body[c["a"]] == 1) & (body[c["b"]] == 2)).sum() == 1
     assert specimen.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-6)
+
+
+class _Walls:
+    """Stand-in for the servo's stress readings (unloading_speed reads nothing else)."""
+
+    def __init__(self, vertical, lateral):
+        self.v, self.l = vertical, lateral
+
+    def verticalStress(self, S):
+        return self.v
+
+    def lateralStress(self, S):
+        return self.l
+
+
+def test_unloading_speed_is_proportional_to_the_stress_left_and_bounded():
+    from rockfill import specimen
+    prep = {"stress": 5e3, "unloading_speed": 0.01, "wall_speed": 0.1}
+    speed = lambda v, l: specimen.unloading_speed(_Walls(v, l), None, prep)  # noqa: E731
+    assert speed(5e3, 5e3) == pytest.approx(0.01)  # at the target: the slow speed
+    assert speed(2e3, 1e3) == pytest.approx(0.01)  # below it: not slower (the servo reverses)
+    assert speed(-1e3, 5e3) == pytest.approx(0.01)  # a wall off the packing
+    assert speed(15e3, 20e3) == pytest.approx(0.03)  # 3 x the target on the nearer pair
+    assert speed(40e3, 15e3) == pytest.approx(0.03)  # the nearer pair sets it, whichever it is
+    assert speed(2e6, 2e6) == pytest.approx(0.1)  # far above: the compaction's speed at most
