@@ -3,8 +3,8 @@ whether the grains are held in place, or the packing is near its frictional limi
 
 A stage can end at its step cap because the packing flows at the target stress (its static
 strength is below it) rather than because the servo is slow: at study scale, on the specimen
-of the earlier preparation, 2.7 disk contacts per grain with other grains and a third of them sliding at 5 kPa. These
-numbers show it without a debugger."""
+of the earlier preparation, 2.7 disk contacts per grain with other grains and a third of them
+sliding at 5 kPa. These numbers show it without a debugger."""
 import numpy as np
 
 from .specimen import _grain_coordination, _grain_keys, internal_pressure

@@ -455,9 +455,10 @@ def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, ja
     compaction goes on with the increment halved (down to `min_increment`); if it carries it but
     is still moving (unbalanced force >= `jammed`), at the same increment (at full scale, halving
     there too left 0.05 % steps that each spent 3e4 steps at rest). Pressure alone is not
-    enough: at scale 0.3 the packing read 82 kPa at rest with unbalanced 0.41 at e = 0.41 and flowed on for 10^6 steps at 5 kPa; it
-    was jammed (unbalanced 0.015, walls and interior agreeing) only at e = 0.356, 403 kPa. What
-    is left of the relaxation, the servo-then-hold at the target finishes."""
+    enough: at scale 0.3 the packing read 82 kPa at rest with unbalanced 0.41 at e = 0.41 and
+    flowed on for 10^6 steps at 5 kPa; it was jammed (unbalanced 0.015, walls and interior
+    agreeing) only at e = 0.356, 403 kPa. What is left of the relaxation, the servo-then-hold
+    at the target finishes."""
     steps = 0  # the servo only measures here: it would stop each wall at the first grain it touches
     try:
         while steps < max_steps:
