@@ -91,7 +91,7 @@ def _hash(obj):
 
 def row_key(p, protocol, seed, scale, effects, max_stage_steps, code_version):
     """The run's identity: parameters after overrides, protocol, seed, scale, effects, the step cap
-    and the code version."""
+    and the code version (runio.engine_version: the engine's sources, not the git commit)."""
     return _hash({"parameters": p, "protocol": protocol, "seed": seed, "scale": scale, "effects": effects,
                   "max_stage_steps": max_stage_steps, "code_version": code_version})
 
@@ -384,7 +384,7 @@ class Report:
 def _options(out, max_stage_steps, specimens, threads=1):
     return {"out": os.path.abspath(out), "max_stage_steps": int(max_stage_steps), "threads": threads,
             "specimens": os.path.abspath(specimens or os.path.join("out", "specimens")),
-            "code_version": runio.code_version()}
+            "code_version": runio.engine_version()}
 
 
 def initial_result(task):

@@ -410,3 +410,21 @@ def test_row_key_covers_what_sets_the_result():
                4: {"weakeningLoss": 0.3}, 5: 2000, 6: "v2"}
     keys = {study.row_key(*(args[:i] + (v,) + args[i + 1:])) for i, v in changes.items()}
     assert len(keys) == 7 and base not in keys
+
+
+def test_run_keys_follow_the_engine_sources_not_docs_or_the_diagnosis(tmp_path):
+    from rockfill.runio import engine_version
+    files = {"CMakeLists.txt": "project(x)", "pkg/dem/Law.cpp": "int k = 1;", "scripts/rockfill/oedometer.py": "A = 1",
+             "scripts/rockfill/diagnosis/fitting.py": "B = 1", "docs/law.md": "# law", "tests/t.py": "C = 1"}
+    for rel, text in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    v0 = engine_version(str(tmp_path))
+    for rel in ("scripts/rockfill/diagnosis/fitting.py", "docs/law.md", "tests/t.py"):
+        (tmp_path / rel).write_text("changed")
+    assert engine_version(str(tmp_path)) == v0
+    for rel in ("pkg/dem/Law.cpp", "scripts/rockfill/oedometer.py", "CMakeLists.txt"):
+        (tmp_path / rel).write_text(files[rel] + " changed")
+        v1 = engine_version(str(tmp_path))
+        assert v1 != v0, rel
+        v0 = v1
