@@ -22,6 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and s
 
 from rockfill import labdata, params  # noqa: E402
 from rockfill.diagnosis import candidates, emulation, facts, observations, pipeline, report, runs, synthetic  # noqa: E402
+from rockfill.diagnosis.noise import MIN_REPLICATES  # noqa: E402
 from rockfill.params import InputFileError  # noqa: E402
 
 
@@ -56,6 +57,9 @@ def check_model_options(ap, a):
     for name in ("replicates", "train_base", "train_candidate", "holdout", "max_stage_steps"):
         if getattr(a, name) < (2 if name != "holdout" else 10):
             ap.error(f"--{name.replace('_', '-')} = {getattr(a, name)}: too small")
+    if not getattr(a, "facts", None) and a.replicates < MIN_REPLICATES:
+        ap.error(f"--replicates = {a.replicates}: the noise model of a diagnosis of lab tables needs at least "
+                 f"{MIN_REPLICATES} (its seed variance is corrected by (R - 1) / (R - 3))")
     if a.workers is not None and a.workers < 1:
         ap.error(f"--workers = {a.workers}: must be >= 1")
 

@@ -27,7 +27,8 @@ from .stats import boundary_lrt, holm
 
 
 def _full_covariance(likelihood, state):
-    blocks = [likelihood.fixed[t] + np.diag(state.sd_em[t] ** 2) for t in likelihood.dataset.names]
+    sd_em = state.concat("sd_em", likelihood.dataset.names)
+    blocks = [likelihood.covariance(sd_em, t) for t in likelihood.dataset.names]
     return linalg.block_diag(*blocks)
 
 

@@ -7,7 +7,8 @@ base runs (strength 0), so that its slice at strength 0 is the null model of tha
 test. Every emulator is checked on its own held-out runs (GPEmulator.check); one that fails stops
 the diagnosis (EmulatorInvalid).
 
-Fits use each emulator's mean with a fixed emulator variance per reading: the mean square of its
+Curves of strain are emulated by their increments (diagnosis.increments). Fits use each
+emulator's mean with a fixed emulator variance per increment: the mean square of its
 predictive s.d. over its held-out design (typical_sd). With the s.d. of each input point
 instead, a fit far from the data would drift to where the emulator knows least (a larger
 variance excuses a larger misfit), and an effect would seem to help by that alone."""
@@ -17,6 +18,7 @@ import numpy as np
 
 from .emulator import EmulatorInvalid, GPEmulator, latin_hypercube
 from .fitting import Predictor
+from .increments import to_cumulative, to_increments
 from .runs import RunRequest
 
 BASE = "base"
@@ -56,23 +58,35 @@ class Space:
 
 class CurveEmulator:
     """Independent GPs (GPEmulator) for the outputs that vary over the training runs; the others
-    are constants (a reading that no run moves, e.g. the strain at seating)."""
+    are constants (a reading that no run moves, e.g. the strain at seating). With blocks (the
+    tests, as slices of the outputs) the outputs are cumulative curves and the GPs emulate their
+    increments (diagnosis.increments): predict_mean gives the readings, the s.d.s
+    (predict_increments, typical_sd, check) are of the increments, independent of each other."""
 
-    def __init__(self, X, Y, seed=0, n_restarts=1):
+    def __init__(self, X, Y, seed=0, n_restarts=1, blocks=None):
         X, Y = np.asarray(X, float), np.asarray(Y, float)
-        self.d, self.n_out = X.shape[1], Y.shape[1]
-        spread = Y.max(0) - Y.min(0)
-        self.varying = spread > 1e-12 * max(1.0, float(np.abs(Y).max()))
-        self.constant = Y.mean(0)
+        self.blocks = list(blocks) if blocks is not None else None
+        Z = self._increments(Y)
+        self.d, self.n_out = X.shape[1], Z.shape[1]
+        spread = Z.max(0) - Z.min(0)
+        self.varying = spread > 1e-12 * max(1.0, float(np.abs(Z).max()))
+        self.constant = Z.mean(0)
         self.gp = None
         if self.varying.any():
             self.gp = GPEmulator(bounds=[(0.0, 1.0)] * self.d, n_restarts=n_restarts, seed=seed)
-            self.gp.fit(X, Y[:, self.varying])
+            self.gp.fit(X, Z[:, self.varying])
         self.n_train = len(X)
 
-    def predict(self, U, include_noise=False):
-        """(mean, sd) of shape (k, n_out) at unit inputs U (k x d); sd of the mean response unless
-        include_noise (a new run, seed noise included)."""
+    def _increments(self, Y):
+        return to_increments(Y, self.blocks) if self.blocks is not None else np.asarray(Y, float)
+
+    def _cumulative(self, Z):
+        return to_cumulative(Z, self.blocks) if self.blocks is not None else Z
+
+    def predict_increments(self, U, include_noise=False):
+        """(mean, sd) of the emulated outputs (the increments with blocks), (k, n_out) each, at
+        unit inputs U (k x d); sd of the mean response unless include_noise (a new run, seed
+        noise included)."""
         U = np.atleast_2d(np.asarray(U, float))
         mean = np.tile(self.constant, (len(U), 1))
         sd = np.zeros_like(mean)
@@ -81,34 +95,42 @@ class CurveEmulator:
             mean[:, self.varying], sd[:, self.varying] = m.reshape(len(U), -1), s.reshape(len(U), -1)
         return mean, sd
 
+    def predict(self, U, include_noise=False):
+        """(mean, sd) of the readings: the increments summed, their variances too (independent)."""
+        mean, sd = self.predict_increments(U, include_noise)
+        return self._cumulative(mean), np.sqrt(self._cumulative(sd ** 2))
+
     def predict_mean(self, U):
-        """The mean only (k, n_out), without the predictive variance (what fits need, and much
-        cheaper). Reads GPEmulator's output scaling (its _y_mean, _y_sd: inputs are already in
-        the unit box, so no input scaling is needed)."""
+        """The mean readings only (k, n_out), without the predictive variance (what fits need, and
+        much cheaper). Reads GPEmulator's output scaling (its _y_mean, _y_sd: inputs are already
+        in the unit box, so no input scaling is needed)."""
         U = np.atleast_2d(np.asarray(U, float))
         mean = np.tile(self.constant, (len(U), 1))
         if self.gp is not None:
             z = np.column_stack([gp.predict(U) for gp in self.gp.gps])
             mean[:, self.varying] = z * self.gp._y_sd + self.gp._y_mean
-        return mean
+        return self._cumulative(mean)
 
     def seed_variance(self):
-        """The fitted nugget of each output (the run-to-run scatter the GP did not explain): the
-        seed-to-seed variance pooled over the design; 0 for constant outputs."""
+        """The fitted nugget of each emulated output (the run-to-run scatter the GP did not
+        explain): the seed-to-seed variance pooled over the design; 0 for constant outputs."""
         out = np.zeros(self.n_out)
         if self.gp is not None:
             out[self.varying] = self.gp.noise_variance()
         return out
 
     def set_typical_sd(self, X):
-        """The RMS over inputs X (the held-out design) of the s.d. of the mean response."""
-        self.typical_sd = np.sqrt(np.mean(self.predict(X)[1] ** 2, axis=0)) if len(X) else np.zeros(self.n_out)
+        """The RMS over inputs X (the held-out design) of the s.d. of the mean response of each
+        emulated output (increment)."""
+        self.typical_sd = (np.sqrt(np.mean(self.predict_increments(X)[1] ** 2, axis=0)) if len(X)
+                           else np.zeros(self.n_out))
 
     def check(self, X, Y):
-        """GPEmulator.check on the varying outputs (EmulatorInvalid when it fails)."""
+        """GPEmulator.check of the varying emulated outputs (increments) on held-out runs X, Y
+        (Y: readings); EmulatorInvalid when it fails."""
         if self.gp is None:
             raise EmulatorInvalid("no output varies over the training runs: nothing to emulate")
-        v = self.gp.check(np.asarray(X, float), np.asarray(Y, float)[:, self.varying])
+        v = self.gp.check(np.asarray(X, float), self._increments(Y)[:, self.varying])
         for name in ("coverage_90_per_output", "coverage_95_per_output", "rmse_per_output"):
             full = np.full(self.n_out, np.nan)  # constant outputs are not checked
             full[self.varying] = getattr(v, name)
@@ -181,7 +203,8 @@ class Emulators:
         return self.base if name in (None, BASE) else self.candidates[name]
 
     def predictor(self, name=None):
-        """The emulator's mean with its typical s.d. (module docstring): what fits use."""
+        """The emulator's mean readings with the typical s.d. of each increment (module
+        docstring): what fits use."""
         emu = self.emulator(name)
 
         def predict(U):
@@ -215,6 +238,8 @@ def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, o
     """Run the design (one batch), fit and check every emulator. replicates_Y: outputs of the
     replicate runs at the nominal calibration (extra base training runs). Raises EmulatorInvalid
     naming every emulator that failed its check (the validations are on the exception)."""
+    # curves of strain are emulated by their increments; other outputs (features) as they are
+    blocks = list(dataset.slices().values()) if outputs is strain_outputs else None
     entries, points = _design_points(space, design, seeds)
     Y = run_points(evaluator, space, dataset, points, outputs)
     failed = int(np.isnan(Y).any(axis=1).sum())
@@ -230,7 +255,7 @@ def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, o
         if m != BASE:
             X = np.vstack([X, np.hstack([Xb, np.zeros((len(Xb), 1))])])
             Yt = np.vstack([Yt, Yb])
-        emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts)
+        emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts, blocks=blocks)
         emus[m].set_typical_sd(runs[m]["holdout"][0])
         try:
             validation[m] = emus[m].check(*runs[m]["holdout"]).summary()

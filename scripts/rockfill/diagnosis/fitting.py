@@ -1,7 +1,9 @@
 """The likelihood of readings given a model prediction, and its maximisation (docs/diagnosis.md).
 
 Per test, the residual r = y - m has covariance Sigma = diag(sigma_lab^2) + Sigma_seed +
-diag(sigma_em^2) (lab, seed-to-seed, emulator); tests are independent. With Sigma = L L' (L lower,
+T diag(sigma_em^2) T' (lab, seed-to-seed, emulator; sigma_em the emulator s.d. of each increment
+and T the cumulative sum, diagnosis.increments); tests are independent. It is computed in
+increments, D r with D Sigma D' (D = T^-1), which gives the same innovations. With Sigma = L L' (L lower,
 readings in test order), the innovations w = L^-1 r are the standardised surprise of each
 reading given the earlier ones of its test: independent N(0, 1) when the model is right, and
 sum w^2 = r' Sigma^-1 r. They are the residuals of the heat map and of chi2/n.
@@ -14,17 +16,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .increments import cumulative_covariance, increment_covariance
+
 GRID = {1: 41, 2: 21, 3: 11, 4: 7}
 ZOOMS = 3
 CHUNK = 1500
 
 
-def innovations(y, mean, cov, var_em):
-    """(w, log diag L) of readings y (n,) against predictions mean (k, n) with covariance
-    cov (n, n) + diag(var_em) (k, n)."""
-    S = cov[None] + var_em[:, :, None] * np.eye(len(y))[None]
+def innovations(y, mean, cov_inc, var_em):
+    """(w, log diag L) of readings y (n,) against predictions mean (k, n), in increments: the
+    increments' covariance cov_inc (n, n) + diag(var_em) (k, n)."""
+    S = cov_inc[None] + var_em[:, :, None] * np.eye(len(y))[None]
     L = np.linalg.cholesky(S)
-    w = np.linalg.solve(L, (y[None] - mean)[..., None])[..., 0]
+    r = y[None] - mean
+    r = np.diff(r, axis=1, prepend=np.zeros((len(r), 1)))
+    w = np.linalg.solve(L, r[..., None])[..., 0]
     return w, np.log(np.diagonal(L, axis1=1, axis2=2))
 
 
@@ -40,12 +46,13 @@ class Likelihood:
         self.tests = list(tests or dataset.names)
         self.slices = dataset.slices()
         self.fixed = {t.test: np.diag(t.sigma ** 2) + noise.cov_seed[t.test] for t in dataset.tests}
+        self.fixed_inc = {k: increment_covariance(v) for k, v in self.fixed.items()}
 
     def terms(self, mean, sd_em, test):
-        """(innovations, log diag L) of one test, (k, n_test) each."""
+        """(innovations, log diag L) of one test, (k, n_test) each; sd_em of the increments."""
         s = self.slices[test]
         t = self.dataset.by_name(test)
-        return innovations(t.value, mean[:, s], self.fixed[test], sd_em[:, s] ** 2)
+        return innovations(t.value, mean[:, s], self.fixed_inc[test], sd_em[:, s] ** 2)
 
     def loglik(self, mean, sd_em):
         """Total log-likelihood over self.tests, (k,)."""
@@ -58,9 +65,14 @@ class Likelihood:
                 out[a:b] += pointwise_loglik(w, ld).sum(1)
         return out
 
+    def covariance(self, sd_em, test):
+        """Sigma of the readings of one test, sd_em (n_test,) of the increments."""
+        return self.fixed[test] + cumulative_covariance(sd_em[self.slices[test]] ** 2)
+
     def marginal_sd(self, sd_em, test):
+        """The s.d. of each reading (lab + seed + emulator, the increments' variances summed)."""
         s = self.slices[test]
-        return np.sqrt(np.diag(self.fixed[test]) + sd_em[s] ** 2)
+        return np.sqrt(np.diag(self.fixed[test]) + np.cumsum(sd_em[s] ** 2))
 
 
 @dataclass
@@ -109,7 +121,8 @@ def fit(model, likelihood, fixed=None):
 
 @dataclass
 class Predictor:
-    """A model of all readings: predict(U) -> (mean, sd of the mean) over unit inputs of size d."""
+    """A model of all readings: predict(U) -> (mean readings, sd of the mean of each increment)
+    over unit inputs of size d."""
     name: str
     d: int
     predict: object

@@ -2,13 +2,23 @@
 (replicate packings at the nominal calibration) and the lab's uncertainty.
 
 Readings along one curve share most of their packing noise (a looser packing compresses more
-at every stress), so the seed part is a covariance, not a list of variances: the sample
-covariance of the replicate curves, its correlation shrunk towards the identity by Ledoit &
-Wolf's rule (2004; the replicates are few). The lab part is diagonal (independent readings)."""
+at every stress), so the seed part is a covariance, not a list of variances. It is estimated on
+the increments of the replicate curves (diagnosis.increments): their sample covariance, the
+correlation shrunk towards the identity by Ledoit & Wolf's rule (2004; the replicates are few),
+then summed back to the readings. Shrinking the readings' correlation instead would add
+independent variance to every reading and bury a step (a collapse, a creep) under the offset
+that a softer packing gives all later readings. The lab part is diagonal (independent readings).
+
+A new packing standardised by a variance estimated from R replicates has Student's t with R - 1
+degrees of freedom, whose variance is (R - 1) / (R - 3), not 1 (1.4 for R = 8): uncorrected, a
+model that is right would show a gap. The seed covariance is multiplied by that factor
+(small_sample_factor), so R >= 4."""
 from dataclasses import dataclass
 
 import numpy as np
 from sklearn.covariance import ledoit_wolf
+
+from .increments import cumulative_covariance
 
 
 def shrunk_covariance(Y):
@@ -27,6 +37,26 @@ def shrunk_covariance(Y):
         d = np.sqrt(np.diag(c))
         corr[np.ix_(varying, varying)] = c / np.outer(d, d)
     return corr * np.outer(sd, sd), float(shrinkage)
+
+
+MIN_REPLICATES = 4
+
+
+def small_sample_factor(R):
+    """(R - 1) / (R - 3): the variance of t_(R-1), what a seed variance from R replicates is
+    multiplied by so that a new packing's standardised residuals have unit variance."""
+    if R < MIN_REPLICATES:
+        raise ValueError(f"{R} replicate runs: the noise model needs at least {MIN_REPLICATES} "
+                         "(its variance is corrected by (R - 1) / (R - 3))")
+    return (R - 1) / (R - 3)
+
+
+def increment_shrunk_covariance(Y):
+    """(covariance of the readings, shrinkage) from replicate curves Y (replicates x readings of
+    one test): shrunk_covariance of the increments, summed back (module docstring)."""
+    Y = np.asarray(Y, float)
+    C_inc, shrinkage = shrunk_covariance(np.diff(Y, axis=1, prepend=np.zeros((len(Y), 1))))
+    return cumulative_covariance(C_inc), shrinkage
 
 
 @dataclass
@@ -51,5 +81,6 @@ def noise_model(replicates_by_test, seeds):
     """replicates_by_test: {test: (R x n) eps_v of the replicate runs}."""
     cov, shrink = {}, {}
     for test, Y in replicates_by_test.items():
-        cov[test], shrink[test] = shrunk_covariance(Y)
+        C, shrink[test] = increment_shrunk_covariance(Y)
+        cov[test] = small_sample_factor(len(Y)) * C
     return NoiseModel(list(seeds), {k: np.asarray(v, float) for k, v in replicates_by_test.items()}, cov, shrink)

@@ -22,7 +22,7 @@ from .emulation import BASE, Design, DesignSizes, fit_emulators, run_points, str
 from .emulator import EmulatorInvalid
 from .fitting import Likelihood, fit, state_at
 from .localise import feature_residuals, where
-from .noise import noise_model
+from .noise import MIN_REPLICATES, noise_model
 from .shrinkage import shrinkage
 
 FORMAT = "rockfill-diagnosis/1"
@@ -60,8 +60,9 @@ def replicate_noise(evaluator, space, dataset, sizes, log=print):
     seeds = list(range(1, sizes.replicates + 1))
     Y = run_points(evaluator, space, dataset, [(space.nominal, {}, s) for s in seeds], strain_outputs)
     ok = [i for i in range(len(seeds)) if not np.isnan(Y[i]).any()]
-    if len(ok) < 2:
-        raise RuntimeError(f"replicate runs: only {len(ok)} of seeds {seeds} ran: a seed-to-seed spread needs two")
+    if len(ok) < MIN_REPLICATES:
+        raise RuntimeError(f"replicate runs: only {len(ok)} of seeds {seeds} ran: the noise model needs "
+                           f"{MIN_REPLICATES}")
     if len(ok) < len(seeds):
         log(f"diagnosis: replicate seeds {[seeds[i] for i in range(len(seeds)) if i not in ok]} failed and are dropped")
     sl = dataset.slices()

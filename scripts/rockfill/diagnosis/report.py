@@ -53,9 +53,11 @@ def _noise_md(doc):
     n = doc["noise"]
     rows = [(t, v["replicates"], _g(v["median_sd_seed"]), _g(v["max_sd_seed"]), _g(v["median_sd_lab"]),
              _g(v["shrinkage"], ".2f")) for t, v in n.items() if isinstance(v, dict)]
-    return "\n\n".join(["## Noise model", f"Replicate specimen seeds: {n['seeds']}.",
+    return "\n\n".join(["## Noise model", f"Replicate specimen seeds: {n['seeds']}. The seed covariance is "
+                        "estimated on the increments of the curves (Ledoit-Wolf shrinkage of their correlation) and "
+                        "multiplied by (R - 1)/(R - 3) for R replicates; s.d. below are of the readings.",
                         _table(["test", "replicates", "median s.d. seed", "max s.d. seed", "median s.d. lab",
-                                "Ledoit-Wolf shrinkage"], rows)])
+                                "Ledoit-Wolf shrinkage (increments)"], rows)])
 
 
 def _emulators_md(doc):
@@ -66,7 +68,8 @@ def _emulators_md(doc):
         else:
             rows.append((m, v["n_points"], _g(v["coverage_90"], ".0%"), _g(v["coverage_95"], ".0%"),
                          f"mean z {v['mean_z']:.2f}, s.d. z {v['sd_z']:.2f}"))
-    return "\n\n".join(["## Emulators (held-out check)", _table(["emulator", "held-out runs", "90 % coverage",
+    return "\n\n".join(["## Emulators (held-out check)", "One GP per increment of the curve; coverage of the "
+                        "increments of held-out runs.", _table(["emulator", "held-out runs", "90 % coverage",
                                                                  "95 % coverage", "standardised errors"], rows),
                         "![emulator check](figures/emulator_check.png)"])
 

@@ -39,8 +39,11 @@ def outcome(doc, hidden):
     flagged = [r["candidate"] for r in rows if r["flagged"]]
     first = rows[0]["candidate"] if rows else None
     right = (first == hidden and hidden in flagged) if hidden else not flagged
+    overall = doc.get("how_far", {}).get("by_phase", {}).get("all", {})
     return {"status": doc["status"], "rank1": first, "flagged": flagged, "best": doc.get("which", {}).get("best"),
             "gap_at_base": doc.get("base", {}).get("gap", {}).get("remains"), "correct": bool(right),
+            "gap_after_best": doc.get("which", {}).get("best_fit", {}).get("gap", {}).get("remains"),
+            "rmse_ratio": overall.get("rmse_ratio"), "rmse_held_out": doc.get("how_far", {}).get("held_out"),
             "testable": {k: v["testable"] for k, v in doc.get("testability", {}).items()}}
 
 
@@ -102,6 +105,18 @@ def markdown(summary):
         total = sum(row.values())
         lines.append(f"| {h} | " + " | ".join(str(row[c]) for c in cols) + f" | {right}/{total} |")
     t = summary["twins"]
+    lines.append("")
+    for h in conf:
+        rows = [r for r in t if (r["hidden"] or "none") == h]
+        ratios = [r["rmse_ratio"] for r in rows if r["correct"] and r.get("rmse_ratio") is not None]
+        testable = (f"testable in {sum(bool(r['testable'].get(h)) for r in rows)}/{len(rows)} twins" if h != "none"
+                    else "candidates testable per twin: median "
+                    f"{np.median([sum(map(bool, r['testable'].values())) for r in rows]):.0f}")
+        lines.append(f"- {h}: {testable}; "
+                     + (f"RMSE of innovations base / best where right: median {np.median(ratios):.2f} "
+                        f"(range {min(ratios):.2f}-{max(ratios):.2f}, "
+                        f"{'held-out' if rows[0].get('rmse_held_out') else 'in-sample'})" if ratios else "no RMSE ratio")
+                     + f"; gap at the base in {sum(bool(r['gap_at_base']) for r in rows)}/{len(rows)}")
     lines.append("")
     lines.append(f"Model runs and emulators: {summary['prepare_seconds']:.0f} s; twins made in "
                  f"{sum(r['make_seconds'] for r in t):.0f} s; {len(t)} diagnoses in "
