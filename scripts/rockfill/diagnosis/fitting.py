@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .increments import cumulative_covariance, increment_covariance
+from .increments import cumulative_covariance, increment_covariance, to_increments
 
 GRID = {1: 41, 2: 21, 3: 11, 4: 7}
 ZOOMS = 3
@@ -28,8 +28,7 @@ def innovations(y, mean, cov_inc, var_em):
     increments' covariance cov_inc (n, n) + diag(var_em) (k, n)."""
     S = cov_inc[None] + var_em[:, :, None] * np.eye(len(y))[None]
     L = np.linalg.cholesky(S)
-    r = y[None] - mean
-    r = np.diff(r, axis=1, prepend=np.zeros((len(r), 1)))
+    r = to_increments(y[None] - mean, [slice(None)])
     w = np.linalg.solve(L, r[..., None])[..., 0]
     return w, np.log(np.diagonal(L, axis1=1, axis2=2))
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.covariance import ledoit_wolf
 
-from .increments import cumulative_covariance
+from .increments import cumulative_covariance, to_increments
 
 
 def shrunk_covariance(Y):
@@ -55,7 +55,7 @@ def increment_shrunk_covariance(Y):
     """(covariance of the readings, shrinkage) from replicate curves Y (replicates x readings of
     one test): shrunk_covariance of the increments, summed back (module docstring)."""
     Y = np.asarray(Y, float)
-    C_inc, shrinkage = shrunk_covariance(np.diff(Y, axis=1, prepend=np.zeros((len(Y), 1))))
+    C_inc, shrinkage = shrunk_covariance(to_increments(Y, [slice(None)]))
     return cumulative_covariance(C_inc), shrinkage
 
 
