@@ -5,6 +5,7 @@ candidate is reported as such and not mistaken for another, a failed emulator ch
 diagnosis. The DEM evaluator (through the study runner) and the twin generator run once on a
 tiny specimen. Bad inputs give errors naming the file, the row and the field."""
 import json
+import math
 import os
 import re
 import subprocess
@@ -58,8 +59,10 @@ def test_hidden_effect_is_ranked_first_flagged_and_located(hidden):
     assert d["status"] == "done" and d["base"]["gap"]["remains"]
     top = d["which"]["candidates"][0]
     assert top["candidate"] == "weakeningLoss" and top["flagged"] and d["which"]["best"] == "weakeningLoss"
-    lo, hi = top["strength_ci95"]
-    assert lo - 0.05 <= 0.4 <= hi + 0.05  # the hidden strength, within the interval and the grid's resolution
+    e1 = candidates.parse_candidate(CANDIDATES[0])
+    lo, hi = (e1.engine_value(s) for s in top["strength_ci95"])
+    assert lo - 0.05 <= 0.4 <= hi + 0.05  # the hidden value, within the interval and the grid's resolution
+    assert top["ci95_described"] == f"weakeningLoss in [{lo:.3g}, {hi:.3g}]"
     flagged = {(c["phase"], c["band"]) for c in d["where"]["cells"] if c["flagged"]}
     assert ("wetting", ">= 750 kPa") in flagged and ("hold", ">= 750 kPa") in flagged
     assert not any(c["flagged"] for c in d["where"]["cells"] if c["phase"] == "loading")
@@ -141,7 +144,7 @@ def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot
     assert {m["model"]: m["reproduces"] for m in doc["models"]} == {"base": False, "weakeningLoss": True,
                                                                     "rollingCoefficient": False}
     e1 = next(m for m in doc["models"] if m["model"] == "weakeningLoss")
-    assert all(abs(z) <= facts.Z_OK for z in e1["best_z"].values()) and e1["region"]["weakeningLoss (strength)"][0] > 0
+    assert all(abs(z) <= facts.Z_OK for z in e1["best_z"].values()) and 0 < e1["region"]["weakeningLoss"][0] < 1
     assert set(doc["facts_evaluated"]) == {"DU50.2.collapse_on_flooding", "DU50.2.clastic_yield", "broken_bonds_at_1MPa"}
     assert "DU50.3" in doc["facts_not_evaluated"]["compressibility_order"]
     assert "flooded" in doc["facts_not_evaluated"]["DU50.3.no_swelling_on_flooding"] or \
@@ -248,10 +251,32 @@ def test_dataset_for_an_undefined_test_and_a_test_given_twice(folder, tmp_path):
     ("weakeningLoss=abc", r"'abc' is not a number"),
     ("sideWallFriction=-1", r"the upper end must be > 0"),
     ("weibullModulus=0", r"give the smallest modulus"),
+    ("weakeningLoss=1", r"outside the engine's range: E1 weakeningLoss = 1: allowed range is \[0, 1\)"),
 ])
 def test_bad_candidates_are_named(spec, match):
     with pytest.raises(InputFileError, match=match):
         candidates.parse_candidate(spec)
+
+
+def test_e1_strength_is_the_decades_of_flooded_bond_strength_lost():
+    """s = -log10(1 - a): the flooded strength log10(sigma_c (1 - a)) = log10 sigma_c - s is linear in
+    the unit inputs (bond strength on a log scale), and the engine gets back the value a."""
+    c = candidates.parse_candidate("weakeningLoss=0.95")
+    assert c.hi == pytest.approx(-math.log10(0.05))
+    for a in (0.0, 0.3, 0.8, 0.95):
+        assert c.engine_value(c.strength_of(a)) == pytest.approx(a, abs=1e-12)
+    calib = candidates.parse_calibration("test.bond_strength=2e6:3e7:log")
+    space = emulation.Space([calib], [c])
+    for ub, us in ((0.2, 0.1), (0.7, 0.5), (0.9, 0.95)):
+        _, effects = space.request_inputs(np.array([ub]), {"weakeningLoss": us})
+        wet = calib.from_unit(ub) * (1 - dict(effects)["weakeningLoss"])
+        assert math.log10(wet) == pytest.approx(math.log10(calib.from_unit(ub)) - us * c.hi, abs=1e-12)
+    # a uniform design puts 69 % of its runs above a = 0.6 (37 % if it were uniform in a)
+    assert 1 - c.strength_of(0.6) / c.hi == pytest.approx(0.694, abs=1e-3)
+    assert c.describe_strength(c.strength_of(0.8)) == "weakeningLoss = 0.8"
+    assert "strength -log10(1 - a) in [0, 1.3]" in c.describe_range()
+    e2 = candidates.parse_candidate("corrosionRate=0.01")  # the others: strength = value
+    assert e2.hi == 0.01 and e2.engine_value(0.004) == 0.004
 
 
 def test_bad_calibration_and_cli_exit_status(folder):

@@ -163,6 +163,7 @@ def compare_candidates(emulators, likelihood, noise, options, testable=None):
                "described": c.describe_strength(float(full.u[p] * c.hi)),
                "loglik": full.loglik, "loglik_null": null.loglik, "Lambda": lam, "p": pval,
                "strength_ci95": profile_interval(model, likelihood, full, p, c.hi)}
+        row["ci95_described"] = c.describe_interval(*row["strength_ci95"])
         if loto:
             row["heldout_pointwise"] = held_out(model, dataset, noise)[0]
             row["skill"], row["skill_se"] = skill_difference(row["heldout_pointwise"], base_ho)

@@ -4,8 +4,13 @@ each of E1-E5, with a strength range starting at "off").
 
 Each parameter maps to the unit interval, which is what the emulator and the optimiser see:
 a calibration parameter linearly or in log10; a candidate's strength s in [0, hi] as s / hi.
-E3's switch, weibullModulus m, is not a strength (m = 0 is off, a large m is almost no scatter),
-so its strength is s = 1/m: the range weibullModulus=M means m >= M, s in [0, 1/M]."""
+The strength is the switch value except for two effects:
+- E3's switch, weibullModulus m, is not a strength (m = 0 is off, a large m is almost no
+  scatter), so s = 1/m: the range weibullModulus=M means m >= M, s in [0, 1/M];
+- E1's weakeningLoss a leaves a flooded bond (1 - a) of its strength, so s = -log10(1 - a), the
+  decades of strength lost: with the bond strength calibrated in log10, the flooded strength is
+  then linear in the unit inputs, and a uniform design puts most runs where bonds fail on
+  flooding (a > 0.6 for 69 % of a design up to a = 0.95, against 37 % uniform in a)."""
 import math
 from dataclasses import dataclass
 
@@ -17,7 +22,7 @@ from ..params import InputFileError, has_parameter, load_study
 SWITCHES = {"weakeningLoss": ("E1", 0.8), "corrosionRate": ("E2", 1e-2), "weibullModulus": ("E3", 2.0),
             "sideWallFriction": ("E4", 0.5), "rollingCoefficient": ("E5", 0.5)}
 INVERSE = ("weibullModulus",)  # strength = 1 / value
-ENGINE_MAX = {"weakeningLoss": 0.99}  # the engine's open upper bound [0, 1)
+LOG_LOSS = ("weakeningLoss",)   # strength = -log10(1 - value)
 
 DEFAULT_CALIBRATION = "test.bond_strength=2e6:3e7:log"
 CALIBRATION_GROUPS = ("test",)  # the group the specimen builder does not read (specimen_cache.TEST_ONLY)
@@ -59,27 +64,47 @@ class Candidate:
 
     def engine_value(self, strength):
         """The engine's parameter value for a strength >= 0 (0 = off)."""
-        if strength <= 0:
-            return 0.0
-        if self.name in INVERSE:
-            return 1.0 / strength
-        return min(float(strength), ENGINE_MAX.get(self.name, math.inf))
+        return value_of(self.name, strength)
 
     def strength_of(self, value):
-        if self.name in INVERSE:
-            return 0.0 if value <= 0 else 1.0 / value
-        return float(value)
+        return strength_of(self.name, value)
 
     def describe_strength(self, s):
         """A strength in the parameter's own words (E3: the modulus m)."""
         if self.name in INVERSE:
             return "off" if s <= 0 else f"{self.name} = {1.0 / s:.3g}"
-        return f"{self.name} = {s:.3g}"
+        return f"{self.name} = {self.engine_value(s):.3g}"
+
+    def describe_interval(self, lo, hi):
+        """A strength interval [lo, hi] in the parameter's own words."""
+        if self.name in INVERSE:
+            top = "inf" if lo <= 0 else f"{1.0 / lo:.3g}"
+            return f"{self.name} in [{1.0 / hi:.3g}, {top}]" if hi > 0 else "off"
+        return f"{self.name} in [{self.engine_value(lo):.3g}, {self.engine_value(hi):.3g}]"
 
     def describe_range(self):
         if self.name in INVERSE:
             return f"{self.name} >= {1.0 / self.hi:g} (strength 1/m in [0, {self.hi:g}])"
+        if self.name in LOG_LOSS:
+            return f"{self.name} in [0, {self.engine_value(self.hi):.3g}] (strength -log10(1 - a) in [0, {self.hi:.3g}])"
         return f"{self.name} in [0, {self.hi:g}]"
+
+
+# (switch value -> strength, strength -> switch value), for arguments > 0 (module docstring)
+_SCALES = {"weibullModulus": (lambda m: 1.0 / m, lambda s: 1.0 / s),
+           "weakeningLoss": (lambda a: -math.log10(1.0 - a), lambda s: 1.0 - 10.0 ** (-s))}
+_IDENTITY = (float, float)
+assert set(_SCALES) == set(INVERSE + LOG_LOSS)
+
+
+def value_of(name, strength):
+    """The switch value of a candidate at strength s >= 0 (0 = off)."""
+    return _SCALES.get(name, _IDENTITY)[1](strength) if strength > 0 else 0.0
+
+
+def strength_of(name, value):
+    """The strength of a switch value (inverse of value_of; value < 1 for weakeningLoss)."""
+    return _SCALES.get(name, _IDENTITY)[0](value) if value > 0 else 0.0
 
 
 def _number(where, text):
@@ -103,7 +128,7 @@ def parse_candidate(spec, where="--candidate"):
         raise InputFileError(f"{where} {spec!r}: {name} shapes an effect but does not switch it on; name the "
                              f"switch ({', '.join(SWITCHES)}) and set shapes with --effect-setting")
     if not rng:
-        return Candidate(name, SWITCHES[name][1])
+        return Candidate(name, strength_of(name, SWITCHES[name][1]))
     parts = rng.split(":")
     if name in INVERSE:
         if len(parts) != 1 or _number(f"{where} {name}", parts[0]) <= 0:
@@ -117,8 +142,11 @@ def parse_candidate(spec, where="--candidate"):
     hi = _number(f"{where} {name}", hi)
     if hi <= 0:
         raise InputFileError(f"{where} {spec!r}: the upper end must be > 0")
-    rf.Scene().setEffect(**{name: min(hi, ENGINE_MAX.get(name, math.inf))})  # the engine's own range check
-    return Candidate(name, hi)
+    try:
+        rf.Scene().setEffect(**{name: hi})  # the engine's own range check
+    except ValueError as e:
+        raise InputFileError(f"{where} {spec!r}: the upper end is outside the engine's range: {e}") from None
+    return Candidate(name, strength_of(name, hi))
 
 
 def parse_candidates(specs):

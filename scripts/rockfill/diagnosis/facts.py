@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import labdata
 from ..params import load_protocol
+from .candidates import INVERSE
 from .emulation import BASE, Design, fit_emulators, run_points
 from .emulator import EmulatorInvalid
 from .features import curve_features
@@ -189,7 +190,11 @@ def _region(space, name, U):
     out = {c.name: [c.from_unit(a), c.from_unit(b)] for c, a, b in zip(space.calibration, lo, hi)}
     if name != BASE:
         c = space.candidate(name)
-        out[c.name + " (strength)"] = [float(lo[-1] * c.hi), float(hi[-1] * c.hi)]
+        s_lo, s_hi = float(lo[-1] * c.hi), float(hi[-1] * c.hi)
+        if c.name in INVERSE:
+            out[c.name + " (strength 1/m)"] = [s_lo, s_hi]
+        else:  # the switch value (E1: a, not its strength -log10(1 - a))
+            out[c.name] = [c.engine_value(s_lo), c.engine_value(s_hi)]
     return out
 
 

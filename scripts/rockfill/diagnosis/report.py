@@ -124,7 +124,7 @@ def _testability_md(doc, cands):
 def _which_md(doc):
     w = doc["which"]
     rows = [(r["rank"], r["effect"], r["candidate"], f"{_g(r['strength'])} ({r['described']})",
-             f"[{_g(r['strength_ci95'][0])}, {_g(r['strength_ci95'][1])}]", f"{r['Lambda']:.2f}", _g(r["p"]),
+             f"[{_g(r['strength_ci95'][0])}, {_g(r['strength_ci95'][1])}] ({r['ci95_described']})", f"{r['Lambda']:.2f}", _g(r["p"]),
              _g(r["p_holm"]), "yes" if r["flagged"] else ("no (not testable)" if r["lrt_significant"] else "no"),
              f"{r['skill']:+.1f} ± {_g(r['skill_se'], '.1f')}" if "skill" in r else "–") for r in w["candidates"]]
     parts = ["## Which effect", f"Ranked by {w['ranking_by']}; flagged = boundary LRT significant after Holm over the candidates, "
