@@ -21,8 +21,7 @@ from ..params import InputFileError, has_parameter, load_study
 # The switch of each effect (docs/effects/README.md) and its default strength range.
 SWITCHES = {"weakeningLoss": ("E1", 0.8), "corrosionRate": ("E2", 1e-2), "weibullModulus": ("E3", 2.0),
             "sideWallFriction": ("E4", 0.5), "rollingCoefficient": ("E5", 0.5)}
-INVERSE = ("weibullModulus",)  # strength = 1 / value
-LOG_LOSS = ("weakeningLoss",)   # strength = -log10(1 - value)
+INVERSE = ("weibullModulus",)  # strength = 1 / value (its range is given as the smallest value)
 
 DEFAULT_CALIBRATION = "test.bond_strength=2e6:3e7:log"
 CALIBRATION_GROUPS = ("test",)  # the group the specimen builder does not read (specimen_cache.TEST_ONLY)
@@ -85,16 +84,17 @@ class Candidate:
     def describe_range(self):
         if self.name in INVERSE:
             return f"{self.name} >= {1.0 / self.hi:g} (strength 1/m in [0, {self.hi:g}])"
-        if self.name in LOG_LOSS:
-            return f"{self.name} in [0, {self.engine_value(self.hi):.3g}] (strength -log10(1 - a) in [0, {self.hi:.3g}])"
+        if self.name in _SCALES:
+            return (f"{self.name} in [0, {self.engine_value(self.hi):.3g}] (strength {_SCALES[self.name][2]} in "
+                    f"[0, {self.hi:.3g}])")
         return f"{self.name} in [0, {self.hi:g}]"
 
 
-# (switch value -> strength, strength -> switch value), for arguments > 0 (module docstring)
-_SCALES = {"weibullModulus": (lambda m: 1.0 / m, lambda s: 1.0 / s),
-           "weakeningLoss": (lambda a: -math.log10(1.0 - a), lambda s: 1.0 - 10.0 ** (-s))}
-_IDENTITY = (float, float)
-assert set(_SCALES) == set(INVERSE + LOG_LOSS)
+# The switches whose strength is not their value (module docstring): (value -> strength,
+# strength -> value, both for arguments > 0; the strength in words)
+_SCALES = {"weibullModulus": (lambda m: 1.0 / m, lambda s: 1.0 / s, "1/m"),
+           "weakeningLoss": (lambda a: -math.log10(1.0 - a), lambda s: 1.0 - 10.0 ** (-s), "-log10(1 - a)")}
+_IDENTITY = (float, float, "")
 
 
 def value_of(name, strength):
