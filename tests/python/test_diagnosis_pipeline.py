@@ -126,7 +126,10 @@ def test_report_files_and_cli(folder, tmp_path):
     assert r.returncode == 0, r.stderr
     doc = json.load(open(out / "report.json"))
     assert doc["format"] == "rockfill-diagnosis/1" and doc["which"]["best"] == "weakeningLoss"
-    assert "# Sim-to-real gap diagnosis" in open(out / "report.md").read()
+    md = open(out / "report.md").read()
+    assert "# Sim-to-real gap diagnosis" in md and "| interpolates |" in md
+    for name, v in doc["emulators"].items():  # per input of each emulator, the increments it interpolates in
+        assert len(v["interpolating"]) == (1 if name == "base" else 2)
     assert "<table" in open(out / "report.html").read()
     for f in ("curves", "heatmap", "ranking", "emulator_check", "coverage"):
         assert os.path.getsize(out / "figures" / f"{f}.png") > 1000
@@ -313,3 +316,16 @@ def test_dem_evaluator_runs_through_the_study_runner_and_resumes(tmp_path):
     truth = twin.make_twin(ev, "DU50.1", path, seed=1, calibration={"test.bond_strength": 1e7}, last_stage=2)
     assert ev.runs_done == 2  # the twin's run is the first request's run
     assert labdata.load_lab(path)[1]["rows"] == 3 and truth["hidden_effect"] is None
+
+
+def test_an_untestable_candidate_whose_emulator_interpolates_says_where(folder):
+    ds = observations.load_dataset([make(folder, "null_readings", seed=103)])
+    t = ds.tests[0]
+    wet = t.phase.index("wetting")  # 0-based: the increment of the wetting reading
+    assert pipeline._readings(ds, [wet, wet + 1]) == f"DU50.2 readings {wet + 1} (wetting), {wet + 2} (hold)"
+    assert pipeline._readings(ds, []) == ""
+    c = space().candidate("weakeningLoss")
+    row = {"flagged": False, "lrt_significant": False}
+    said = pipeline.verdict(row, {"testable": False, "interpolated_in_strength": "DU50.2 readings 20 (wetting)"}, c)
+    assert said.startswith("not testable with these data") and "interpolates in the strength at DU50.2 readings 20" in said
+    assert "interpolates" not in pipeline.verdict(row, {"testable": False, "interpolated_in_strength": ""}, c)

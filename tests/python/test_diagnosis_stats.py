@@ -11,7 +11,7 @@ import pytest
 from scipy import stats
 
 from rockfill import labdata
-from rockfill.diagnosis import emulator, residuals, sensitivity
+from rockfill.diagnosis import emulation, emulator, residuals, sensitivity
 from rockfill.diagnosis import stats as dstats
 from rockfill.params import InputFileError
 
@@ -482,3 +482,50 @@ def test_bad_facts_name_file_fact_and_field(tmp_path, change, field, message):
     with pytest.raises(InputFileError, match=re.escape(f"{path}: fact 1 (DU50.2.collapse_on_flooding): {field}: ")
                        + ".*" + re.escape(message)):
         labdata.load_facts(str(path))
+
+
+def _all_or_nothing(seed):
+    """18 runs at strength 0 (the base's: exactly 0) and 12 above it that collapse by 15 where the
+    strength exceeds the calibration input, in 4 of 5 packings: the DEM's flooding collapse."""
+    rng = np.random.default_rng(seed)
+    X0 = np.column_stack([rng.uniform(size=18), np.zeros(18)])
+    X1 = rng.uniform(size=(12, 2))
+    hit = (X1[:, 0] < X1[:, 1]) & (rng.uniform(size=12) < 0.8)
+    return np.vstack([X0, X1]), np.concatenate([np.zeros(18), np.where(hit, 15.0, 0.0)])
+
+
+@pytest.mark.parametrize("seed", [1, 3, 5])
+def test_strength_scaled_noise_averages_an_all_or_nothing_effect_instead_of_interpolating_it(seed):
+    X, y = _all_or_nothing(seed)
+    box = [(0.0, 1.0)] * 2
+    plain = emulator.GPEmulator(bounds=box, n_restarts=1, seed=0).fit(X, y)
+    scaled = emulator.GPEmulator(bounds=box, n_restarts=1, seed=0, strength_noise=True).fit(X, y)
+    # a homoscedastic nugget must fit the exact zeros at strength 0: each effect run its own bump
+    assert plain.interpolating()[1] == [0]
+    assert scaled.interpolating() == [[], []]
+    assert scaled.gps[0].log_marginal_likelihood_value_ > plain.gps[0].log_marginal_likelihood_value_
+    # the scatter goes to the noise that grows with the strength; the mean rises from 0
+    assert scaled.strength_noise_variance()[0] > 5.0 ** 2 and plain.strength_noise_variance()[0] == 0.0
+    mean, _ = scaled.predict(np.array([[0.5, 0.0], [0.5, 0.5], [0.5, 1.0]]), include_noise=False)
+    assert abs(mean[0]) < 0.1 and mean[1] > 1.5 and mean[2] > 1.5
+
+
+def test_strength_scaled_noise_kernel_is_diagonal_in_the_strength_with_its_log_gradient():
+    k = emulator.StrengthScaledNoise(noise_level=0.3)
+    U = np.array([[0.2, 0.0], [0.7, 0.5], [0.1, 1.0]])
+    K, dK = k(U, eval_gradient=True)
+    assert np.allclose(K, np.diag([0.0, 0.15, 0.3])) and np.allclose(k.diag(U), np.diag(K))
+    h = 1e-6  # d K / d log(noise_level), as sklearn's optimiser expects
+    numeric = (k.clone_with_theta(k.theta + h)(U) - k.clone_with_theta(k.theta - h)(U)) / (2 * h)
+    assert np.allclose(dK[:, :, 0], numeric, atol=1e-8)
+    assert np.all(k(U, U[:2]) == 0.0)  # between distinct runs: no correlation
+
+
+def test_curve_emulator_names_the_increments_it_interpolates_in():
+    X, y = _all_or_nothing(1)
+    Y = np.cumsum(np.column_stack([np.zeros(30), y, np.sin(3 * X[:, 0]) + X[:, 1]]), axis=1)
+    # increment 0 is constant (not emulated): the flag is in the numbering of all increments
+    plain = emulation.CurveEmulator(X, Y, blocks=[slice(0, 3)])
+    assert plain.check(X[:10], Y[:10]).interpolating == [[], [1]]
+    scaled = emulation.CurveEmulator(X, Y, blocks=[slice(0, 3)], strength_noise=True)
+    assert scaled.check(X[:10], Y[:10]).interpolating == [[], []]

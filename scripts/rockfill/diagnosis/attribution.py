@@ -14,7 +14,7 @@ the strength on the misfit of the flagged cells.
 Which: each candidate refitted with the base (theta, s), against its own strength-0 slice: the
 boundary LRT p = 0.5 P(chi2_1 > Lambda), Holm over the candidates, flagged only if testable too;
 ranked by held-out skill
-(leave one test out; with one test, by Lambda); pairs of the top candidates additively."""
+(leave one test out; with one test, by Lambda), the flagged ones first; pairs of the top candidates additively."""
 import itertools
 import math
 
@@ -151,7 +151,8 @@ def compare_candidates(emulators, likelihood, noise, options, testable=None):
     flagged when Holm rejects its strength 0 AND it is testable (testable: {name: bool}, default
     all): a significant fit gain from a candidate whose effect no strength in its range shows
     reliably comes from the emulator's bumps or from a packing outside the noise model, not from
-    the effect (the row keeps lrt_significant)."""
+    the effect (the row keeps lrt_significant). Ranked by held-out skill (by Lambda with one
+    test), the flagged candidates first: the gate decides which candidates compete at all."""
     dataset, p = likelihood.dataset, emulators.space.p
     loto = len(dataset.names) >= 2
     base_ho = held_out(emulators.predictor(), dataset, noise)[0] if loto else None
@@ -172,8 +173,8 @@ def compare_candidates(emulators, likelihood, noise, options, testable=None):
     for r, a, f in zip(rows, adjusted, reject):
         r["p_holm"], r["lrt_significant"] = float(a), bool(f)
         r["flagged"] = bool(f) and (testable or {}).get(r["candidate"], True)
-    key = (lambda r: r["skill"]) if loto else (lambda r: r["Lambda"])
-    rows.sort(key=key, reverse=True)
+    score = (lambda r: r["skill"]) if loto else (lambda r: r["Lambda"])
+    rows.sort(key=lambda r: (r["flagged"], score(r)), reverse=True)  # the gate first, then skill
     for i, r in enumerate(rows, start=1):
         r["rank"] = i
     return rows, ("held-out skill (leave one test out)" if loto else "Lambda (one test: no held-out test)"), base_ho

@@ -63,7 +63,7 @@ class CurveEmulator:
     increments (diagnosis.increments): predict_mean gives the readings, the s.d.s
     (predict_increments, typical_sd, check) are of the increments, independent of each other."""
 
-    def __init__(self, X, Y, seed=0, n_restarts=1, blocks=None):
+    def __init__(self, X, Y, seed=0, n_restarts=1, blocks=None, strength_noise=False):
         X, Y = np.asarray(X, float), np.asarray(Y, float)
         self.blocks = list(blocks) if blocks is not None else None
         Z = self._increments(Y)
@@ -73,7 +73,8 @@ class CurveEmulator:
         self.constant = Z.mean(0)
         self.gp = None
         if self.varying.any():
-            self.gp = GPEmulator(bounds=[(0.0, 1.0)] * self.d, n_restarts=n_restarts, seed=seed)
+            self.gp = GPEmulator(bounds=[(0.0, 1.0)] * self.d, n_restarts=n_restarts, seed=seed,
+                                 strength_noise=strength_noise)
             self.gp.fit(X, Z[:, self.varying])
         self.n_train = len(X)
 
@@ -135,6 +136,8 @@ class CurveEmulator:
             full = np.full(self.n_out, np.nan)  # constant outputs are not checked
             full[self.varying] = getattr(v, name)
             setattr(v, name, full)
+        outputs = np.flatnonzero(self.varying)  # to the numbering of all outputs
+        v.interpolating = [outputs[k].tolist() for k in v.interpolating]
         return v
 
 
@@ -255,7 +258,7 @@ def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, o
         if m != BASE:
             X = np.vstack([X, np.hstack([Xb, np.zeros((len(Xb), 1))])])
             Yt = np.vstack([Yt, Yb])
-        emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts, blocks=blocks)
+        emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts, blocks=blocks, strength_noise=m != BASE)
         emus[m].set_typical_sd(runs[m]["holdout"][0])
         try:
             validation[m] = emus[m].check(*runs[m]["holdout"]).summary()

@@ -13,13 +13,66 @@ import numpy as np
 from scipy.stats import qmc
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteKernel
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Hyperparameter, Kernel, Matern, WhiteKernel
 
 from .residuals import interval_coverage
 
 AMPLITUDE_BOUNDS = (1e-2, 1e3)     # signal variance, in standardised output units
 LENGTH_SCALE_BOUNDS = (1e-2, 1e2)  # in the unit box
 NOISE_BOUNDS = (1e-8, 1.0)         # nugget variance, in standardised output units
+
+
+class StrengthScaledNoise(Kernel):
+    """White noise whose variance grows in proportion to the last input (a candidate's strength in
+    the unit box): the run-to-run scatter that an effect brings and the base does not, such as a
+    collapse on flooding that one packing has and the next has not. Zero at strength 0, where the
+    runs are the base's, so that the base runs' exact readings there do not force the GP to
+    interpolate the effect's scatter instead of averaging it."""
+
+    def __init__(self, noise_level=0.1, noise_level_bounds=(1e-8, 10.0)):
+        self.noise_level = noise_level
+        self.noise_level_bounds = noise_level_bounds
+
+    @property
+    def hyperparameter_noise_level(self):
+        return Hyperparameter("noise_level", "numeric", self.noise_level_bounds)
+
+    def _weight(self, X):
+        return np.maximum(np.atleast_2d(X)[:, -1], 0.0)
+
+    def __call__(self, X, Y=None, eval_gradient=False):
+        if Y is not None:
+            if eval_gradient:
+                raise ValueError("gradient only when Y is None")
+            return np.zeros((np.atleast_2d(X).shape[0], np.atleast_2d(Y).shape[0]))
+        K = np.diag(self.noise_level * self._weight(X))
+        if not eval_gradient:
+            return K
+        if self.hyperparameter_noise_level.fixed:
+            return K, np.empty((K.shape[0], K.shape[0], 0))
+        return K, K[:, :, None]  # d K / d log(noise_level)
+
+    def diag(self, X):
+        return self.noise_level * self._weight(X)
+
+    def is_stationary(self):
+        return False
+
+    def __repr__(self):
+        return f"StrengthScaledNoise(noise_level={self.noise_level:.3g})"
+
+
+def _parts(kernel):
+    """The leaves of a sum/product kernel."""
+    if hasattr(kernel, "k1"):
+        return _parts(kernel.k1) + _parts(kernel.k2)
+    return [kernel]
+
+
+def _noise_diag(kernel, U):
+    """The variance of the white-noise parts of a fitted kernel at U (what a new run adds to the
+    mean response's)."""
+    return sum(k.diag(U) for k in _parts(kernel) if isinstance(k, (WhiteKernel, StrengthScaledNoise)))
 
 
 class EmulatorInvalid(RuntimeError):
@@ -40,6 +93,10 @@ class EmulatorValidation:
     max_abs_z: float
     share_abs_z_over_2: float  # about 0.046 for N(0, 1)
     rmse_per_output: np.ndarray
+    # per input, the outputs whose fitted length scale in it is shorter than half the gap between
+    # neighbouring runs: there the GP interpolates its runs (each run its own bump) instead of
+    # finding a trend; coverage can still pass, the intervals between runs being as wide as their spread
+    interpolating: list = None
 
     def summary(self):
         """A JSON-friendly dict (for report.json)."""
@@ -62,12 +119,14 @@ class GPEmulator:
     bounds: [(lo, hi)] per input, mapped to [0, 1] (default: the training data's range).
     kernel: 'matern' (nu) or 'rbf'. length_scale (unit-box units) fixes the length scales
     instead of fitting them; noise_sd (output units, e.g. the seed-to-seed s.d. measured on
-    replicate packings) fixes the nugget instead of fitting it."""
+    replicate packings) fixes the nugget instead of fitting it. strength_noise: the last input is
+    a candidate's strength, and the runs' scatter may grow with it (StrengthScaledNoise)."""
 
-    def __init__(self, bounds=None, kernel="matern", nu=2.5, length_scale=None, noise_sd=None, n_restarts=3, seed=0):
+    def __init__(self, bounds=None, kernel="matern", nu=2.5, length_scale=None, noise_sd=None, n_restarts=3, seed=0,
+                 strength_noise=False):
         if kernel not in ("matern", "rbf"):
             raise ValueError(f"kernel {kernel!r}: 'matern' or 'rbf'")
-        self.bounds, self.kernel, self.nu = bounds, kernel, nu
+        self.bounds, self.kernel, self.nu, self.strength_noise = bounds, kernel, nu, strength_noise
         self.length_scale, self.noise_sd = length_scale, noise_sd
         self.n_restarts, self.seed = n_restarts, seed
         self.gps = []
@@ -97,7 +156,8 @@ class GPEmulator:
         else:
             sd = np.broadcast_to(np.asarray(self.noise_sd, float), self._y_sd.shape)[output]
             noise = WhiteKernel(max((sd / self._y_sd[output]) ** 2, NOISE_BOUNDS[0]), "fixed")
-        return ConstantKernel(1.0, AMPLITUDE_BOUNDS) * shape + noise
+        kernel = ConstantKernel(1.0, AMPLITUDE_BOUNDS) * shape + noise
+        return kernel + StrengthScaledNoise() if self.strength_noise else kernel
 
     def fit(self, X, Y):
         X = np.asarray(X, float)
@@ -108,6 +168,7 @@ class GPEmulator:
             raise ValueError("fit needs an (n, d) input array with n >= 2")
         self._set_scaling(X, Y)
         U, Z = self._unit(X), (Y - self._y_mean) / self._y_sd
+        self._gap = np.array([np.median(np.diff(np.unique(u))) if np.unique(u).size > 1 else 0.0 for u in U.T])
         self.gps = []
         for k in range(Z.shape[1]):
             gp = GaussianProcessRegressor(self._make_kernel(X.shape[1], k), alpha=1e-10, normalize_y=False,
@@ -118,9 +179,31 @@ class GPEmulator:
             self.gps.append(gp)
         return self
 
+    def length_scales(self):
+        """The fitted length scales, (n_outputs, n_inputs), in unit-box units."""
+        return np.array([np.broadcast_to(next(k.length_scale for k in _parts(gp.kernel_) if isinstance(k, (Matern, RBF))),
+                                         (self._lo.size,)) for gp in self.gps])
+
+    def interpolating(self):
+        """Per input, the outputs whose fitted length scale in it is under half the median gap
+        between neighbouring training values of that input (neighbouring runs then correlate by
+        < 0.14 in the Matern 5/2: each run is its own bump); empty lists when the length scales are
+        fixed."""
+        if self.length_scale is not None:
+            return [[] for _ in range(self._lo.size)]
+        short = self.length_scales() < 0.5 * self._gap[None]
+        return [np.flatnonzero(short[:, j]).tolist() for j in range(self._lo.size)]
+
     def noise_variance(self):
         """The fitted nugget variance of each output, in output units squared."""
-        return np.array([gp.kernel_.k2.noise_level for gp in self.gps]) * self._y_sd ** 2
+        return np.array([next(k.noise_level for k in _parts(gp.kernel_) if isinstance(k, WhiteKernel))
+                         for gp in self.gps]) * self._y_sd ** 2
+
+    def strength_noise_variance(self):
+        """The scatter variance that the strength adds at the top of its range (StrengthScaledNoise),
+        in output units squared; zeros without strength_noise."""
+        return np.array([sum(k.noise_level for k in _parts(gp.kernel_) if isinstance(k, StrengthScaledNoise))
+                         for gp in self.gps]) * self._y_sd ** 2
 
     def predict(self, X, include_noise=True):
         """(mean, std) at X, in output units. include_noise: the s.d. of a new DEM run (seed noise
@@ -131,7 +214,7 @@ class GPEmulator:
         mean, var = np.empty((len(U), len(self.gps))), np.empty((len(U), len(self.gps)))
         for k, gp in enumerate(self.gps):
             m, s = gp.predict(U, return_std=True)
-            v = s ** 2 - (0.0 if include_noise else gp.kernel_.k2.noise_level)
+            v = s ** 2 - (0.0 if include_noise else _noise_diag(gp.kernel_, U))
             mean[:, k], var[:, k] = m, np.maximum(v, 0.0)
         mean = mean * self._y_sd + self._y_mean
         std = np.sqrt(var) * self._y_sd
@@ -151,7 +234,7 @@ class GPEmulator:
             coverage_95_per_output=_coverage_per_output(Y2, m2, s2, 0.95),
             mean_z=float(np.mean(z)), sd_z=float(np.std(z, ddof=1)) if z.size > 1 else float("nan"),
             max_abs_z=float(np.max(np.abs(z))), share_abs_z_over_2=float(np.mean(np.abs(z) > 2)),
-            rmse_per_output=np.sqrt(np.mean((Y2 - m2) ** 2, axis=0)))
+            rmse_per_output=np.sqrt(np.mean((Y2 - m2) ** 2, axis=0)), interpolating=self.interpolating())
 
     def check(self, X, Y, min_coverage_95=0.80, min_coverage_90=0.70, min_points=10):
         """validate() on held-out runs, raising EmulatorInvalid when the intervals cover too little

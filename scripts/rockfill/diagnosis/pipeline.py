@@ -95,11 +95,26 @@ def verdict(row, test, candidate):
         gain = (f"; its fit gain is significant (Lambda {row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g}) but "
                 "is not attributed to it: with no reliably detectable strength it comes from the emulator or from "
                 "a packing outside the noise model") if row["lrt_significant"] else ""
+        why = (f"; its emulator interpolates in the strength at {test['interpolated_in_strength']} (length scale at "
+               "under half the gap between neighbouring runs: the runs do not change smoothly with the strength, e.g. a collapse that a packing "
+               "has or has not, so the emulated mean is flat between them; more runs or a larger specimen may "
+               "help)") if test.get("interpolated_in_strength") else ""
         return ("not testable with these data: no strength in the range moves the readings by the detection "
-                "threshold beyond what the calibration absorbs (this is not evidence of absence)" + gain)
+                "threshold beyond what the calibration absorbs (this is not evidence of absence)" + why + gain)
     return (f"not detected; testable: an effect of {candidate.describe_strength(test['mde'])} (strength "
             f"{test['mde']:.3g}) or stronger would be found with the stated power (Lambda {row['Lambda']:.2f}, "
             f"Holm-adjusted p {row['p_holm']:.3g})")
+
+
+def _readings(dataset, outputs):
+    """'DU50.2 readings 20 (wetting), 21 (hold)' for output indices (all tests concatenated); '' for none."""
+    parts = []
+    for name, sl in dataset.slices().items():
+        t = dataset.by_name(name)
+        mine = [k - sl.start + 1 for k in outputs if sl.start <= k < sl.stop]
+        if mine:
+            parts.append(f"{name} readings " + ", ".join(f"{r} ({t.phase[r - 1]})" for r in mine))
+    return "; ".join(parts)
 
 
 def _strip(row):
@@ -178,6 +193,8 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
     bar.update(4, "where")
     tests = {c.name: testability(em.predictor(c.name), c, lik, base_fit.u, cells_before, options, rng)
              for c in space.candidates}
+    for c in space.candidates:
+        tests[c.name]["interpolated_in_strength"] = _readings(dataset, em.validation[c.name]["interpolating"][space.p])
     doc["testability"] = tests
     bar.update(5, "testability")
     ranked, ranking_by, _ = compare_candidates(em, lik, noise, options, {k: v["testable"] for k, v in tests.items()})

@@ -60,17 +60,27 @@ def _noise_md(doc):
                                 "Ledoit-Wolf shrinkage (increments)"], rows)])
 
 
+def _interpolating_md(v, inputs):
+    counts = [f"{name} {len(k)}" for name, k in zip(inputs, v.get("interpolating") or []) if k]
+    return ", ".join(counts) or "none"
+
+
 def _emulators_md(doc):
     rows = []
+    calibration = [c.split(" ")[0] for c in doc.get("inputs", {}).get("calibration", [])]
     for m, v in doc.get("emulators", {}).items():
         if "refused" in v:
-            rows.append((m, "REFUSED", "–", "–", v["refused"]))
+            rows.append((m, "REFUSED", "–", "–", v["refused"], "–"))
         else:
+            inputs = calibration + ([] if m == "base" else ["strength"])
             rows.append((m, v["n_points"], _g(v["coverage_90"], ".0%"), _g(v["coverage_95"], ".0%"),
-                         f"mean z {v['mean_z']:.2f}, s.d. z {v['sd_z']:.2f}"))
+                         f"mean z {v['mean_z']:.2f}, s.d. z {v['sd_z']:.2f}", _interpolating_md(v, inputs)))
     return "\n\n".join(["## Emulators (held-out check)", "One GP per increment of the curve; coverage of the "
-                        "increments of held-out runs.", _table(["emulator", "held-out runs", "90 % coverage",
-                                                                 "95 % coverage", "standardised errors"], rows),
+                        "increments of held-out runs. *Interpolates*: per input, how many increments have their "
+                        "length scale in it under half the gap between neighbouring runs, where the GP gives each "
+                        "run its own bump instead of a trend (the coverage can still pass: between runs its intervals are as wide as their "
+                        "spread).", _table(["emulator", "held-out runs", "90 % coverage", "95 % coverage",
+                                             "standardised errors", "interpolates"], rows),
                         "![emulator check](figures/emulator_check.png)"])
 
 
