@@ -3,8 +3,9 @@ validated on held-out runs before use: an emulator whose intervals do not cover 
 everything computed from it, so check() raises EmulatorInvalid and callers stop.
 
 Each output (a reading of a curve, a segment statistic) is an independent GP: ConstantKernel x
-(Matern or RBF with one length scale per input) + WhiteKernel (the seed-to-seed noise), on inputs
-scaled to the unit box and outputs standardised to mean 0, s.d. 1. Correlations between outputs
+(Matern or RBF with one length scale per input) + WhiteKernel (the seed-to-seed noise), for a
+candidate's emulator + StrengthScaledNoise (the scatter its effect adds), on inputs scaled to the
+unit box and outputs standardised to mean 0, s.d. 1. Correlations between outputs
 are not modelled (a PCA basis of the curve would be the next step)."""
 import warnings
 from dataclasses import dataclass
