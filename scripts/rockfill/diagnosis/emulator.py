@@ -76,6 +76,12 @@ def _noise_diag(kernel, U):
     return sum(k.diag(U) for k in _parts(kernel) if isinstance(k, (WhiteKernel, StrengthScaledNoise)))
 
 
+def _median_gap(values):
+    """The median gap between neighbouring distinct values (0 for a constant input)."""
+    distinct = np.unique(values)
+    return float(np.median(np.diff(distinct))) if distinct.size > 1 else 0.0
+
+
 class EmulatorInvalid(RuntimeError):
     """The emulator failed its held-out validation: do not use it."""
 
@@ -169,7 +175,7 @@ class GPEmulator:
             raise ValueError("fit needs an (n, d) input array with n >= 2")
         self._set_scaling(X, Y)
         U, Z = self._unit(X), (Y - self._y_mean) / self._y_sd
-        self._gap = np.array([np.median(np.diff(np.unique(u))) if np.unique(u).size > 1 else 0.0 for u in U.T])
+        self._gap = np.array([_median_gap(u) for u in U.T])
         self.gps = []
         for k in range(Z.shape[1]):
             gp = GaussianProcessRegressor(self._make_kernel(X.shape[1], k), alpha=1e-10, normalize_y=False,

@@ -95,10 +95,10 @@ def verdict(row, test, candidate):
         gain = (f"; its fit gain is significant (Lambda {row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g}) but "
                 "is not attributed to it: with no reliably detectable strength it comes from the emulator or from "
                 "a packing outside the noise model") if row["lrt_significant"] else ""
-        why = (f"; its emulator interpolates in the strength at {test['interpolated_in_strength']} (length scale at "
-               "under half the gap between neighbouring runs: the runs do not change smoothly with the strength, e.g. a collapse that a packing "
-               "has or has not, so the emulated mean is flat between them; more runs or a larger specimen may "
-               "help)") if test.get("interpolated_in_strength") else ""
+        why = (f"; its emulator interpolates in the strength at {test['interpolated_in_strength']} (its length "
+               "scale there is under half the gap between neighbouring runs: the runs do not change smoothly with "
+               "the strength, e.g. a collapse that a packing has or has not, so the emulated mean is flat between "
+               "them; more runs or a larger specimen may help)") if test.get("interpolated_in_strength") else ""
         return ("not testable with these data: no strength in the range moves the readings by the detection "
                 "threshold beyond what the calibration absorbs (this is not evidence of absence)" + why + gain)
     return (f"not detected; testable: an effect of {candidate.describe_strength(test['mde'])} (strength "
@@ -191,10 +191,9 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
     doc["where"] = {"cells": cells_before,
                     "features": feature_residuals(dataset, noise, base, options.feature_draws, options.seed)}
     bar.update(4, "where")
-    tests = {c.name: testability(em.predictor(c.name), c, lik, base_fit.u, cells_before, options, rng)
+    tests = {c.name: dict(testability(em.predictor(c.name), c, lik, base_fit.u, cells_before, options, rng),
+                          interpolated_in_strength=_readings(dataset, em.validation[c.name]["interpolating"][space.p]))
              for c in space.candidates}
-    for c in space.candidates:
-        tests[c.name]["interpolated_in_strength"] = _readings(dataset, em.validation[c.name]["interpolating"][space.p])
     doc["testability"] = tests
     bar.update(5, "testability")
     ranked, ranking_by, _ = compare_candidates(em, lik, noise, options, {k: v["testable"] for k, v in tests.items()})
