@@ -47,6 +47,9 @@ def add_model_options(ap):
     ap.add_argument("--train-candidate", type=int, default=14)
     ap.add_argument("--holdout", type=int, default=10, help="held-out runs per emulator (>= 10)")
     ap.add_argument("--design-seed", type=int, default=2024)
+    ap.add_argument("--paired", action="store_true",
+                    help="run each candidate training run again without the effect on the same packing, and "
+                         "emulate the effect as the difference (common random numbers; more runs)")
     ap.add_argument("--alpha", type=float, default=0.05)
     ap.add_argument("--power", type=float, default=0.8)
     ap.add_argument("--stand-in", action="store_true", help="use the analytic stand-in instead of the DEM (seconds)")
@@ -104,7 +107,7 @@ def space_for(a):
 
 def options_for(a):
     sizes = emulation.DesignSizes(base_train=a.train_base, candidate_train=a.train_candidate, holdout=a.holdout,
-                                  replicates=a.replicates, seed=a.design_seed)
+                                  replicates=a.replicates, seed=a.design_seed, paired=a.paired)
     return pipeline.Options(alpha=a.alpha, power=a.power, sizes=sizes)
 
 

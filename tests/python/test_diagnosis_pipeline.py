@@ -94,6 +94,26 @@ def test_untestable_candidate_is_reported_as_such_and_not_mistaken(folder, hidde
     assert "not detected; testable" in res.doc["which"]["verdicts"]["weakeningLoss"]
 
 
+def test_paired_design_finds_the_hidden_effect_and_records_its_pairs(folder, tmp_path):
+    """With each candidate run paired with a run without the effect on the same packing, the
+    hidden E1 is still ranked first and flagged; E5's emulated shift, which the stand-in's E5
+    never makes, is exactly 0; the report's options say the design was paired."""
+    sizes = emulation.DesignSizes(base_train=10, candidate_train=18, holdout=10, replicates=5, paired=True)
+    ds, res = diagnose([make(folder, "e1", "weakeningLoss", 0.4)], sizes=sizes)
+    d = res.doc
+    top = d["which"]["candidates"][0]
+    assert top["candidate"] == "weakeningLoss" and top["flagged"] and d["inputs"]["options"]["sizes"]["paired"]
+    em = res.figures["emulators"]
+    assert isinstance(em.candidates["weakeningLoss"], emulation.PairedCurveEmulator)
+    e5 = em.candidates["rollingCoefficient"]
+    assert not e5.delta.varying.any()
+    U = np.array([[0.3, 0.0], [0.3, 1.0]])
+    assert np.array_equal(e5.predict_mean(U)[0], e5.predict_mean(U)[1])
+    assert len(em.runs["weakeningLoss"]["pair"][1]) == 18
+    report.write_report(res, ds, str(tmp_path / "rep"))
+    assert "Paired design" in open(tmp_path / "rep" / "report.md").read()
+
+
 def test_held_out_test_prediction(folder):
     """Two tests: the ranking is by leave-one-test-out skill and HOW FAR is on held-out tests."""
     paths = [make(folder, "h2", "weakeningLoss", 0.4, seed=105), make(folder, "h3", "weakeningLoss", 0.4, seed=106,

@@ -4,8 +4,10 @@ Inputs are in the unit box: the calibration parameters (candidates.CalibrationPa
 for a candidate, its strength s / hi. The base emulator is over the calibration only; each
 candidate's emulator is over calibration + strength, trained on its own Latin hypercube plus the
 base runs (strength 0), so that its slice at strength 0 is the null model of that candidate's
-test. Every emulator is checked on its own held-out runs (GPEmulator.check); one that fails stops
-the diagnosis (EmulatorInvalid).
+test. With a paired design, a candidate's training runs come in pairs instead (with and without
+the effect, on the same packing) and its emulator is the base's plus an emulated difference
+(PairedCurveEmulator). Every emulator is checked on its own held-out runs (GPEmulator.check); one
+that fails stops the diagnosis (EmulatorInvalid).
 
 Curves of strain are emulated by their increments (diagnosis.increments). Fits use each
 emulator's mean with a fixed emulator variance per increment: the mean square of its
@@ -16,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .emulator import EmulatorInvalid, GPEmulator, latin_hypercube
+from .emulator import EmulatorInvalid, GPEmulator, accept, latin_hypercube, require_points, validation_of
 from .fitting import Predictor
 from .increments import to_cumulative, to_increments
 from .runs import RunRequest
@@ -56,7 +58,28 @@ class Space:
         return calib, tuple(sorted(effects))
 
 
-class CurveEmulator:
+class _IncrementEmulator:
+    """What CurveEmulator and PairedCurveEmulator share: readings from emulated increments."""
+
+    def _cumulative(self, Z):
+        return to_cumulative(Z, self.blocks) if self.blocks is not None else Z
+
+    def _increments(self, Y):
+        return to_increments(Y, self.blocks) if self.blocks is not None else np.asarray(Y, float)
+
+    def predict(self, U, include_noise=False):
+        """(mean, sd) of the readings: the increments summed, their variances too (independent)."""
+        mean, sd = self.predict_increments(U, include_noise)
+        return self._cumulative(mean), np.sqrt(self._cumulative(sd ** 2))
+
+    def set_typical_sd(self, X):
+        """The RMS over inputs X (the held-out design) of the s.d. of the mean response of each
+        emulated output (increment)."""
+        self.typical_sd = (np.sqrt(np.mean(self.predict_increments(X)[1] ** 2, axis=0)) if len(X)
+                           else np.zeros(self.n_out))
+
+
+class CurveEmulator(_IncrementEmulator):
     """Independent GPs (GPEmulator) for the outputs that vary over the training runs; the others
     are constants (a reading that no run moves, e.g. the strain at seating). With blocks (the
     tests, as slices of the outputs) the outputs are cumulative curves and the GPs emulate their
@@ -78,12 +101,6 @@ class CurveEmulator:
             self.gp.fit(X, Z[:, self.varying])
         self.n_train = len(X)
 
-    def _increments(self, Y):
-        return to_increments(Y, self.blocks) if self.blocks is not None else np.asarray(Y, float)
-
-    def _cumulative(self, Z):
-        return to_cumulative(Z, self.blocks) if self.blocks is not None else Z
-
     def predict_increments(self, U, include_noise=False):
         """(mean, sd) of the emulated outputs (the increments with blocks), (k, n_out) each, at
         unit inputs U (k x d); sd of the mean response unless include_noise (a new run, seed
@@ -95,11 +112,6 @@ class CurveEmulator:
             m, s = self.gp.predict(U, include_noise=include_noise)
             mean[:, self.varying], sd[:, self.varying] = m.reshape(len(U), -1), s.reshape(len(U), -1)
         return mean, sd
-
-    def predict(self, U, include_noise=False):
-        """(mean, sd) of the readings: the increments summed, their variances too (independent)."""
-        mean, sd = self.predict_increments(U, include_noise)
-        return self._cumulative(mean), np.sqrt(self._cumulative(sd ** 2))
 
     def predict_mean(self, U):
         """The mean readings only (k, n_out), without the predictive variance (what fits need, and
@@ -120,11 +132,12 @@ class CurveEmulator:
             out[self.varying] = self.gp.noise_variance()
         return out
 
-    def set_typical_sd(self, X):
-        """The RMS over inputs X (the held-out design) of the s.d. of the mean response of each
-        emulated output (increment)."""
-        self.typical_sd = (np.sqrt(np.mean(self.predict_increments(X)[1] ** 2, axis=0)) if len(X)
-                           else np.zeros(self.n_out))
+    def interpolating(self):
+        """GPEmulator.interpolating in the numbering of all outputs."""
+        outputs = np.flatnonzero(self.varying)
+        if self.gp is None:
+            return [[] for _ in range(self.d)]
+        return [outputs[k].tolist() for k in self.gp.interpolating()]
 
     def check(self, X, Y):
         """GPEmulator.check of the varying emulated outputs (increments) on held-out runs X, Y
@@ -132,12 +145,73 @@ class CurveEmulator:
         if self.gp is None:
             raise EmulatorInvalid("no output varies over the training runs: nothing to emulate")
         v = self.gp.check(np.asarray(X, float), self._increments(Y)[:, self.varying])
-        for name in ("coverage_90_per_output", "coverage_95_per_output", "rmse_per_output"):
-            full = np.full(self.n_out, np.nan)  # constant outputs are not checked
-            full[self.varying] = getattr(v, name)
-            setattr(v, name, full)
-        outputs = np.flatnonzero(self.varying)  # to the numbering of all outputs
-        v.interpolating = [outputs[k].tolist() for k in v.interpolating]
+        _to_all_outputs(v, self.varying)
+        v.interpolating = self.interpolating()
+        return v
+
+
+def _to_all_outputs(v, checked):
+    """Per-output fields of a validation of the outputs `checked` (a mask) to all outputs (NaN
+    where an output was not checked: a constant one)."""
+    for name in ("coverage_90_per_output", "coverage_95_per_output", "rmse_per_output"):
+        full = np.full(checked.size, np.nan)
+        full[checked] = getattr(v, name)
+        setattr(v, name, full)
+
+
+class PairedCurveEmulator(_IncrementEmulator):
+    """A candidate's emulator from paired runs (common random numbers): every design run with the
+    effect has a partner without it, on the same packing and calibration, and a GP (CurveEmulator,
+    with StrengthScaledNoise) emulates their difference in increments, anchored at 0 at strength
+    0. The packing's own scatter, shared by the pair, drops out of the effect's emulated shift,
+    and an increment that the effect never moves is the base's exactly: a chance correlation
+    between the design's strengths and its packings cannot make an effect seem to act there.
+    Prediction: the base emulator at the calibration + the difference at (calibration, strength);
+    the variances add (independent GPs)."""
+
+    def __init__(self, base, X, Y_effect, Y_pair, anchors, seed=0, n_restarts=1):
+        X = np.asarray(X, float)
+        self.base, self.blocks = base, base.blocks
+        self.d, self.n_out = X.shape[1], base.n_out
+        D = self._increments(Y_effect) - self._increments(Y_pair)
+        A = np.unique(np.asarray(anchors, float).reshape(-1, self.d - 1), axis=0)
+        self.delta = CurveEmulator(np.vstack([X, np.hstack([A, np.zeros((len(A), 1))])]),
+                                   np.vstack([D, np.zeros((len(A), self.n_out))]), seed=seed, n_restarts=n_restarts,
+                                   strength_noise=True)
+        self.n_train = len(X)
+
+    def predict_increments(self, U, include_noise=False):
+        U = np.atleast_2d(np.asarray(U, float))
+        mb, sb = self.base.predict_increments(U[:, :-1], include_noise)
+        md, sd = self.delta.predict_increments(U, include_noise)
+        return mb + md, np.sqrt(sb ** 2 + sd ** 2)
+
+    def predict_mean(self, U):
+        U = np.atleast_2d(np.asarray(U, float))
+        return self.base.predict_mean(U[:, :-1]) + self._cumulative(self.delta.predict_mean(U))
+
+    def seed_variance(self):
+        return self.base.seed_variance() + self.delta.seed_variance()
+
+    def interpolating(self):
+        """Per input, the outputs where the base's GP (calibration inputs) or the difference's
+        GP interpolates its runs."""
+        base = self.base.interpolating() + [[]]
+        return [sorted(set(b) | set(d)) for b, d in zip(base, self.delta.interpolating())]
+
+    def check(self, X, Y):
+        """Coverage of new runs (base + difference, seed noise and the effect's scatter included)
+        on held-out runs X, Y (unpaired: readings at (calibration, strength)); EmulatorInvalid when
+        it fails. Checked: the outputs that either GP emulates."""
+        checked = self.base.varying | self.delta.varying
+        if not checked.any():
+            raise EmulatorInvalid("no output varies over the training runs: nothing to emulate")
+        require_points(len(X))
+        mean, sd = self.predict_increments(np.asarray(X, float), include_noise=True)
+        v = validation_of(self._increments(Y)[:, checked], mean[:, checked], sd[:, checked])
+        v = accept(v)
+        _to_all_outputs(v, checked)
+        v.interpolating = self.interpolating()
         return v
 
 
@@ -148,17 +222,20 @@ class DesignSizes:
     holdout: int = 10
     replicates: int = 5
     seed: int = 2024
+    paired: bool = False  # each candidate training run gets a partner without the effect (PairedCurveEmulator)
 
 
 @dataclass
 class Design:
-    """Unit inputs of the runs of each emulator: train and held-out."""
+    """Unit inputs of the runs of each emulator: train and held-out; paired: each candidate's
+    training run is also run without the effect, on the same packing (its partner)."""
     train: dict = field(default_factory=dict)
     holdout: dict = field(default_factory=dict)
+    paired: bool = False
 
     @staticmethod
     def make(space, sizes):
-        d = Design()
+        d = Design(paired=sizes.paired)
         p = space.p
         d.train[BASE] = latin_hypercube([(0.0, 1.0)] * p, sizes.base_train, sizes.seed)
         d.holdout[BASE] = latin_hypercube([(0.0, 1.0)] * p, sizes.holdout, sizes.seed + 1)
@@ -217,7 +294,9 @@ class Emulators:
 
 
 def _design_points(space, design, seeds):
-    """[(model, role, unit inputs)] -> design points with seeds cycled over the replicate seeds."""
+    """[(model, role, unit inputs)] -> design points with seeds cycled over the replicate seeds;
+    with a paired design, then a partner (role "pair": the same inputs, seed and calibration,
+    strength 0) for each candidate training run."""
     entries = []
     for model in design.train:
         for role, X in (("train", design.train[model]), ("holdout", design.holdout[model])):
@@ -227,6 +306,11 @@ def _design_points(space, design, seeds):
     for i, (model, _, x) in enumerate(entries):
         u, strengths = (x, {}) if model == BASE else (x[:space.p], {model: x[space.p]})
         points.append((u, strengths, seeds[i % len(seeds)]))
+    if design.paired:
+        for i in [i for i, (model, role, _) in enumerate(entries) if model != BASE and role == "train"]:
+            model, _, x = entries[i]
+            entries.append((model, "pair", x))
+            points.append((x[:space.p], {}, points[i][2]))
     return entries, points
 
 
@@ -234,6 +318,16 @@ def _split(entries, Y, model, role, p):
     rows = [i for i, e in enumerate(entries) if e[0] == model and e[1] == role and not np.isnan(Y[i]).any()]
     X = np.array([entries[i][2] for i in rows]).reshape(len(rows), -1)
     return X, Y[rows]
+
+
+def _pairs(entries, Y, model):
+    """(X, readings with the effect, readings of their partners) of a paired design's training
+    runs whose run and partner both ran."""
+    runs = [i for i, e in enumerate(entries) if e[0] == model and e[1] == "train"]
+    partners = [i for i, e in enumerate(entries) if e[0] == model and e[1] == "pair"]
+    ok = [(i, j) for i, j in zip(runs, partners) if not (np.isnan(Y[i]).any() or np.isnan(Y[j]).any())]
+    X = np.array([entries[i][2] for i, _ in ok]).reshape(len(ok), -1)
+    return X, Y[[i for i, _ in ok]], Y[[j for _, j in ok]]
 
 
 def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, outputs=strain_outputs, log=print,
@@ -253,19 +347,26 @@ def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, o
         Yb = np.vstack([Yb, replicates_Y])
     runs[BASE]["train"] = (Xb, Yb)
     emus, validation, refused = {}, {}, []
-    for m in design.train:
+    for m in design.train:  # the base first: a paired candidate's emulator builds on it
         X, Yt = runs[m]["train"]
-        if m != BASE:
+        if m != BASE and design.paired:
+            X, Yt, Yp = _pairs(entries, Y, m)
+            runs[m]["train"], runs[m]["pair"] = (X, Yt), (X, Yp)
+            emus[m] = PairedCurveEmulator(emus[BASE], X, Yt, Yp, np.vstack([Xb, X[:, :space.p]]), seed=len(emus),
+                                          n_restarts=restarts)
+        elif m != BASE:
             X = np.vstack([X, np.hstack([Xb, np.zeros((len(Xb), 1))])])
             Yt = np.vstack([Yt, Yb])
-        emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts, blocks=blocks, strength_noise=m != BASE)
+            emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts, blocks=blocks, strength_noise=True)
+        else:
+            emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts, blocks=blocks)
         emus[m].set_typical_sd(runs[m]["holdout"][0])
         try:
             validation[m] = emus[m].check(*runs[m]["holdout"]).summary()
         except EmulatorInvalid as e:
             validation[m] = {"refused": str(e)}
             refused.append(f"{m}: {e}")
-        log(f"diagnosis: emulator {m}: {len(X)} training runs, " + (
+        log(f"diagnosis: emulator {m}: {len(X)} training runs{' (paired)' if m != BASE and design.paired else ''}, " + (
             f"held-out coverage 95 % {validation[m]['coverage_95']:.0%}" if "refused" not in validation[m]
             else "REFUSED"))
     em = Emulators(space, emus.pop(BASE), emus, validation, runs, failed)

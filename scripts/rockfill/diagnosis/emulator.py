@@ -231,28 +231,41 @@ class GPEmulator:
     def validate(self, X, Y):
         """Coverage of the nominal 90 % and 95 % intervals and standardised errors on held-out runs."""
         mean, std = self.predict(X)
-        Y = np.asarray(Y, float).reshape(mean.shape)
-        Y2, m2, s2 = (a.reshape(len(Y), -1) for a in (Y, mean, std))
-        z = (Y2 - m2) / np.where(s2 > 0, s2, np.finfo(float).tiny)
-        return EmulatorValidation(
-            n_points=len(Y2), coverage_90=interval_coverage(Y2, m2, s2, 0.90),
-            coverage_95=interval_coverage(Y2, m2, s2, 0.95),
-            coverage_90_per_output=_coverage_per_output(Y2, m2, s2, 0.90),
-            coverage_95_per_output=_coverage_per_output(Y2, m2, s2, 0.95),
-            mean_z=float(np.mean(z)), sd_z=float(np.std(z, ddof=1)) if z.size > 1 else float("nan"),
-            max_abs_z=float(np.max(np.abs(z))), share_abs_z_over_2=float(np.mean(np.abs(z) > 2)),
-            rmse_per_output=np.sqrt(np.mean((Y2 - m2) ** 2, axis=0)), interpolating=self.interpolating())
+        return validation_of(Y, mean, std, self.interpolating())
 
     def check(self, X, Y, min_coverage_95=0.80, min_coverage_90=0.70, min_points=10):
         """validate() on held-out runs, raising EmulatorInvalid when the intervals cover too little
         (pooled over outputs) or when there are too few held-out runs to tell."""
-        if len(X) < min_points:
-            raise EmulatorInvalid(f"{len(X)} held-out runs: at least {min_points} are needed to validate the emulator")
-        v = self.validate(X, Y)
-        failures = [f"nominal {name} interval covers {cov:.0%} of {v.n_points} held-out runs (< {lim:.0%})"
-                    for name, cov, lim in (("95 %", v.coverage_95, min_coverage_95), ("90 %", v.coverage_90, min_coverage_90))
-                    if cov < lim]
-        if failures:
-            raise EmulatorInvalid("emulator refused: " + "; ".join(failures)
-                                  + f" (standardised errors: mean {v.mean_z:.2f}, s.d. {v.sd_z:.2f}, max |z| {v.max_abs_z:.1f})")
-        return v
+        require_points(len(X), min_points)
+        return accept(self.validate(X, Y), min_coverage_95, min_coverage_90)
+
+
+def validation_of(Y, mean, std, interpolating=None):
+    """The EmulatorValidation of predictions (mean, std of a new run) against held-out runs Y."""
+    Y = np.asarray(Y, float).reshape(np.shape(mean))
+    Y2, m2, s2 = (np.asarray(a, float).reshape(len(Y), -1) for a in (Y, mean, std))
+    z = (Y2 - m2) / np.where(s2 > 0, s2, np.finfo(float).tiny)
+    return EmulatorValidation(
+        n_points=len(Y2), coverage_90=interval_coverage(Y2, m2, s2, 0.90),
+        coverage_95=interval_coverage(Y2, m2, s2, 0.95),
+        coverage_90_per_output=_coverage_per_output(Y2, m2, s2, 0.90),
+        coverage_95_per_output=_coverage_per_output(Y2, m2, s2, 0.95),
+        mean_z=float(np.mean(z)), sd_z=float(np.std(z, ddof=1)) if z.size > 1 else float("nan"),
+        max_abs_z=float(np.max(np.abs(z))), share_abs_z_over_2=float(np.mean(np.abs(z) > 2)),
+        rmse_per_output=np.sqrt(np.mean((Y2 - m2) ** 2, axis=0)), interpolating=interpolating)
+
+
+def require_points(n, min_points=10):
+    if n < min_points:
+        raise EmulatorInvalid(f"{n} held-out runs: at least {min_points} are needed to validate the emulator")
+
+
+def accept(v, min_coverage_95=0.80, min_coverage_90=0.70):
+    """v (an EmulatorValidation) if its pooled coverage passes, else EmulatorInvalid."""
+    failures = [f"nominal {name} interval covers {cov:.0%} of {v.n_points} held-out runs (< {lim:.0%})"
+                for name, cov, lim in (("95 %", v.coverage_95, min_coverage_95), ("90 %", v.coverage_90, min_coverage_90))
+                if cov < lim]
+    if failures:
+        raise EmulatorInvalid("emulator refused: " + "; ".join(failures)
+                              + f" (standardised errors: mean {v.mean_z:.2f}, s.d. {v.sd_z:.2f}, max |z| {v.max_abs_z:.1f})")
+    return v

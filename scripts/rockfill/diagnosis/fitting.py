@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import linalg
 
 from .increments import cumulative_covariance, increment_covariance, to_increments
 
@@ -25,10 +26,15 @@ CHUNK = 1500
 
 def innovations(y, mean, cov_inc, var_em):
     """(w, log diag L) of readings y (n,) against predictions mean (k, n), in increments: the
-    increments' covariance cov_inc (n, n) + diag(var_em) (k, n)."""
+    increments' covariance cov_inc (n, n) + diag(var_em) (k, n). When every prediction has the
+    same var_em (the fits' fixed emulator variance), one factorisation serves all k."""
+    r = to_increments(y[None] - mean, [slice(None)])
+    if np.all(var_em == var_em[:1]):
+        L = np.linalg.cholesky(cov_inc + np.diag(var_em[0]))
+        w = linalg.solve_triangular(L, r.T, lower=True).T
+        return w, np.tile(np.log(np.diag(L)), (len(r), 1))
     S = cov_inc[None] + var_em[:, :, None] * np.eye(len(y))[None]
     L = np.linalg.cholesky(S)
-    r = to_increments(y[None] - mean, [slice(None)])
     w = np.linalg.solve(L, r[..., None])[..., 0]
     return w, np.log(np.diagonal(L, axis1=1, axis2=2))
 

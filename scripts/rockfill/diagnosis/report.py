@@ -75,8 +75,12 @@ def _emulators_md(doc):
             inputs = calibration + ([] if m == "base" else ["strength"])
             rows.append((m, v["n_points"], _g(v["coverage_90"], ".0%"), _g(v["coverage_95"], ".0%"),
                          f"mean z {v['mean_z']:.2f}, s.d. z {v['sd_z']:.2f}", _interpolating_md(v, inputs)))
+    paired = doc.get("inputs", {}).get("options", {}).get("sizes", {}).get("paired")
+    design = (" Paired design: each candidate's training runs were run again without the effect on the same "
+              "packing, and its emulator is the base's plus a GP of the differences (zero where the effect moved "
+              "no run)." if paired else "")
     return "\n\n".join(["## Emulators (held-out check)", "One GP per increment of the curve; coverage of the "
-                        "increments of held-out runs. *Interpolates*: per input, how many increments have their "
+                        "increments of held-out runs." + design + " *Interpolates*: per input, how many increments have their "
                         "length scale in it under half the gap between neighbouring runs, where the GP gives each "
                         "run its own bump instead of a trend (the coverage can still pass: between runs its intervals are as wide as their "
                         "spread).", _table(["emulator", "held-out runs", "90 % coverage", "95 % coverage",
