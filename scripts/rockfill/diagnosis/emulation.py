@@ -78,6 +78,23 @@ class _IncrementEmulator:
         self.typical_sd = (np.sqrt(np.mean(self.predict_increments(X)[1] ** 2, axis=0)) if len(X)
                            else np.zeros(self.n_out))
 
+    def check(self, X, Y):
+        """Coverage of new runs (seed noise, and an effect's scatter, included) on held-out runs X, Y
+        (Y: readings), over the emulated increments (GPEmulator's thresholds); EmulatorInvalid
+        when it fails. Per-output fields in the numbering of all increments (NaN: a constant one)."""
+        checked = self._emulated()
+        if not checked.any():
+            raise EmulatorInvalid("no output varies over the training runs: nothing to emulate")
+        require_points(len(X))
+        mean, sd = self.predict_increments(np.asarray(X, float), include_noise=True)
+        v = accept(validation_of(self._increments(Y)[:, checked], mean[:, checked], sd[:, checked]))
+        for name in ("coverage_90_per_output", "coverage_95_per_output", "rmse_per_output"):
+            full = np.full(checked.size, np.nan)
+            full[checked] = getattr(v, name)
+            setattr(v, name, full)
+        v.interpolating = self.interpolating()
+        return v
+
 
 class CurveEmulator(_IncrementEmulator):
     """Independent GPs (GPEmulator) for the outputs that vary over the training runs; the others
@@ -139,24 +156,8 @@ class CurveEmulator(_IncrementEmulator):
             return [[] for _ in range(self.d)]
         return [outputs[k].tolist() for k in self.gp.interpolating()]
 
-    def check(self, X, Y):
-        """GPEmulator.check of the varying emulated outputs (increments) on held-out runs X, Y
-        (Y: readings); EmulatorInvalid when it fails."""
-        if self.gp is None:
-            raise EmulatorInvalid("no output varies over the training runs: nothing to emulate")
-        v = self.gp.check(np.asarray(X, float), self._increments(Y)[:, self.varying])
-        _to_all_outputs(v, self.varying)
-        v.interpolating = self.interpolating()
-        return v
-
-
-def _to_all_outputs(v, checked):
-    """Per-output fields of a validation of the outputs `checked` (a mask) to all outputs (NaN
-    where an output was not checked: a constant one)."""
-    for name in ("coverage_90_per_output", "coverage_95_per_output", "rmse_per_output"):
-        full = np.full(checked.size, np.nan)
-        full[checked] = getattr(v, name)
-        setattr(v, name, full)
+    def _emulated(self):
+        return self.varying
 
 
 class PairedCurveEmulator(_IncrementEmulator):
@@ -199,20 +200,8 @@ class PairedCurveEmulator(_IncrementEmulator):
         base = self.base.interpolating() + [[]]
         return [sorted(set(b) | set(d)) for b, d in zip(base, self.delta.interpolating())]
 
-    def check(self, X, Y):
-        """Coverage of new runs (base + difference, seed noise and the effect's scatter included)
-        on held-out runs X, Y (unpaired: readings at (calibration, strength)); EmulatorInvalid when
-        it fails. Checked: the outputs that either GP emulates."""
-        checked = self.base.varying | self.delta.varying
-        if not checked.any():
-            raise EmulatorInvalid("no output varies over the training runs: nothing to emulate")
-        require_points(len(X))
-        mean, sd = self.predict_increments(np.asarray(X, float), include_noise=True)
-        v = validation_of(self._increments(Y)[:, checked], mean[:, checked], sd[:, checked])
-        v = accept(v)
-        _to_all_outputs(v, checked)
-        v.interpolating = self.interpolating()
-        return v
+    def _emulated(self):
+        return self.base.varying | self.delta.varying
 
 
 @dataclass
