@@ -22,7 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and s
 
 from rockfill import labdata, params  # noqa: E402
 from rockfill.diagnosis import candidates, emulation, facts, observations, pipeline, report, runs, synthetic  # noqa: E402
-from rockfill.diagnosis.noise import MIN_REPLICATES  # noqa: E402
+from rockfill.diagnosis.noise import LIKELIHOODS, MIN_REPLICATES  # noqa: E402
 from rockfill.params import InputFileError  # noqa: E402
 
 
@@ -50,6 +50,9 @@ def add_model_options(ap):
     ap.add_argument("--paired", action="store_true",
                     help="run each candidate training run again without the effect on the same packing, and "
                          "emulate the effect as the difference (common random numbers; more runs)")
+    ap.add_argument("--likelihood", choices=LIKELIHOODS, default="student",
+                    help="density of the innovations: student (t with R - 1 d.o.f., the default: a packing outside "
+                         "the replicates' spread) or normal")
     ap.add_argument("--alpha", type=float, default=0.05)
     ap.add_argument("--power", type=float, default=0.8)
     ap.add_argument("--stand-in", action="store_true", help="use the analytic stand-in instead of the DEM (seconds)")
@@ -108,7 +111,7 @@ def space_for(a):
 def options_for(a):
     sizes = emulation.DesignSizes(base_train=a.train_base, candidate_train=a.train_candidate, holdout=a.holdout,
                                   replicates=a.replicates, seed=a.design_seed, paired=a.paired)
-    return pipeline.Options(alpha=a.alpha, power=a.power, sizes=sizes)
+    return pipeline.Options(alpha=a.alpha, power=a.power, sizes=sizes, likelihood=a.likelihood)
 
 
 def run_tables(a, space, evaluator, log):

@@ -148,6 +148,7 @@ def test_report_files_and_cli(folder, tmp_path):
     assert doc["format"] == "rockfill-diagnosis/1" and doc["which"]["best"] == "weakeningLoss"
     md = open(out / "report.md").read()
     assert "# Sim-to-real gap diagnosis" in md and "| interpolates |" in md
+    assert doc["noise"]["dof"] == 4.0 and "Student t with 4 d.o.f." in md  # 5 replicates (the default)
     for name, v in doc["emulators"].items():  # per input of each emulator, the increments it interpolates in
         assert len(v["interpolating"]) == (1 if name == "base" else 2)
     assert "<table" in open(out / "report.html").read()

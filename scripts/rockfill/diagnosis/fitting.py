@@ -6,7 +6,9 @@ and T the cumulative sum, diagnosis.increments); tests are independent. It is co
 increments, D r with D Sigma D' (D = T^-1), which gives the same innovations. With Sigma = L L' (L lower,
 readings in test order), the innovations w = L^-1 r are the standardised surprise of each
 reading given the earlier ones of its test: independent N(0, 1) when the model is right, and
-sum w^2 = r' Sigma^-1 r. They are the residuals of the heat map and of chi2/n.
+sum w^2 = r' Sigma^-1 r. They are the residuals of the heat map and of chi2/n. Their density
+is the noise model's (noise.NoiseModel.dof): Student t with R - 1 d.o.f. at unit variance (a
+new packing against R replicates), or the normal.
 
 Maximisation: a grid over the free unit-box inputs, zoomed around the best point a few times
 (the emulator is cheap in batches; a grid does not stop at a local optimum of a flat,
@@ -15,7 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
+from scipy import linalg, special
 
 from .increments import cumulative_covariance, increment_covariance, to_increments
 
@@ -39,8 +41,15 @@ def innovations(y, mean, cov_inc, var_em):
     return w, np.log(np.diagonal(L, axis1=1, axis2=2))
 
 
-def pointwise_loglik(w, logdiag):
-    return -0.5 * w ** 2 - logdiag - 0.5 * math.log(2 * math.pi)
+def pointwise_loglik(w, logdiag, dof=None):
+    """log density of each reading: of its innovation w (normal, or Student t with dof > 2
+    scaled to unit variance: w = sqrt((dof - 2) / dof) T) less log diag L, the Jacobian."""
+    if dof is None:
+        return -0.5 * w ** 2 - logdiag - 0.5 * math.log(2 * math.pi)
+    if not dof > 2:
+        raise ValueError(f"dof = {dof}: a unit-variance Student t needs dof > 2")
+    const = (special.gammaln((dof + 1) / 2) - special.gammaln(dof / 2) - 0.5 * math.log((dof - 2) * math.pi))
+    return const - 0.5 * (dof + 1) * np.log1p(w ** 2 / (dof - 2)) - logdiag
 
 
 class Likelihood:
@@ -52,6 +61,7 @@ class Likelihood:
         self.slices = dataset.slices()
         self.fixed = {t.test: np.diag(t.sigma ** 2) + noise.cov_seed[t.test] for t in dataset.tests}
         self.fixed_inc = {k: increment_covariance(v) for k, v in self.fixed.items()}
+        self.dof = noise.dof
 
     def terms(self, mean, sd_em, test):
         """(innovations, log diag L) of one test, (k, n_test) each; sd_em of the increments."""
@@ -67,7 +77,7 @@ class Likelihood:
             b = a + CHUNK
             for test in self.tests:
                 w, ld = self.terms(mean[a:b], sd_em[a:b], test)
-                out[a:b] += pointwise_loglik(w, ld).sum(1)
+                out[a:b] += pointwise_loglik(w, ld, self.dof).sum(1)
         return out
 
     def covariance(self, sd_em, test):
@@ -175,6 +185,6 @@ def state_at(predict, u, likelihood):
         sl = likelihood.slices[test]
         w, ld = likelihood.terms(m, s, test)
         st.mean[test], st.sd_em[test], st.w[test] = m[0, sl], s[0, sl], w[0]
-        st.pointwise[test] = pointwise_loglik(w[0], ld[0])
+        st.pointwise[test] = pointwise_loglik(w[0], ld[0], likelihood.dof)
         st.marginal_sd[test] = likelihood.marginal_sd(s[0], test)
     return st

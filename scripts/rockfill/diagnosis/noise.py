@@ -12,7 +12,11 @@ that a softer packing gives all later readings. The lab part is diagonal (indepe
 A new packing standardised by a variance estimated from R replicates has Student's t with R - 1
 degrees of freedom, whose variance is (R - 1) / (R - 3), not 1 (1.4 for R = 8): uncorrected, a
 model that is right would show a gap. The seed covariance is multiplied by that factor
-(small_sample_factor), so R >= 4."""
+(small_sample_factor), so R >= 4. The likelihood then treats each innovation as that t, scaled
+to unit variance (NoiseModel.dof = R - 1; None: the normal, LIKELIHOODS): its tails are what a
+packing outside the R replicates looks like, and a reading many s.d. out gains a fit only
+logarithmically, where under the normal one reading 30 s.d. out outweighs a true effect
+elsewhere (docs/diagnosis-statistics.md)."""
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,13 +63,22 @@ def increment_shrunk_covariance(Y):
     return cumulative_covariance(C_inc), shrinkage
 
 
+LIKELIHOODS = ("student", "normal")
+
+
 @dataclass
 class NoiseModel:
-    """Per test: replicate runs (R x n readings), their mean and shrunk covariance."""
+    """Per test: replicate runs (R x n readings), their mean and shrunk covariance; dof: the
+    Student t d.o.f. of the innovations (None: normal)."""
     seeds: list
     replicates: dict
     cov_seed: dict
     shrinkage: dict
+    dof: float = None
+
+    def describe_likelihood(self):
+        return (f"Student t with {self.dof:g} d.o.f. (R - 1), unit variance" if self.dof
+                else "normal")
 
     def sd_seed(self, test):
         return np.sqrt(np.diag(self.cov_seed[test]))
@@ -77,10 +90,15 @@ class NoiseModel:
                          "median_sd_lab": float(np.median(t.sigma))} for t in dataset.tests}
 
 
-def noise_model(replicates_by_test, seeds):
-    """replicates_by_test: {test: (R x n) eps_v of the replicate runs}."""
+def noise_model(replicates_by_test, seeds, likelihood="student"):
+    """replicates_by_test: {test: (R x n) eps_v of the replicate runs}; likelihood: one of
+    LIKELIHOODS (student: t with R - 1 d.o.f., the fewest replicates of any test)."""
+    if likelihood not in LIKELIHOODS:
+        raise ValueError(f"likelihood = {likelihood!r}: must be one of {', '.join(LIKELIHOODS)}")
     cov, shrink = {}, {}
     for test, Y in replicates_by_test.items():
         C, shrink[test] = increment_shrunk_covariance(Y)
         cov[test] = small_sample_factor(len(Y)) * C
-    return NoiseModel(list(seeds), {k: np.asarray(v, float) for k, v in replicates_by_test.items()}, cov, shrink)
+    dof = float(min(len(Y) for Y in replicates_by_test.values()) - 1) if likelihood == "student" else None
+    return NoiseModel(list(seeds), {k: np.asarray(v, float) for k, v in replicates_by_test.items()}, cov, shrink,
+                      dof)

@@ -32,6 +32,7 @@ FORMAT = "rockfill-diagnosis/1"
 class Options:
     alpha: float = 0.05
     power: float = 0.8
+    likelihood: str = "student"   # of the innovations (noise.LIKELIHOODS)
     sizes: DesignSizes = field(default_factory=DesignSizes)
     n_sobol: int = 128
     mde_grid: int = 24
@@ -54,9 +55,9 @@ class Result:
 
 
 # ---------------------------------------------------------------- steps
-def replicate_noise(evaluator, space, dataset, sizes, log=print):
+def replicate_noise(evaluator, space, dataset, sizes, log=print, likelihood="student"):
     """Replicate runs at the nominal calibration, specimen seeds 1..R; a seed whose run fails is
-    dropped. Returns (NoiseModel, seeds that ran)."""
+    dropped. Returns (NoiseModel, the replicates' readings)."""
     seeds = list(range(1, sizes.replicates + 1))
     Y = run_points(evaluator, space, dataset, [(space.nominal, {}, s) for s in seeds], strain_outputs)
     ok = [i for i in range(len(seeds)) if not np.isnan(Y[i]).any()]
@@ -66,7 +67,7 @@ def replicate_noise(evaluator, space, dataset, sizes, log=print):
     if len(ok) < len(seeds):
         log(f"diagnosis: replicate seeds {[seeds[i] for i in range(len(seeds)) if i not in ok]} failed and are dropped")
     sl = dataset.slices()
-    noise = noise_model({t: Y[ok][:, sl[t]] for t in dataset.names}, [seeds[i] for i in ok])
+    noise = noise_model({t: Y[ok][:, sl[t]] for t in dataset.names}, [seeds[i] for i in ok], likelihood)
     return noise, Y[ok]
 
 
@@ -149,7 +150,7 @@ class Prepared:
 def prepare(dataset, space, evaluator, options=None, log=print):
     """Replicate runs, design runs, emulators and their check (Prepared.error: the refusal)."""
     options = options or Options()
-    noise, rep_Y = replicate_noise(evaluator, space, dataset, options.sizes, log)
+    noise, rep_Y = replicate_noise(evaluator, space, dataset, options.sizes, log, options.likelihood)
     design = Design.make(space, options.sizes)
     try:
         em = fit_emulators(evaluator, space, dataset, design, noise.seeds, rep_Y, log=log, restarts=options.gp_restarts)
@@ -166,7 +167,8 @@ def diagnose(dataset, space, evaluator, options=None, log=print, progress=True, 
     bar = Progress(7, "diagnosis", force=progress)
     doc = {"format": FORMAT, "inputs": _inputs(dataset, space, options)}
     prepared = prepared or prepare(dataset, space, evaluator, options, log)
-    doc["noise"] = dict(prepared.noise.summary(dataset), seeds=prepared.noise.seeds)
+    doc["noise"] = dict(prepared.noise.summary(dataset), seeds=prepared.noise.seeds,
+                        likelihood=prepared.noise.describe_likelihood(), dof=prepared.noise.dof)
     bar.update(2, "noise model, emulators")
     if prepared.error is not None:
         bar.close()

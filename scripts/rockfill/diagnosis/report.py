@@ -55,7 +55,8 @@ def _noise_md(doc):
              _g(v["shrinkage"], ".2f")) for t, v in n.items() if isinstance(v, dict)]
     return "\n\n".join(["## Noise model", f"Replicate specimen seeds: {n['seeds']}. The seed covariance is "
                         "estimated on the increments of the curves (Ledoit-Wolf shrinkage of their correlation) and "
-                        "multiplied by (R - 1)/(R - 3) for R replicates; s.d. below are of the readings.",
+                        "multiplied by (R - 1)/(R - 3) for R replicates; s.d. below are of the readings. "
+                        f"Likelihood of the innovations: {n.get('likelihood', 'normal')}.",
                         _table(["test", "replicates", "median s.d. seed", "max s.d. seed", "median s.d. lab",
                                 "Ledoit-Wolf shrinkage (increments)"], rows)])
 
