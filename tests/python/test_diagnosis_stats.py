@@ -253,6 +253,28 @@ def test_boundary_lrt_has_its_nominal_size_under_a_null_on_the_boundary():
     assert abs(naive - alpha / 2) < 4 * binomial_se(alpha / 2, reps)
 
 
+def test_sum_of_squares_reference_gives_the_gap_test_its_size_under_t_innovations():
+    """Sums of n = 28 squared unit-variance t_7 innovations (what the Student likelihood
+    assumes): against stats.sum_of_squares_sf with dof 7 they reject at 0.05 and 0.2 as often as
+    they should (4 s.e. of 4000 trials); against chi2_28, which ignores the t's kurtosis (the sum's
+    variance is 4n, not 2n), they reject at 0.05 in over 8 %. With dof None it is chi2_n; its
+    Monte Carlo floor is 1 / (draws + 1); it is reproducible; bad n or dof are refused."""
+    rng = np.random.default_rng(99)
+    n, dof, trials = 28, 7.0, 4000
+    x = ((dof - 2) / dof * rng.standard_t(dof, (trials, n)) ** 2).sum(axis=1)
+    p = np.array([dstats.sum_of_squares_sf(v, n, dof) for v in x])
+    for level in (0.05, 0.2):
+        assert abs(np.mean(p < level) - level) < 4 * binomial_se(level, trials)
+    assert np.mean(stats.chi2.sf(x, n) < 0.05) > 0.08
+    assert dstats.sum_of_squares_sf(30.0, n) == stats.chi2.sf(30.0, n)
+    assert dstats.sum_of_squares_sf(1e9, 5, dof) == 1 / (dstats.SUM_DRAWS + 1)
+    assert dstats.sum_of_squares_sf(31.0, n, dof) == dstats.sum_of_squares_sf(31.0, n, dof)
+    with pytest.raises(ValueError, match="dof > 2"):
+        dstats.sum_of_squares_sf(1.0, n, 2.0)
+    with pytest.raises(ValueError, match="n = 0"):
+        dstats.sum_of_squares_sf(1.0, 0, dof)
+
+
 # ---------------------------------------------------------------- Holm and BH
 def holm_by_definition(p, alpha):
     """Step-down: reject the smallest p-values while p_(i) <= alpha / (m - i + 1)."""

@@ -1,17 +1,17 @@
 """WHERE the gap lies (docs/diagnosis.md): innovations summed by test x phase x stress band,
-each cell tested against chi2_n (the innovations are independent under the model, so the cells
-are too), Benjamini-Hochberg over the cells; and feature residuals (yield stress, Cc, Cs,
+each cell's sum of squares tested against its distribution under the noise model (chi2_n, or
+n squared unit-variance t; the innovations are independent under the model, so the cells are
+too), Benjamini-Hochberg over the cells; and feature residuals (yield stress, Cc, Cs,
 collapse on wetting, creep per log cycle) against the seed and lab spread of each feature."""
 import math
 
 import numpy as np
-from scipy import stats
 
 from .features import curve_features, features_of
-from .stats import benjamini_hochberg
+from .stats import benjamini_hochberg, sum_of_squares_sf
 
 
-def cells(dataset, state):
+def cells(dataset, state, dof=None):
     """One row per non-empty cell: test, phase, band, n, chi2, p and the signed mean z."""
     out = []
     labels = dataset.band_labels()
@@ -26,7 +26,7 @@ def cells(dataset, state):
                     continue
                 chi2 = float(np.sum(w[idx] ** 2))
                 out.append({"test": t.test, "phase": ph, "band": labels[b], "n": int(len(idx)), "chi2": chi2,
-                            "p": float(stats.chi2.sf(chi2, len(idx))), "z": float(np.sum(w[idx]) / math.sqrt(len(idx))),
+                            "p": sum_of_squares_sf(chi2, len(idx), dof), "z": float(np.sum(w[idx]) / math.sqrt(len(idx))),
                             "readings": (t.row[idx]).tolist()})
     return out
 
@@ -38,8 +38,9 @@ def flag_cells(rows, alpha):
     return rows
 
 
-def where(dataset, state, alpha):
-    return flag_cells(cells(dataset, state), alpha)
+def where(dataset, state, alpha, dof=None):
+    """The heat map's cells, flagged by BH; dof: the noise model's (None: normal innovations)."""
+    return flag_cells(cells(dataset, state, dof), alpha)
 
 
 # ---------------------------------------------------------------- features

@@ -14,7 +14,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import stats
 
 from ..runio import Progress
 from .attribution import compare_candidates, held_out, testability, try_pairs
@@ -24,6 +23,7 @@ from .fitting import Likelihood, fit, state_at
 from .localise import feature_residuals, where
 from .noise import MIN_REPLICATES, noise_model
 from .shrinkage import shrinkage
+from .stats import sum_of_squares_sf
 
 FORMAT = "rockfill-diagnosis/1"
 
@@ -71,11 +71,13 @@ def replicate_noise(evaluator, space, dataset, sizes, log=print, likelihood="stu
     return noise, Y[ok]
 
 
-def gap_test(state, dataset, n_parameters):
-    """chi2 = sum of squared innovations against chi2 with n - (fitted parameters) d.o.f."""
+def gap_test(state, dataset, n_parameters, dof=None):
+    """chi2 = sum of squared innovations against its distribution under the noise model with
+    n - (fitted parameters) terms: chi2 with that d.o.f., or that many squared unit-variance t
+    (dof; stats.sum_of_squares_sf)."""
     chi2 = state.chi2(dataset.names)
     df = max(dataset.n - n_parameters, 1)
-    p = float(stats.chi2.sf(chi2, df))
+    p = sum_of_squares_sf(chi2, df, dof)
     return {"chi2": chi2, "n": dataset.n, "df": df, "chi2_per_n": chi2 / dataset.n, "p": p}
 
 
@@ -186,10 +188,10 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
     lik = Likelihood(dataset, noise)
     base_fit = fit(em.predictor(), lik)
     base = state_at(em.predictor().predict, base_fit.u, lik)
-    doc["base"] = dict(fitted(space, base_fit.u), loglik=base_fit.loglik, gap=gap_test(base, dataset, space.p))
+    doc["base"] = dict(fitted(space, base_fit.u), loglik=base_fit.loglik, gap=gap_test(base, dataset, space.p, noise.dof))
     doc["base"]["gap"]["remains"] = doc["base"]["gap"]["p"] < options.alpha
     bar.update(3, "base calibration")
-    cells_before = where(dataset, base, options.alpha)
+    cells_before = where(dataset, base, options.alpha, noise.dof)
     doc["where"] = {"cells": cells_before,
                     "features": feature_residuals(dataset, noise, base, options.feature_draws, options.seed)}
     bar.update(4, "where")
@@ -210,9 +212,9 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
     if best is not None:
         after = state_at(em.predictor(best["candidate"]).predict, np.array(best["u"]), lik)
         doc["which"]["best_fit"] = dict(fitted(space, after.u, best["candidate"]),
-                                        gap=gap_test(after, dataset, space.p + 1))
+                                        gap=gap_test(after, dataset, space.p + 1, noise.dof))
         doc["which"]["best_fit"]["gap"]["remains"] = doc["which"]["best_fit"]["gap"]["p"] < options.alpha
-        doc["where_after"] = {"cells": where(dataset, after, options.alpha),
+        doc["where_after"] = {"cells": where(dataset, after, options.alpha, noise.dof),
                               "features": feature_residuals(dataset, noise, after, options.feature_draws, options.seed)}
         figures.update(best=after, cells_after=doc["where_after"]["cells"])
     doc["how_far"] = _how_far(dataset, em, noise, base, best, figures)

@@ -9,6 +9,7 @@ import re
 import numpy as np
 
 from ..atomic import atomic_write_text
+from .stats import SUM_DRAWS
 
 
 def jsonable(o):
@@ -30,6 +31,12 @@ def jsonable(o):
 
 def _g(x, fmt=".3g"):
     return "–" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+
+def _pv(p):
+    """A p-value; at the Monte Carlo floor of the t reference (stats.SUM_DRAWS) an upper bound."""
+    floor = 1.0 / (SUM_DRAWS + 1)
+    return f"≤ {_g(p)}" if p is not None and abs(p - floor) <= 1e-9 * floor else _g(p)
 
 
 def _table(header, rows):
@@ -94,12 +101,13 @@ def _base_md(doc):
     cal = ", ".join(f"{k} = {v:.4g}" for k, v in b["calibration"].items())
     verdict = "**a gap remains**" if g["remains"] else "no significant gap"
     return "\n\n".join(["## Base calibration and gap test",
-                        f"Fitted: {cal}. chi2 = {g['chi2']:.1f} on {g['df']} d.o.f. (chi2/n = {g['chi2_per_n']:.2f}), "
-                        f"p = {_g(g['p'])}: {verdict}."])
+                        f"Fitted: {cal}. chi2 = {g['chi2']:.1f}, the sum of {g['df']} squared innovations "
+                        f"(chi2/n = {g['chi2_per_n']:.2f}), against its distribution under the noise model "
+                        f"[{doc['noise'].get('likelihood', 'normal')} innovations]: p = {_pv(g['p'])}, {verdict}."])
 
 
 def _cells_md(cells, title):
-    rows = [(c["test"], c["phase"], c["band"], c["n"], f"{c['z']:+.2f}", _g(c["p"]), _g(c["q"]))
+    rows = [(c["test"], c["phase"], c["band"], c["n"], f"{c['z']:+.2f}", _pv(c["p"]), _g(c["q"]))
             for c in cells if c["flagged"]]
     body = _table(["test", "phase", "stress band", "readings", "signed z", "p", "BH q"], rows) if rows else \
         "No cell is flagged (Benjamini-Hochberg, all cells)."
@@ -149,7 +157,7 @@ def _which_md(doc):
              "\n".join(f"- **{k}**: {v}" for k, v in w["verdicts"].items())]
     if w["best"]:
         g = w["best_fit"]["gap"]
-        parts.append(f"Best: **{w['best']}**. After it: chi2/n = {g['chi2_per_n']:.2f}, p = {_g(g['p'])}: "
+        parts.append(f"Best: **{w['best']}**. After it: chi2/n = {g['chi2_per_n']:.2f}, p = {_pv(g['p'])}: "
                      + ("**a gap remains**." if g["remains"] else "no significant gap remains."))
     else:
         parts.append("No candidate is flagged: none of them explains a gap these data can show.")

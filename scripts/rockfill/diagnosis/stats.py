@@ -1,6 +1,9 @@
 """Tests and multiple-testing control for the gap diagnosis (docs/diagnosis-statistics.md):
-the boundary-corrected likelihood-ratio test, Holm's step-down correction (candidate effects)
-and Benjamini-Hochberg's false discovery rate (cells of the residual heat map)."""
+the boundary-corrected likelihood-ratio test, the sum of squared innovations against its
+distribution (normal or Student t), Holm's step-down correction (candidate effects) and
+Benjamini-Hochberg's false discovery rate (cells of the residual heat map)."""
+import functools
+
 import numpy as np
 from scipy import stats
 
@@ -35,6 +38,36 @@ def boundary_lrt_critical_value(alpha):
     if not 0 < alpha < 0.5:
         raise ValueError(f"alpha = {alpha}: must be in (0, 0.5)")
     return float(stats.norm.ppf(1 - alpha) ** 2)
+
+
+SUM_DRAWS = 100_000
+
+
+@functools.lru_cache(maxsize=64)
+def _sums_of_t_squares(n, dof):
+    """Sorted sums of n squared unit-variance Student t draws (dof), SUM_DRAWS of them; a fixed
+    seed per (n, dof), so a p-value is reproducible."""
+    rng = np.random.default_rng([n, int(round(dof * 1000))])
+    scale = (dof - 2) / dof
+    sums = np.zeros(SUM_DRAWS)
+    for _ in range(n):
+        sums += scale * rng.standard_t(dof, SUM_DRAWS) ** 2
+    sums.sort()
+    return sums
+
+
+def sum_of_squares_sf(x, n, dof=None):
+    """P(sum of n squared innovations > x): chi2_n for normal innovations (dof None), else of n
+    unit-variance Student t (dof > 2) by Monte Carlo (SUM_DRAWS draws; p >= 1 / (SUM_DRAWS + 1))."""
+    if n < 1:
+        raise ValueError(f"n = {n}: a sum of squares needs at least one term")
+    if dof is None:
+        return float(stats.chi2.sf(x, n))
+    if not dof > 2:
+        raise ValueError(f"dof = {dof}: a unit-variance Student t needs dof > 2")
+    sums = _sums_of_t_squares(int(n), float(dof))
+    above = len(sums) - np.searchsorted(sums, x, side="left")
+    return float((above + 1) / (len(sums) + 1))
 
 
 def _pvalues(p):
