@@ -137,7 +137,7 @@ def test_failed_emulator_check_stops_the_diagnosis(folder, tmp_path):
     assert doc["status"] == "refused" and "stopped" in open(tmp_path / "rep" / "report.md").read()
 
 
-def test_report_files_and_cli(folder, tmp_path):
+def test_report_files_and_cli(folder, hidden, tmp_path):  # hidden: makes e1.csv
     out = tmp_path / "cli"
     r = subprocess.run([sys.executable, os.path.join(SCRIPTS, "diagnose.py"), "--stand-in",
                         str(folder / "e1.csv"), "--out", str(out), "--train-candidate", "18", "--quiet",

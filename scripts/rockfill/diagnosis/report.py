@@ -101,9 +101,10 @@ def _base_md(doc):
     cal = ", ".join(f"{k} = {v:.4g}" for k, v in b["calibration"].items())
     verdict = "**a gap remains**" if g["remains"] else "no significant gap"
     return "\n\n".join(["## Base calibration and gap test",
-                        f"Fitted: {cal}. chi2 = {g['chi2']:.1f}, the sum of {g['df']} squared innovations "
-                        f"(chi2/n = {g['chi2_per_n']:.2f}), against its distribution under the noise model "
-                        f"[{doc['noise'].get('likelihood', 'normal')} innovations]: p = {_pv(g['p'])}, {verdict}."])
+                        f"Fitted: {cal}. chi2 = {g['chi2']:.1f}, the sum of the squared innovations (chi2/n = "
+                        f"{g['chi2_per_n']:.2f}), against its distribution under the noise model with {g['df']} "
+                        f"terms [{doc['noise'].get('likelihood', 'normal')} innovations]: p = {_pv(g['p'])}, "
+                        f"{verdict}."])
 
 
 def _cells_md(cells, title):
