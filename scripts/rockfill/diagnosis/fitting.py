@@ -20,6 +20,7 @@ import numpy as np
 from scipy import linalg, special
 
 from .increments import cumulative_covariance, increment_covariance, to_increments
+from .stats import unit_t_scale2
 
 GRID = {1: 41, 2: 21, 3: 11, 4: 7}
 ZOOMS = 3
@@ -46,10 +47,9 @@ def pointwise_loglik(w, logdiag, dof=None):
     scaled to unit variance: w = sqrt((dof - 2) / dof) T) less log diag L, the Jacobian."""
     if dof is None:
         return -0.5 * w ** 2 - logdiag - 0.5 * math.log(2 * math.pi)
-    if not dof > 2:
-        raise ValueError(f"dof = {dof}: a unit-variance Student t needs dof > 2")
-    const = (special.gammaln((dof + 1) / 2) - special.gammaln(dof / 2) - 0.5 * math.log((dof - 2) * math.pi))
-    return const - 0.5 * (dof + 1) * np.log1p(w ** 2 / (dof - 2)) - logdiag
+    nu_s2 = dof * unit_t_scale2(dof)  # dof - 2
+    const = special.gammaln((dof + 1) / 2) - special.gammaln(dof / 2) - 0.5 * math.log(nu_s2 * math.pi)
+    return const - 0.5 * (dof + 1) * np.log1p(w ** 2 / nu_s2) - logdiag
 
 
 class Likelihood:

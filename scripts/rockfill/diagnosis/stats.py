@@ -40,6 +40,14 @@ def boundary_lrt_critical_value(alpha):
     return float(stats.norm.ppf(1 - alpha) ** 2)
 
 
+def unit_t_scale2(dof):
+    """s^2 = (dof - 2) / dof: a Student t of unit variance is s T, T ~ t_dof; dof > 2 (else it
+    has no variance)."""
+    if not dof > 2:
+        raise ValueError(f"dof = {dof}: a unit-variance Student t needs dof > 2")
+    return (dof - 2) / dof
+
+
 SUM_DRAWS = 100_000
 
 
@@ -48,7 +56,7 @@ def _sums_of_t_squares(n, dof):
     """Sorted sums of n squared unit-variance Student t draws (dof), SUM_DRAWS of them; a fixed
     seed per (n, dof), so a p-value is reproducible."""
     rng = np.random.default_rng([n, int(round(dof * 1000))])
-    scale = (dof - 2) / dof
+    scale = unit_t_scale2(dof)
     sums = np.zeros(SUM_DRAWS)
     for _ in range(n):
         sums += scale * rng.standard_t(dof, SUM_DRAWS) ** 2
@@ -63,8 +71,6 @@ def sum_of_squares_sf(x, n, dof=None):
         raise ValueError(f"n = {n}: a sum of squares needs at least one term")
     if dof is None:
         return float(stats.chi2.sf(x, n))
-    if not dof > 2:
-        raise ValueError(f"dof = {dof}: a unit-variance Student t needs dof > 2")
     sums = _sums_of_t_squares(int(n), float(dof))
     above = len(sums) - np.searchsorted(sums, x, side="left")
     return float((above + 1) / (len(sums) + 1))
