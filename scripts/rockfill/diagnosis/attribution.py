@@ -5,7 +5,10 @@ in standard errors of the full residual covariance, after a refit of the calibra
 away what it can (delta(s) = m_X(theta0, s) - m_X(theta*, 0), theta* the calibration closest to
 it: a nonlinear form of sensitivity.minimum_detectable_effect's nuisance projection). The
 minimum detectable strength is the smallest s from which on every strength up to the top of the
-range shifts the readings by z_(1-alpha) + z_power standard errors (an emulated shift need not
+range shifts the readings by z_(1-alpha) + z_power standard errors of the LRT (the square root of
+the expected Lambda under the likelihood's density of the innovations,
+sensitivity.shift_in_standard_errors; the closest calibration is the one with the least expected
+Lambda too). An emulated shift need not
 grow with s: a strength that is seen only in a bump of the emulator is not "detectable or
 stronger"). None: "not testable with these data" (never "absent"). Also per heat-map cell
 (the whitened shift at the top of the range) and, as a global measure, the Sobol total index of
@@ -22,7 +25,7 @@ import numpy as np
 from scipy import linalg
 
 from .fitting import Likelihood, additive_pair, fit, maximise, state_at
-from .sensitivity import detection_threshold, shift_in_standard_errors, sobol_indices
+from .sensitivity import detection_threshold, separation2, shift_in_standard_errors, sobol_indices
 from .stats import boundary_lrt, holm
 
 
@@ -46,9 +49,10 @@ def _cell_masks(dataset, cell_rows):
     return masks
 
 
-def absorbed(model, cov_chol, theta0, p):
+def absorbed(model, cov_chol, theta0, p, dof=None):
     """shift(s): the readings' shift by strength s at theta0 that no refit of the calibration (at
-    strength 0) can take away: m(theta0, s) - m(theta*, 0), theta* the closest in s.e."""
+    strength 0) can take away: m(theta0, s) - m(theta*, 0), theta* the closest in the LRT's
+    s.e. (the least sum of separation2 of the whitened difference)."""
     fixed = {p: 0.0}
 
     def shift(s):
@@ -56,20 +60,20 @@ def absorbed(model, cov_chol, theta0, p):
 
         def closeness(U):
             r = model.predict(U)[0] - target[None]
-            return -np.sum(linalg.solve_triangular(cov_chol, r.T, lower=True) ** 2, axis=0)
+            return -np.sum(separation2(linalg.solve_triangular(cov_chol, r.T, lower=True), dof), axis=0)
         best = maximise(closeness, p + 1, fixed)
         return target - _mean(model, best.u)[0]
     return shift
 
 
-def detectable_from(shift, cov, upper, options):
+def detectable_from(shift, cov, upper, options, dof=None):
     """The smallest strength in (0, upper] from which on the shift(strength) of the readings stays
     at or above the detection threshold (grid, then bisection to mde_tol * upper); inf if the top
     of the range is not seen."""
     target = detection_threshold(options.alpha, options.power)
 
     def seen(s):
-        return shift_in_standard_errors(shift(s), cov) >= target
+        return shift_in_standard_errors(shift(s), cov, dof=dof) >= target
     grid = np.linspace(upper / options.mde_grid, upper, options.mde_grid)
     flags = np.array([seen(s) for s in grid])
     if not flags[-1]:
@@ -90,15 +94,16 @@ def testability(model, candidate, likelihood, theta0, cell_rows, options, rng):
     cov = _full_covariance(likelihood, state0)
     L = linalg.cholesky(cov, lower=True)
     base = _mean(model, u0)[0]
-    after_refit = absorbed(model, L, theta0, p)
-    mde = detectable_from(lambda s: after_refit(s / candidate.hi), cov, candidate.hi, options)
+    dof = likelihood.dof
+    after_refit = absorbed(model, L, theta0, p, dof)
+    mde = detectable_from(lambda s: after_refit(s / candidate.hi), cov, candidate.hi, options, dof)
     top = _mean(model, np.append(theta0, 1.0))[0] - base
     white = linalg.solve_triangular(L, top, lower=True)
-    per_cell = [float(np.linalg.norm(white[m])) for m in _cell_masks(likelihood.dataset, cell_rows)]
+    per_cell = [float(np.sqrt(np.sum(separation2(white[m], dof)))) for m in _cell_masks(likelihood.dataset, cell_rows)]
     return {"mde": mde, "testable": bool(math.isfinite(mde)),
             "mde_described": candidate.describe_strength(mde) if math.isfinite(mde) else None,
-            "shift_se_at_max": shift_in_standard_errors(after_refit(1.0), cov),
-            "shift_se_at_max_no_refit": shift_in_standard_errors(top, cov),
+            "shift_se_at_max": shift_in_standard_errors(after_refit(1.0), cov, dof=dof),
+            "shift_se_at_max_no_refit": shift_in_standard_errors(top, cov, dof=dof),
             "cell_shift_se": per_cell,
             "sobol_total": _sobol_total(model, likelihood, cell_rows, options, rng)}
 

@@ -229,9 +229,9 @@ def _how_far(dataset, em, noise, base, best, figures):
         before = held_out(em.predictor(), dataset, noise)[1]
         after = held_out(em.predictor(best["candidate"]), dataset, noise)[1] if best else None
         figures.update(heldout_before=before, heldout_after=after)
-        return {"held_out": True, "by_phase": shrinkage(dataset, before, after)}
+        return {"held_out": True, "by_phase": shrinkage(dataset, before, after, dof=noise.dof)}
     after = {t: figures["best"] for t in dataset.names} if best else None
-    return {"held_out": False, "by_phase": shrinkage(dataset, {t: base for t in dataset.names}, after)}
+    return {"held_out": False, "by_phase": shrinkage(dataset, {t: base for t in dataset.names}, after, dof=noise.dof)}
 
 
 def nominal_from(space, values):

@@ -4,6 +4,8 @@ a segment's chi-squared p-value (the input of the heat map's FDR control)."""
 import numpy as np
 from scipy import stats
 
+from .stats import unit_t_scale2
+
 
 def combined_sd(sigma_lab, sigma_seed=0.0, sigma_emulator=0.0):
     """sqrt(sigma_lab^2 + sigma_seed^2 + sigma_emulator^2): independent sources, added in variance."""
@@ -48,16 +50,20 @@ def segment_pvalue(z):
     return float(stats.chi2.sf(np.sum(z ** 2), df=z.size))
 
 
-def interval_halfwidth(sd, level):
-    """Half-width of the central Gaussian interval of probability `level`: z_((1+level)/2) sd."""
+def interval_halfwidth(sd, level, dof=None):
+    """Half-width of the central interval of probability `level` of a reading with s.d. sd:
+    z_((1+level)/2) sd (normal), or that quantile of a unit-variance Student t (dof > 2)."""
     if not 0 < level < 1:
         raise ValueError(f"level = {level}: must be in (0, 1)")
-    return stats.norm.ppf(0.5 + level / 2) * np.asarray(sd, float)
+    q = 0.5 + level / 2
+    z = stats.norm.ppf(q) if dof is None else stats.t.ppf(q, dof) * np.sqrt(unit_t_scale2(dof))
+    return z * np.asarray(sd, float)
 
 
-def interval_coverage(observed, mean, sd, level=0.95):
-    """Share of observations inside the central Gaussian predictive interval mean +- z sd."""
-    inside = np.abs(np.asarray(observed, float) - np.asarray(mean, float)) <= interval_halfwidth(sd, level)
+def interval_coverage(observed, mean, sd, level=0.95, dof=None):
+    """Share of observations inside the central predictive interval mean +- z sd (normal, or
+    unit-variance Student t with dof)."""
+    inside = np.abs(np.asarray(observed, float) - np.asarray(mean, float)) <= interval_halfwidth(sd, level, dof)
     if inside.size == 0:
         raise ValueError("coverage of no observations")
     return float(np.mean(inside))

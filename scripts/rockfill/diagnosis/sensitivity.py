@@ -1,10 +1,13 @@
 """Sensitivity and testability (docs/diagnosis-statistics.md): variance-based global sensitivity
 (Sobol first-order and total indices, Saltelli 2010 and Jansen 1999 estimators), a local
 finite-difference sensitivity of a misfit, and the minimum detectable effect of a candidate."""
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg, stats
+
+from .stats import unit_t_scale2
 
 
 # ---------------------------------------------------------------- Sobol indices
@@ -131,39 +134,83 @@ def _whitener(cov):
         raise ValueError("the residual covariance is not positive definite") from None
 
 
-def shift_in_standard_errors(shift, cov, nuisance_jacobian=None):
-    """sqrt(delta' Sigma^-1 delta): the predicted shift of the observables in standard errors.
-    With nuisance_jacobian (n x p, d observables / d calibration parameters), the part of the
-    shift that a refit of those parameters can absorb is projected out first (Sigma^-1-weighted),
-    so an effect the calibration can mimic counts as undetectable."""
+# The expected Lambda of a shift u of the innovations is sum_i 2 KL(u_i): under normal innovations
+# u_i^2; under unit-variance Student t it grows like u_i^2 (ν+1)ν/((ν+3)(ν-2)) for small u_i (the
+# t's Fisher information) and only like 2 (ν+1) ln|u_i| for large ones (a reading far out gains
+# little from being brought in). Tabulated on |u| in [SEPARATION_LO, SEPARATION_HI].
+SEPARATION_LO, SEPARATION_HI, SEPARATION_POINTS, SEPARATION_QUADRATURE = 1e-3, 1e4, 281, 40_000
+
+
+def t_fisher_information(dof):
+    """Fisher information of the location of a unit-variance Student t: (ν+1)ν / ((ν+3)(ν-2))."""
+    return (dof + 1) / ((dof + 3) * unit_t_scale2(dof))
+
+
+@functools.lru_cache(maxsize=16)
+def _t_separation_table(dof):
+    """(ln |u|, ln 2 KL(u)) on a geometric grid: KL between unit-variance t_dof densities a shift
+    u apart, by the midpoint rule in the t's probability scale (x = s t_dof^-1(p))."""
+    nu_s2 = dof * unit_t_scale2(dof)
+    x = np.sqrt(unit_t_scale2(dof)) * stats.t.ppf((np.arange(SEPARATION_QUADRATURE) + 0.5) / SEPARATION_QUADRATURE, dof)
+    u = np.geomspace(SEPARATION_LO, SEPARATION_HI, SEPARATION_POINTS)
+    kl = [0.5 * (dof + 1) * np.mean(np.log1p((x + a) ** 2 / nu_s2) - np.log1p(x ** 2 / nu_s2)) for a in u]
+    return np.log(u), np.log(2 * np.array(kl))
+
+
+def separation2(u, dof=None):
+    """2 KL, elementwise, between the density of an innovation and the same density shifted by u:
+    the expected contribution of a reading to the LRT statistic Lambda when the true mean lies u
+    innovation s.d. from the tested one. u^2 under normal innovations (dof None); under the
+    Student likelihood (dof > 2), tabulated (_t_separation_table), the Fisher information times
+    u^2 below |u| = 1e-3 and 2 (dof + 1) ln|u| growth above 1e4."""
+    a = np.abs(np.asarray(u, float))
+    if dof is None:
+        return a ** 2
+    log_u, log_g = _t_separation_table(float(dof))
+    out = np.exp(np.interp(np.log(np.clip(a, SEPARATION_LO, SEPARATION_HI)), log_u, log_g))
+    out = np.where(a < SEPARATION_LO, t_fisher_information(dof) * a ** 2, out)
+    far = a > SEPARATION_HI
+    if np.any(far):
+        out = np.where(far, np.exp(log_g[-1]) + 2 * (dof + 1) * np.log(np.maximum(a, SEPARATION_HI) / SEPARATION_HI), out)
+    return out
+
+
+def shift_in_standard_errors(shift, cov, nuisance_jacobian=None, dof=None):
+    """The predicted shift of the observables in the LRT's standard errors: sqrt(sum_i
+    separation2(u_i, dof)) of the whitened shift u = L^-1 delta (Sigma = L L'), i.e. sqrt of the
+    expected Lambda; sqrt(delta' Sigma^-1 delta) under normal innovations. With nuisance_jacobian
+    (n x p, d observables / d calibration parameters), the part of the shift that a refit of those
+    parameters can absorb is projected out first (Sigma^-1-weighted), so an effect the
+    calibration can mimic counts as undetectable."""
     L = _whitener(cov)
     u = linalg.solve_triangular(L, np.asarray(shift, float), lower=True)
-    if nuisance_jacobian is None:
-        return float(np.linalg.norm(u))
-    A = linalg.solve_triangular(L, np.asarray(nuisance_jacobian, float).reshape(u.size, -1), lower=True)
-    kept = u - A @ np.linalg.lstsq(A, u, rcond=None)[0]
-    # What is left of a shift lying inside the nuisance span is round-off, not a detectable effect.
-    return float(np.linalg.norm(kept)) if np.linalg.norm(kept) > PROJECTION_RTOL * np.linalg.norm(u) else 0.0
+    if nuisance_jacobian is not None:
+        A = linalg.solve_triangular(L, np.asarray(nuisance_jacobian, float).reshape(u.size, -1), lower=True)
+        kept = u - A @ np.linalg.lstsq(A, u, rcond=None)[0]
+        # What is left of a shift lying inside the nuisance span is round-off, not a detectable effect.
+        u = kept if np.linalg.norm(kept) > PROJECTION_RTOL * np.linalg.norm(u) else np.zeros_like(u)
+    return float(np.sqrt(np.sum(separation2(u, dof))))
 
 
 def linear_minimum_detectable_effect(jacobian, cov, alpha=0.05, power=0.8, nuisance_jacobian=None):
-    """MDE of an effect whose shift is linear, delta = psi * jacobian:
+    """MDE of an effect whose shift is linear, delta = psi * jacobian, under normal innovations:
     psi_min = (z_(1-alpha) + z_(power)) / sqrt(j' Sigma^-1 j) (with nuisance directions removed);
     inf when the effect moves nothing the test can see (not testable)."""
     per_unit = shift_in_standard_errors(jacobian, cov, nuisance_jacobian)
     return detection_threshold(alpha, power) / per_unit if per_unit > 0 else float("inf")
 
 
-def minimum_detectable_effect(shift, cov, upper, alpha=0.05, power=0.8, nuisance_jacobian=None, grid=64, tol=1e-3):
+def minimum_detectable_effect(shift, cov, upper, alpha=0.05, power=0.8, nuisance_jacobian=None, grid=64, tol=1e-3,
+                              dof=None):
     """The smallest psi in (0, upper] whose predicted shift(psi) of the observables (shift: psi ->
     vector, e.g. emulator mean at psi minus at 0) reaches z_(1-alpha) + z_(power) standard errors
-    under the residual covariance. A grid scan finds the first crossing (the shift need not be
+    under the residual covariance (and the innovations' density: dof, shift_in_standard_errors). A grid scan finds the first crossing (the shift need not be
     monotone), bisection refines it to tol * upper. inf if never reached: 'not testable' up to
     `upper`, which is not the same as 'absent'."""
     target = detection_threshold(alpha, power)
 
     def seen(psi):
-        return shift_in_standard_errors(shift(psi), cov, nuisance_jacobian) >= target
+        return shift_in_standard_errors(shift(psi), cov, nuisance_jacobian, dof) >= target
 
     psis = np.linspace(upper / grid, upper, grid)
     first = next((i for i, psi in enumerate(psis) if seen(psi)), None)
