@@ -395,37 +395,42 @@ def test_the_boundary_lrt_has_the_planned_power_at_the_mde():
 
 
 def test_separation_under_the_student_likelihood_is_twice_the_kl_divergence_of_shifted_innovations():
-    """separation2(u, dof), the expected Lambda of a reading whose mean is u innovation s.d. off,
+    """kl_separation2(u, dof), the expected Lambda of a reading whose mean is u innovation s.d. off,
     against 2 KL by adaptive quadrature of the unit-variance t (dof 4 and 7, u from 0.01 to 300):
     the t's Fisher information times u^2 for small u, far below u^2 for large u (a reading 10 s.d.
-    out adds 23, not 100, at dof 7); u^2 under the normal and as dof grows."""
+    out adds 23, not 100, at dof 7); u^2 under the normal and as dof grows. separation2, testability's,
+    is the smaller of it and u^2."""
     from scipy import integrate
     for dof in (4, 7):
         f = stats.t(dof, scale=math.sqrt((dof - 2) / dof))
         for u in (0.01, 0.3, 1.0, 2.5, 10.0, 300.0):
             kl = integrate.quad(lambda x: f.pdf(x) * (f.logpdf(x) - f.logpdf(x + u)), -np.inf, np.inf, limit=400)[0]
-            assert sensitivity.separation2(u, dof) == pytest.approx(2 * kl, rel=1e-3)
+            assert sensitivity.kl_separation2(u, dof) == pytest.approx(2 * kl, rel=1e-3)
         info = (dof + 1) * dof / ((dof + 3) * (dof - 2))
-        assert sensitivity.separation2(1e-4, dof) == pytest.approx(info * 1e-8, rel=1e-9)
-        assert sensitivity.separation2(2e-3, dof) == pytest.approx(info * 4e-6, rel=1e-3)
-        far = sensitivity.separation2(np.array([1e3, 1e4, 1e5]), dof)  # table, its end, beyond
+        assert sensitivity.kl_separation2(1e-4, dof) == pytest.approx(info * 1e-8, rel=1e-9)
+        assert sensitivity.kl_separation2(2e-3, dof) == pytest.approx(info * 4e-6, rel=1e-3)
+        far = sensitivity.kl_separation2(np.array([1e3, 1e4, 1e5]), dof)  # table, its end, beyond
         assert np.diff(far) == pytest.approx(2 * (dof + 1) * math.log(10) * np.ones(2), rel=1e-3)
-    assert 20 < sensitivity.separation2(-10.0, 7) < 25
-    np.testing.assert_allclose(sensitivity.separation2([-3.0, 0.5], None), [9.0, 0.25])
-    np.testing.assert_allclose(sensitivity.separation2([0.5, 3.0], 1e4), [0.25, 9.0], rtol=2e-3)
+    assert 20 < sensitivity.kl_separation2(-10.0, 7) < 25
+    np.testing.assert_allclose(sensitivity.kl_separation2([-3.0, 0.5], None), [9.0, 0.25])
+    np.testing.assert_allclose(sensitivity.kl_separation2([0.5, 3.0], 1e4), [0.25, 9.0], rtol=2e-3)
     with pytest.raises(ValueError, match="dof = 2"):
-        sensitivity.separation2(1.0, 2)
+        sensitivity.kl_separation2(1.0, 2)
+    u = np.array([0.01, 0.5, 1.0, 2.0, 10.0])
+    np.testing.assert_allclose(sensitivity.separation2(u, 7), np.minimum(u ** 2, sensitivity.kl_separation2(u, 7)))
+    assert sensitivity.separation2(0.5, 7) == pytest.approx(0.25) and sensitivity.separation2(10.0, 7) < 25
 
 
-def test_the_mde_under_the_student_likelihood_has_its_planned_power_on_t_innovations():
+def test_the_mde_under_the_student_likelihood_has_at_least_its_planned_power_on_t_innovations():
     """Twelve readings with unit-variance t_7 innovations; an effect psi * j. At the MDE of
     minimum_detectable_effect with dof 7, the boundary LRT of the t likelihood (psi >= 0, on a grid)
-    rejects at 0.05 in 80 % of 3000 trials (4 s.e.) when the effect moves every reading, and at
-    least that often when it moves one reading; the mean Lambda is the expected one plus 1."""
+    rejects at 0.05 in at least 80 % of 3000 trials (less 4 s.e.), whether the effect moves every
+    reading (the MDE is then the normal's: the t's Fisher information is not counted) or one; the
+    mean Lambda is the t's expected one (sum of kl_separation2) plus 1."""
     from rockfill.diagnosis.fitting import pointwise_loglik
     dof, n, reps = 7, 12, 3000
     rng = np.random.default_rng(11)
-    for j, exact in ((np.ones(n), True), (np.r_[1.0, np.zeros(n - 1)], False)):
+    for j, spread in ((np.ones(n), True), (np.r_[1.0, np.zeros(n - 1)], False)):
         psi = sensitivity.minimum_detectable_effect(lambda s: s * j, np.ones(n), upper=50.0, tol=1e-5, dof=dof)
         y = psi * j + math.sqrt((dof - 2) / dof) * rng.standard_t(dof, (reps, n))
         grid = np.linspace(0, 3 * psi, 601)
@@ -433,8 +438,11 @@ def test_the_mde_under_the_student_likelihood_has_its_planned_power_on_t_innovat
         lam = 2 * (L.max(0) - L[0])
         power = np.mean(dstats.boundary_lrt_pvalue(lam) < 0.05)
         se = binomial_se(0.8, reps)
-        assert (abs(power - 0.8) < 4 * se) if exact else (power > 0.8 - 4 * se)
-        expected = sensitivity.shift_in_standard_errors(psi * j, np.ones(n), dof=dof) ** 2
+        assert power > 0.8 - 4 * se
+        if spread:
+            assert psi == pytest.approx(sensitivity.minimum_detectable_effect(lambda s: s * j, np.ones(n), 50.0,
+                                                                              tol=1e-5), rel=1e-4)
+        expected = np.sum(sensitivity.kl_separation2(psi * j, dof))
         assert abs(lam.mean() - (expected + 1)) < 0.5
     # the one-reading effect needs a larger shift under the t than under the normal
     one = np.r_[1.0, np.zeros(n - 1)]

@@ -137,7 +137,10 @@ def _whitener(cov):
 # The expected Lambda of a shift u of the innovations is sum_i 2 KL(u_i): under normal innovations
 # u_i^2; under unit-variance Student t it grows like u_i^2 (ν+1)ν/((ν+3)(ν-2)) for small u_i (the
 # t's Fisher information) and only like 2 (ν+1) ln|u_i| for large ones (a reading far out gains
-# little from being brought in). Tabulated on |u| in [SEPARATION_LO, SEPARATION_HI].
+# little from being brought in). Tabulated on |u| in [SEPARATION_LO, SEPARATION_HI]. Testability
+# takes the smaller of the t's and the normal's: the t is chosen to bound the influence of a
+# packing outside the noise model, not as a claim that the innovations carry more information
+# than normal ones would.
 SEPARATION_LO, SEPARATION_HI, SEPARATION_POINTS, SEPARATION_QUADRATURE = 1e-3, 1e4, 281, 40_000
 
 
@@ -157,7 +160,7 @@ def _t_separation_table(dof):
     return np.log(u), np.log(2 * np.array(kl))
 
 
-def separation2(u, dof=None):
+def kl_separation2(u, dof=None):
     """2 KL, elementwise, between the density of an innovation and the same density shifted by u:
     the expected contribution of a reading to the LRT statistic Lambda when the true mean lies u
     innovation s.d. from the tested one. u^2 under normal innovations (dof None); under the
@@ -175,10 +178,18 @@ def separation2(u, dof=None):
     return out
 
 
+def separation2(u, dof=None):
+    """What a reading shifted by u innovation s.d. adds to the squared shift of testability:
+    min(u^2, kl_separation2(u, dof)), the expected Lambda under the Student likelihood where that
+    is smaller than the normal's (a reading far out), never larger (the t's Fisher information,
+    up to 1.43 u^2 at dof 4, is not counted); u^2 under the normal."""
+    return np.minimum(np.square(np.asarray(u, float)), kl_separation2(u, dof))
+
+
 def shift_in_standard_errors(shift, cov, nuisance_jacobian=None, dof=None):
     """The predicted shift of the observables in the LRT's standard errors: sqrt(sum_i
     separation2(u_i, dof)) of the whitened shift u = L^-1 delta (Sigma = L L'), i.e. sqrt of the
-    expected Lambda; sqrt(delta' Sigma^-1 delta) under normal innovations. With nuisance_jacobian
+    expected Lambda (capped at the normal's); sqrt(delta' Sigma^-1 delta) under normal innovations. With nuisance_jacobian
     (n x p, d observables / d calibration parameters), the part of the shift that a refit of those
     parameters can absorb is projected out first (Sigma^-1-weighted), so an effect the
     calibration can mimic counts as undetectable."""
