@@ -6,9 +6,9 @@ away what it can (delta(s) = m_X(theta0, s) - m_X(theta*, 0), theta* the calibra
 it: a nonlinear form of sensitivity.minimum_detectable_effect's nuisance projection). The
 minimum detectable strength is the smallest s from which on every strength up to the top of the
 range shifts the readings by z_(1-alpha) + z_power standard errors of the LRT (the square root of
-the expected Lambda under the likelihood's density of the innovations,
-sensitivity.shift_in_standard_errors; the closest calibration is the one with the least expected
-Lambda too). An emulated shift need not
+the expected Lambda under the likelihood's density of the innovations, never more than the
+normal's: sensitivity.shift_in_standard_errors; the closest calibration is the one with the least
+of it too). An emulated shift need not
 grow with s: a strength that is seen only in a bump of the emulator is not "detectable or
 stronger"). None: "not testable with these data" (never "absent"). Also per heat-map cell
 (the whitened shift at the top of the range) and, as a global measure, the Sobol total index of

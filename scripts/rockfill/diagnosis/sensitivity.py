@@ -189,10 +189,10 @@ def separation2(u, dof=None):
 def shift_in_standard_errors(shift, cov, nuisance_jacobian=None, dof=None):
     """The predicted shift of the observables in the LRT's standard errors: sqrt(sum_i
     separation2(u_i, dof)) of the whitened shift u = L^-1 delta (Sigma = L L'), i.e. sqrt of the
-    expected Lambda (capped at the normal's); sqrt(delta' Sigma^-1 delta) under normal innovations. With nuisance_jacobian
-    (n x p, d observables / d calibration parameters), the part of the shift that a refit of those
-    parameters can absorb is projected out first (Sigma^-1-weighted), so an effect the
-    calibration can mimic counts as undetectable."""
+    expected Lambda (capped at the normal's); sqrt(delta' Sigma^-1 delta) under normal
+    innovations. With nuisance_jacobian (n x p, d observables / d calibration parameters), the
+    part of the shift that a refit of those parameters can absorb is projected out first
+    (Sigma^-1-weighted), so an effect the calibration can mimic counts as undetectable."""
     L = _whitener(cov)
     u = linalg.solve_triangular(L, np.asarray(shift, float), lower=True)
     if nuisance_jacobian is not None:
