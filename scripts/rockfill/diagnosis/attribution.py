@@ -25,7 +25,7 @@ import numpy as np
 from scipy import linalg
 
 from .fitting import Likelihood, additive_pair, fit, maximise, state_at
-from .sensitivity import detection_threshold, separation2, shift_in_standard_errors, sobol_indices
+from .sensitivity import detection_threshold, separation2, separation_norm, shift_in_standard_errors, sobol_indices
 from .stats import boundary_lrt, holm
 
 
@@ -99,7 +99,7 @@ def testability(model, candidate, likelihood, theta0, cell_rows, options, rng):
     mde = detectable_from(lambda s: after_refit(s / candidate.hi), cov, candidate.hi, options, dof)
     top = _mean(model, np.append(theta0, 1.0))[0] - base
     white = linalg.solve_triangular(L, top, lower=True)
-    per_cell = [float(np.sqrt(np.sum(separation2(white[m], dof)))) for m in _cell_masks(likelihood.dataset, cell_rows)]
+    per_cell = [separation_norm(white[m], dof) for m in _cell_masks(likelihood.dataset, cell_rows)]
     return {"mde": mde, "testable": bool(math.isfinite(mde)),
             "mde_described": candidate.describe_strength(mde) if math.isfinite(mde) else None,
             "shift_se_at_max": shift_in_standard_errors(after_refit(1.0), cov, dof=dof),

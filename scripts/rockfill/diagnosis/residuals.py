@@ -4,7 +4,7 @@ a segment's chi-squared p-value (the input of the heat map's FDR control)."""
 import numpy as np
 from scipy import stats
 
-from .stats import unit_t_scale2
+from .stats import sum_of_squares_sf, unit_t_scale2
 
 
 def combined_sd(sigma_lab, sigma_seed=0.0, sigma_emulator=0.0):
@@ -47,7 +47,7 @@ def segment_pvalue(z):
     z = np.asarray(z, float)
     if z.size == 0:
         return float("nan")  # an empty cell of the heat map: no test
-    return float(stats.chi2.sf(np.sum(z ** 2), df=z.size))
+    return sum_of_squares_sf(float(np.sum(z ** 2)), z.size)
 
 
 def interval_halfwidth(sd, level, dof=None):

@@ -183,7 +183,14 @@ def separation2(u, dof=None):
     min(u^2, kl_separation2(u, dof)), the expected Lambda under the Student likelihood where that
     is smaller than the normal's (a reading far out), never larger (the t's Fisher information,
     up to 1.43 u^2 at dof 4, is not counted); u^2 under the normal."""
-    return np.minimum(np.square(np.asarray(u, float)), kl_separation2(u, dof))
+    u2 = np.square(np.asarray(u, float))
+    return u2 if dof is None else np.minimum(u2, kl_separation2(u, dof))
+
+
+def separation_norm(u, dof=None):
+    """sqrt(sum separation2(u, dof)) of whitened shifts u: their size in the LRT's standard errors
+    (the Euclidean norm under the normal)."""
+    return float(np.sqrt(np.sum(separation2(u, dof))))
 
 
 def shift_in_standard_errors(shift, cov, nuisance_jacobian=None, dof=None):
@@ -200,7 +207,7 @@ def shift_in_standard_errors(shift, cov, nuisance_jacobian=None, dof=None):
         kept = u - A @ np.linalg.lstsq(A, u, rcond=None)[0]
         # What is left of a shift lying inside the nuisance span is round-off, not a detectable effect.
         u = kept if np.linalg.norm(kept) > PROJECTION_RTOL * np.linalg.norm(u) else np.zeros_like(u)
-    return float(np.sqrt(np.sum(separation2(u, dof))))
+    return separation_norm(u, dof)
 
 
 def linear_minimum_detectable_effect(jacobian, cov, alpha=0.05, power=0.8, nuisance_jacobian=None):
@@ -215,8 +222,9 @@ def minimum_detectable_effect(shift, cov, upper, alpha=0.05, power=0.8, nuisance
                               dof=None):
     """The smallest psi in (0, upper] whose predicted shift(psi) of the observables (shift: psi ->
     vector, e.g. emulator mean at psi minus at 0) reaches z_(1-alpha) + z_(power) standard errors
-    under the residual covariance (and the innovations' density: dof, shift_in_standard_errors). A grid scan finds the first crossing (the shift need not be
-    monotone), bisection refines it to tol * upper. inf if never reached: 'not testable' up to
+    under the residual covariance and the innovations' density (dof; shift_in_standard_errors). A
+    grid scan finds the first crossing (the shift need not be monotone), bisection refines it to
+    tol * upper. inf if never reached: 'not testable' up to
     `upper`, which is not the same as 'absent'."""
     target = detection_threshold(alpha, power)
 
