@@ -73,6 +73,55 @@ def test_hidden_effect_is_ranked_first_flagged_and_located(hidden):
     assert d["how_far"]["by_phase"]["wetting"]["after"]["coverage_95"] == 1.0
 
 
+def test_a_second_flagged_candidate_that_adds_nothing_beside_the_best_is_not_attributed(hidden):
+    """In the E1 twin the stand-in's E2 is flagged too (its creep also fits part of the collapse),
+    but E1 + E2 is no better than E1 alone: the gap is attributed to E1 only, and the conclusion
+    at the top of the report says so, with where and how far."""
+    _, res = hidden
+    w = res.doc["which"]
+    others = [r["candidate"] for r in w["candidates"] if r["flagged"] and r["candidate"] != "weakeningLoss"]
+    assert others  # the case this test is about
+    pairs = {tuple(p["pair"]): p for p in w["pairs"]}
+    for n in others:  # each flagged one is asked beside the best, and adds nothing significant
+        assert ("weakeningLoss", n) in pairs and not pairs[("weakeningLoss", n)]["flagged"]
+    a = w["attribution"]
+    assert a["effects"] == ["weakeningLoss"] and a["explained_by_best"] == others
+    assert a["statement"].startswith("Attributed to weakeningLoss.") and "adds nothing significant" in a["statement"]
+    c = res.doc["conclusion"]
+    assert c[0].startswith("A gap remains at the base") and c[1].startswith("Where: ")
+    largest = c[1].split("per reading: ")[1].split(", ")[0]  # the flooding, where E1 acts
+    assert largest.startswith("DU50.2 wetting") or largest.startswith("DU50.2 hold"), c[1]
+    assert c[2] == a["statement"]
+    assert any(s.startswith("Not testable with these data") and "rollingCoefficient" in s for s in c)
+    ratio = res.doc["how_far"]["by_phase"]["all"]["rmse_ratio"]
+    assert c[-1].startswith("How far, in-sample") and f"(ratio {ratio:.3g})" in c[-1]
+
+
+def _row(name, flagged, lam=10.0):
+    return {"candidate": name, "flagged": flagged, "Lambda": lam}
+
+
+def _pair(a, b, flagged, lam=8.0, p=0.01):
+    return {"pair": [a, b], "flagged": flagged, "Lambda_vs_best_single": lam, "p_holm": p}
+
+
+def test_attribution_names_the_best_and_only_the_testable_partners_a_flagged_pair_needs():
+    from rockfill.diagnosis.attribution import attribution
+    ranked = [_row("E1", True), _row("E3", True), _row("E2", False), _row("E4", False)]
+    pairs = [_pair("E1", "E3", True), _pair("E1", "E2", False, 0.3, 0.6), _pair("E1", "E4", True)]
+    a = attribution(ranked, pairs, True, {"E1": True, "E2": True, "E3": True, "E4": False})
+    assert a["effects"] == ["E1", "E3"] and a["explained_by_best"] == [] and a["joint_pairs"] == [["E1", "E3"]]
+    assert a["statement"].startswith("Attributed to E1 together with E3.") and "run both to confirm" in a["statement"]
+    assert "E4 is not testable with these data" in a["statement"] and "A gap remains after E1." in a["statement"]
+    # the same gain, explained: E3's pair with E1 adds nothing
+    b = attribution(ranked, [_pair("E1", "E3", False, 0.5, 0.4)], False, {})
+    assert b["effects"] == ["E1"] and b["explained_by_best"] == ["E3"] and "remains" not in b["statement"]
+    # nothing flagged alone: nothing attributed, a flagged pair is a hint to run both
+    c = attribution([_row("E1", False), _row("E3", False)], [_pair("E1", "E3", True)], False, {})
+    assert c["effects"] == [] and c["joint_pairs"] == [["E1", "E3"]]
+    assert c["statement"].startswith("No candidate is attributed") and "reason to run both" in c["statement"]
+
+
 def test_null_twin_flags_nothing(folder):
     _, res = diagnose([make(folder, "null", seed=103)])
     d = res.doc
@@ -148,6 +197,7 @@ def test_report_files_and_cli(folder, hidden, tmp_path):  # hidden: makes e1.csv
     assert doc["format"] == "rockfill-diagnosis/1" and doc["which"]["best"] == "weakeningLoss"
     md = open(out / "report.md").read()
     assert "# Sim-to-real gap diagnosis" in md and "| interpolates |" in md
+    assert "## Conclusion\n\n- A gap remains at the base" in md and "Attribution: Attributed to weakeningLoss" in md
     assert doc["noise"]["dof"] == 4.0 and "Student t with 4 d.o.f." in md  # 5 replicates (the default)
     for name, v in doc["emulators"].items():  # per input of each emulator, the increments it interpolates in
         assert len(v["interpolating"]) == (1 if name == "base" else 2)

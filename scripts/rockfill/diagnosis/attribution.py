@@ -17,7 +17,9 @@ the strength on the misfit of the flagged cells.
 Which: each candidate refitted with the base (theta, s), against its own strength-0 slice: the
 boundary LRT p = 0.5 P(chi2_1 > Lambda), Holm over the candidates, flagged only if testable too;
 ranked by held-out skill
-(leave one test out; with one test, by Lambda), the flagged ones first; pairs of the top candidates additively."""
+(leave one test out; with one test, by Lambda), the flagged ones first; pairs of the best with the
+other flagged and top candidates, additively; the attribution: the best and what a flagged pair
+adds to it."""
 import itertools
 import math
 
@@ -200,11 +202,11 @@ def profile_interval(model, likelihood, full, p, hi, level_drop=1.92, n=21):
 
 
 def try_pairs(emulators, likelihood, ranked, options):
-    """Is a second effect needed? The best flagged candidate with each other top-ranked one (or,
-    when none is flagged alone, pairs of the top-ranked ones), additively (no interaction), each
+    """Is a second effect needed? The best flagged candidate with each other flagged or top-ranked
+    one (or, when none is flagged alone, pairs of the top-ranked ones), additively (no interaction), each
     tested against the better of its two singles with the boundary LRT; Holm over the pairs."""
     best = next((r for r in ranked if r["flagged"]), None)
-    top = ranked[:options.pair_pool]
+    top = [r for i, r in enumerate(ranked) if i < options.pair_pool or r["flagged"]]  # every flagged one is asked
     pairs = [(best, r) for r in top if r is not best] if best else list(itertools.combinations(top, 2))
     rows = [_pair(emulators, likelihood, a, b) for a, b in pairs]
     if rows:
@@ -224,3 +226,43 @@ def _pair(emulators, likelihood, a, b):
     return {"pair": [a["candidate"], b["candidate"]], "u": f.u.tolist(), "loglik": f.loglik,
             "strengths": [float(f.u[p] * c_a.hi), float(f.u[p + 1] * c_b.hi)],
             "Lambda_vs_best_single": lam, "p": pval}
+
+
+def attribution(ranked, pairs, gap_after_remains, testable):
+    """Which effects the data attribute the gap to, from the ranked rows and the pairs: the best
+    flagged candidate, and each testable one whose pair with it is flagged (needed beside it; an
+    untestable partner's gain is not attributed, as for one alone). Another candidate flagged alone
+    whose pair with the best is not flagged is explained by the best (its gain is one the best
+    already makes), not attributed. testable: {name: bool}. Returns the names and a statement."""
+    best = next((r for r in ranked if r["flagged"]), None)
+    if best is None:
+        joint = [p for p in pairs if p.get("flagged")]
+        hint = "".join(f" The pair {' + '.join(p['pair'])} fits better than either alone (Lambda "
+                       f"{p['Lambda_vs_best_single']:.2f}, Holm-adjusted p {p['p_holm']:.3g}), which is a reason "
+                       "to run both, not a result." for p in joint)
+        return {"effects": [], "explained_by_best": [], "joint_pairs": [p["pair"] for p in joint],
+                "statement": "No candidate is attributed: none is flagged." + hint}
+    name = best["candidate"]
+    with_best = {p["pair"][1]: p for p in pairs if p["pair"][0] == name}
+    others = [r["candidate"] for r in ranked if r["flagged"] and r is not best]
+    needed = [n for n, p in with_best.items() if p.get("flagged") and testable.get(n, True)]
+    untestable = [n for n, p in with_best.items() if p.get("flagged") and not testable.get(n, True)]
+    explained = [n for n in others if n in with_best and not with_best[n].get("flagged")]  # try_pairs asks each
+    def gain(n):
+        p = with_best[n]
+        return (f"{name} + {n} fits better than {name} alone (Lambda {p['Lambda_vs_best_single']:.2f}, "
+                f"Holm-adjusted p {p['p_holm']:.3g}")
+
+    text = [f"Attributed to {name}" + (" together with " + ", ".join(needed) if needed else "") + "."]
+    text += [gain(n) + "; additive, no DEM run with both: run both to confirm)." for n in needed]
+    text += [gain(n) + f"), but {n} is not testable with these data, so the gain is not attributed to it."
+             for n in untestable]
+    for n in explained:
+        p = with_best[n]
+        text.append(f"{n} is flagged on its own but adds nothing significant once {name} is in (pair Lambda "
+                    f"{p['Lambda_vs_best_single']:.2f}, Holm-adjusted p {p['p_holm']:.3g}): the gain it makes is "
+                    f"one {name} makes too, so it is not attributed.")
+    if gap_after_remains:
+        text.append(f"A gap remains after {name}" + ("" if needed else ", which no pair explains") + ".")
+    return {"effects": [name] + needed, "explained_by_best": explained,
+            "joint_pairs": [[name, n] for n in needed], "statement": " ".join(text)}

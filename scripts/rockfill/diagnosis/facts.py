@@ -23,7 +23,7 @@ from .pipeline import fitted
 from .twin import carried, reading_points
 
 Z_OK = 2.0
-BEND_MIN = 1.5  # slope after / before the breakpoint for a curve to count as bending
+BEND_MIN = 1.5  # rise of the compliance (features.compliance_bend) for a curve to count as bending
 GRID = {1: 101, 2: 41, 3: 17}
 
 

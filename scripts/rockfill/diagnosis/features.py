@@ -1,9 +1,14 @@
 """Features of an oedometer curve (docs/diagnosis.md), from readings (stage, phase, sigma_v,
 time in stage, eps_v), the same function for lab tables and model curves:
 
-- yield_stress_kPa, bend_ratio: over the first loading branch, the stress at which the local
-  compressibility d eps / d log10 sigma first reaches half-way from its first value to its
-  largest, and the ratio largest / first (a clastic yield is a bend: ratio well above 1);
+- yield_stress_kPa, bend_ratio: over the first loading branch, the local compliance
+  d eps / d sigma between readings; the bend ratio is its largest rise, the largest ratio of a
+  compliance to the least one before it (a clastic yield is a loss of stiffness: ratio well
+  above 1; a linear or a stiffening curve has 1), and the yield stress is where the compliance
+  first climbs half-way from that least value to that largest, or the branch's largest stress
+  where it never rises (not reached within it; in d eps / d log10 sigma, which
+  is sigma ln 10 times the compliance, a linear elastic curve already rises tenfold from 100 kPa
+  to 1 MPa and would show a "yield" at about 550 kPa with nothing yielding);
 - Cc_eps, Cs_eps: compression and swelling indices in strain, d eps / d log10 sigma over the
   first loading branch and over the first unloading branch with the peak before it (the void
   ratio indices are (1 + e0) times these);
@@ -49,21 +54,29 @@ def _slope(x, y):
     return float(np.polyfit(x, y, 1)[0])
 
 
-def compressibility_bend(x, y):
-    """(yield stress, bend ratio) of a loading branch (x = log10 sigma, y = eps_v): the local
-    slopes between readings, k_i at the midpoints; the bend ratio is max k / first k; the yield
-    stress is where k first reaches half-way from the first k to the largest, interpolated in
-    log10 sigma (continuous in the readings, unlike the breakpoint of a two-segment fit)."""
-    k = np.diff(y) / np.diff(x)
-    mid = 0.5 * (x[1:] + x[:-1])
-    if k[0] <= 0:
+def compliance_bend(sigma, eps):
+    """(yield stress, bend ratio) of a loading branch (stress, strain at its readings): the
+    compliances c_i = d eps / d sigma between readings, at the midpoints; the bend is the largest
+    rise c_j / min(c_0..c_j) (1 for a curve whose stiffness never falls: no yield), and the yield
+    stress is where c first reaches half-way from that minimum to c_j, interpolated linearly in
+    sigma. Without a rise the yield stress is the branch's largest stress: not reached within it
+    (a censored value rather than none, so that a model run keeps its features and a curve that
+    never yields reads as a high yield, not as an early one)."""
+    c = np.diff(eps) / np.diff(sigma)
+    mid = 0.5 * (sigma[1:] + sigma[:-1])
+    if c[0] <= 0:
         return math.nan, math.nan
-    half = 0.5 * (k[0] + k.max())
-    i = int(np.argmax(k >= half))
-    if i == 0:
-        return float(10 ** mid[0]), float(k.max() / k[0])
-    f = (half - k[i - 1]) / (k[i] - k[i - 1])
-    return float(10 ** (mid[i - 1] + f * (mid[i] - mid[i - 1]))), float(k.max() / k[0])
+    # a step that swells under a load increase (noise in a lab table) is neither a least nor a rise
+    least = np.minimum.accumulate(np.where(c > 0, c, np.inf))
+    rise = np.where(c > 0, c / least, 0.0)
+    j = int(np.argmax(rise))
+    if rise[j] <= 1.0 + 1e-9:  # rounding of a straight line's equal compliances
+        return float(sigma[-1]), 1.0
+    i = int(np.flatnonzero(c[:j + 1] == least[j])[-1])  # the least compliance before the rise
+    half = 0.5 * (c[i] + c[j])
+    k = i + 1 + int(np.argmax(c[i + 1:j + 1] >= half))
+    f = (half - c[k - 1]) / (c[k] - c[k - 1])
+    return float(mid[k - 1] + f * (mid[k] - mid[k - 1])), float(rise[j])
 
 
 def curve_features(stage, phase, sigma_kPa, time_h, eps):
@@ -74,7 +87,7 @@ def curve_features(stage, phase, sigma_kPa, time_h, eps):
     if len(load) >= 2:
         out["Cc_eps"] = _slope(np.log10(sigma[load]), eps[load])
     if len(load) >= 4:
-        out["yield_stress_kPa"], out["bend_ratio"] = compressibility_bend(np.log10(sigma[load]), eps[load].astype(float))
+        out["yield_stress_kPa"], out["bend_ratio"] = compliance_bend(sigma[load].astype(float), eps[load].astype(float))
     unload = _first_branch(phase, stage, "unloading", with_start=True)
     unload = unload[sigma[unload] > 0]
     if len(unload) >= 2:

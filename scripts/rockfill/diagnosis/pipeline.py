@@ -6,7 +6,8 @@
 3. base calibration and a chi2 test of whether a gap remains;
 4. WHERE: heat-map cells (BH) and feature residuals;
 5. TESTABILITY per candidate;
-6. WHICH: refit with each candidate, boundary LRT + Holm, ranking by held-out skill, pairs;
+6. WHICH: refit with each candidate, boundary LRT + Holm, ranking by held-out skill, pairs, and
+   the attribution (the best, and what a flagged pair adds to it);
 7. HOW FAR: RMSE ratio, chi2/n and coverage per phase, on held-out tests.
 
 The model is an injectable evaluator (diagnosis.runs): the DEM in scripts, a stand-in in tests."""
@@ -16,7 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..runio import Progress
-from .attribution import compare_candidates, held_out, testability, try_pairs
+from .attribution import attribution, compare_candidates, held_out, testability, try_pairs
+from .conclusion import conclusion
 from .emulation import BASE, Design, DesignSizes, fit_emulators, run_points, strain_outputs
 from .emulator import EmulatorInvalid
 from .fitting import Likelihood, fit, state_at
@@ -217,7 +219,11 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
         doc["where_after"] = {"cells": where(dataset, after, options.alpha, noise.dof),
                               "features": feature_residuals(dataset, noise, after, options.feature_draws, options.seed)}
         figures.update(best=after, cells_after=doc["where_after"]["cells"])
+    doc["which"]["attribution"] = attribution(ranked, doc["which"]["pairs"],
+                                              best is not None and doc["which"]["best_fit"]["gap"]["remains"],
+                                              {k: v["testable"] for k, v in tests.items()})
     doc["how_far"] = _how_far(dataset, em, noise, base, best, figures)
+    doc["conclusion"] = conclusion(doc)
     bar.update(7, "how far")
     doc["status"] = "done"
     return Result(doc, figures)

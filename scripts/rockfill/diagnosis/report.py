@@ -162,6 +162,7 @@ def _which_md(doc):
                      + ("**a gap remains**." if g["remains"] else "no significant gap remains."))
     else:
         parts.append("No candidate is flagged: none of them explains a gap these data can show.")
+    parts.append(f"Attribution: {w['attribution']['statement']}")
     if w["pairs"]:
         prow = [(" + ".join(p["pair"]), ", ".join(_g(s) for s in p["strengths"]), f"{p['Lambda_vs_best_single']:.2f}",
                  _g(p["p_holm"]), "yes" if p["flagged"] else "no") for p in w["pairs"]]
@@ -193,7 +194,8 @@ def markdown(doc):
         return "\n\n".join(head + [f"The diagnosis stopped: {doc['error']}", _inputs_md(doc), _noise_md(doc),
                                    _emulators_md(doc) if "emulators" in doc else ""]) + "\n"
     cands = {c["name"]: c for c in doc["inputs"]["candidates"]}
-    return "\n\n".join(head + [_inputs_md(doc), _noise_md(doc), _emulators_md(doc), _base_md(doc), _where_md(doc),
+    summary = ["## Conclusion", "\n".join(f"- {s}" for s in doc["conclusion"])]
+    return "\n\n".join(head + summary + [_inputs_md(doc), _noise_md(doc), _emulators_md(doc), _base_md(doc), _where_md(doc),
                                _testability_md(doc, cands), _which_md(doc), _how_far_md(doc)]) + "\n"
 
 

@@ -44,7 +44,8 @@ def outcome(doc, hidden):
             "gap_at_base": doc.get("base", {}).get("gap", {}).get("remains"), "correct": bool(right),
             "gap_after_best": doc.get("which", {}).get("best_fit", {}).get("gap", {}).get("remains"),
             "rmse_ratio": overall.get("rmse_ratio"), "rmse_held_out": doc.get("how_far", {}).get("held_out"),
-            "testable": {k: v["testable"] for k, v in doc.get("testability", {}).items()}}
+            "testable": {k: v["testable"] for k, v in doc.get("testability", {}).items()},
+            "attributed": doc["which"]["attribution"]["effects"] if rows else []}
 
 
 def validate_twins(evaluator, space, options, twins, log=print):
@@ -91,6 +92,7 @@ def validate_heldout(evaluator, space, options, paths, target="DU50.2", log=prin
     best = chosen.doc["which"]["best"]
     after = state_at(em.predictor(best).predict, np.array(chosen.doc["which"]["best_fit"]["u"]), lik) if best else None
     return {"status": "done", "calibrated_on": others, "predicted": target, "best": best,
+            "attribution": chosen.doc["which"]["attribution"],
             "ranking": [(r["candidate"], r["flagged"]) for r in chosen.doc["which"]["candidates"]],
             "by_phase": shrinkage(full, {target: base}, {target: after} if after else None, tests=[target])}
 
@@ -116,7 +118,9 @@ def markdown(summary):
                      + (f"RMSE of innovations base / best where right: median {np.median(ratios):.2f} "
                         f"(range {min(ratios):.2f}-{max(ratios):.2f}, "
                         f"{'held-out' if rows[0].get('rmse_held_out') else 'in-sample'})" if ratios else "no RMSE ratio")
-                     + f"; gap at the base in {sum(bool(r['gap_at_base']) for r in rows)}/{len(rows)}")
+                     + f"; gap at the base in {sum(bool(r['gap_at_base']) for r in rows)}/{len(rows)}"
+                     + f"; attributed to {h if h != 'none' else 'nothing'} alone in "
+                       f"{sum(r.get('attributed', []) == ([] if h == 'none' else [h]) for r in rows)}/{len(rows)}")
     lines.append("")
     lines.append(f"Model runs and emulators: {summary['prepare_seconds']:.0f} s; twins made in "
                  f"{sum(r['make_seconds'] for r in t):.0f} s; {len(t)} diagnoses in "
