@@ -219,6 +219,9 @@ def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot
                                                                     "rollingCoefficient": False}
     e1 = next(m for m in doc["models"] if m["model"] == "weakeningLoss")
     assert all(abs(z) <= facts.Z_OK for z in e1["best_z"].values()) and 0 < e1["region"]["weakeningLoss"][0] < 1
+    for m in doc["models"]:  # one specimen scatters at least as much as the seed spread says
+        assert m["share_within_scatter"] >= m["share_reproducing"] and (m["within_scatter"] or not m["reproduces"])
+        assert all(m["within_scatter_best"]["scatter"][n] >= m["best_spread"][n] for n in doc["features"])
     assert set(doc["facts_evaluated"]) == {"DU50.2.collapse_on_flooding", "DU50.2.clastic_yield", "broken_bonds_at_1MPa"}
     assert "DU50.3" in doc["facts_not_evaluated"]["compressibility_order"]
     assert "flooded" in doc["facts_not_evaluated"]["DU50.3.no_swelling_on_flooding"] or \

@@ -44,7 +44,6 @@ def _mean(model, U):
 def _cell_masks(dataset, cell_rows):
     masks, offset = [], dataset.slices()
     for c in cell_rows:
-        t = dataset.by_name(c["test"])
         m = np.zeros(dataset.n, bool)
         m[offset[c["test"]].start + np.array(c["readings"]) - 1] = True
         masks.append(m)

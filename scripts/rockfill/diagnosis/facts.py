@@ -7,8 +7,9 @@ parameter values. Each fact maps to a feature of a model run (diagnosis.features
 from the run); the features are emulated over calibration x strength (the same designs and held
 -out checks as the curve diagnosis), and on a grid over each model's inputs every fact gets a
 z-score (rockfill.labdata.fact_zscore, the model's s.d. = seed spread of the feature and the
-emulator's s.d.). A model reproduces the quantitative lab facts where all |z| <= Z_OK (and,
-for the yield stress, where the model's curve bends at all)."""
+emulator's s.d.; apart, one specimen's scatter, an effect's own included). A model reproduces
+the quantitative lab facts where all |z| <= Z_OK (and, for the yield stress, where the model's
+curve bends at all)."""
 import math
 
 import numpy as np
@@ -148,24 +149,40 @@ def _agreement(z, n):
 
 
 def _model_verdict(space, name, emu, names, seed_sd, facts, evaluable):
-    """Where in its box a model agrees with the facts, two ways: 'matches' with the model's mean
-    response and its seed-to-seed spread (the lab specimen is one specimen), 'consistent' when the
-    emulator's uncertainty is added too (not excluded by the facts, possibly only because too
-    little is known of the model there). evaluable: {fact id: target feature names}."""
+    """Where in its box a model agrees with the facts, three ways: 'matches' with the model's mean
+    response and its seed-to-seed spread (the replicates' or the emulator's nugget, whichever is
+    larger); 'within scatter' with the scatter of one specimen about the mean as the emulator
+    has it at that point, which for a candidate includes what its effect adds at that strength
+    (the lab specimen is one specimen; read as normal, which is generous where the effect is
+    all-or-nothing, a collapse that some packings have and most not); 'consistent' when the
+    emulator's uncertainty of the mean is added to the seed spread (not excluded by the facts,
+    possibly only because too little is known of the model there). evaluable: {fact id: target
+    feature names}."""
     U = _grid(emu.d)
     mean, sd_em = emu.predict(U)
-    spread = np.maximum(seed_sd, np.sqrt(emu.seed_variance()))[None]
-    z_match = _z_maps(facts, evaluable, names, mean, np.broadcast_to(spread, mean.shape))
+    spread = np.broadcast_to(np.maximum(seed_sd, np.sqrt(emu.seed_variance()))[None], mean.shape)
+    sd_run = emu.predict(U, include_noise=True)[1]
+    scatter = np.maximum(spread, np.sqrt(np.maximum(sd_run ** 2 - sd_em ** 2, 0.0)))
+    z_match = _z_maps(facts, evaluable, names, mean, spread)
+    z_scatter = _z_maps(facts, evaluable, names, mean, scatter)
     sd = np.sqrt(sd_em ** 2 + spread ** 2)
     z = _z_maps(facts, evaluable, names, mean, sd)
     match, chi2_match = _agreement(z_match, len(U))
+    within, chi2_scatter = _agreement(z_scatter, len(U))
     ok, chi2 = _agreement(z, len(U))
     k = int(np.argmin(chi2_match))
     side = {f["id"]: fact_z(f, evaluable[f["id"]], names, mean, sd) for f in facts
             if f["id"] in evaluable and f["origin"] == "numerical"}
     orders = {f["id"]: order_ok(f, names, mean) for f in facts if f["id"] in evaluable and f["relation"] == "order"}
+    ks = int(np.argmin(chi2_scatter))
     return {"model": name, "reproduces": bool(match.any()), "consistent": bool(ok.any()),
             "share_reproducing": float(match.mean()), "share_consistent": float(ok.mean()),
+            "within_scatter": bool(within.any()), "share_within_scatter": float(within.mean()),
+            "within_scatter_region": _region(space, name, U[within]) if within.any() else None,
+            "within_scatter_best": dict(_point(space, name, U[ks]),
+                                        z={i: float(v[ks]) for i, v in z_scatter.items()},
+                                        scatter={n: float(scatter[ks, i]) for i, n in enumerate(names)},
+                                        features={n: float(mean[ks, i]) for i, n in enumerate(names)}),
             "best": _point(space, name, U[k]), "best_z": {i: float(v[k]) for i, v in z_match.items()},
             "best_z_with_emulator": {i: float(v[k]) for i, v in z.items()},
             "best_side_z": {i: float(v[k]) for i, v in side.items()},
@@ -173,7 +190,7 @@ def _model_verdict(space, name, emu, names, seed_sd, facts, evaluable):
             "region": _region(space, name, U[match]) if match.any() else None,
             "consistent_region": _region(space, name, U[ok]) if ok.any() else None,
             "best_features": {n: float(mean[k, i]) for i, n in enumerate(names)},
-            "best_spread": {n: float(spread[0, i]) for i, n in enumerate(names)},
+            "best_spread": {n: float(spread[k, i]) for i, n in enumerate(names)},
             "best_emulator_sd": {n: float(sd_em[k, i]) for i, n in enumerate(names)}}
 
 
@@ -275,6 +292,15 @@ def conclusions(doc, facts):
     if maybe:
         out.append("Not excluded, but only through the emulator's uncertainty (too few or too scattered runs "
                    "there): " + ", ".join(maybe) + ".")
+    scatter = [m for m in models if m.get("within_scatter") and not m["reproduces"]]
+    if scatter:
+        out.append("Within the scatter of one specimen, though not by their mean response: " + "; ".join(
+            f"{m['model']} (at its closest, " + ", ".join(
+                f"{feat} {m['within_scatter_best']['features'][feat]:.3g} ± {m['within_scatter_best']['scatter'][feat]:.2g}"
+                for fid in quant for feat in doc["fact_targets"].get(fid, [])[:1]) + ")" for m in scatter)
+            + ": single specimens of these models may show the facts, their mean response does not (the "
+            "scatter includes the effect's own, e.g. a collapse that a packing has or has not; read as normal, "
+            "it is generous there).")
     for fid in quant:
         agree = _per_fact(doc, fid)
         if len(agree) == len(models):

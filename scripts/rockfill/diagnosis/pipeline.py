@@ -11,7 +11,6 @@
 7. HOW FAR: RMSE ratio, chi2/n and coverage per phase, on held-out tests.
 
 The model is an injectable evaluator (diagnosis.runs): the DEM in scripts, a stand-in in tests."""
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +18,7 @@ import numpy as np
 from ..runio import Progress
 from .attribution import attribution, compare_candidates, held_out, testability, try_pairs
 from .conclusion import conclusion
-from .emulation import BASE, Design, DesignSizes, fit_emulators, run_points, strain_outputs
+from .emulation import Design, DesignSizes, fit_emulators, run_points, strain_outputs
 from .emulator import EmulatorInvalid
 from .fitting import Likelihood, fit, state_at
 from .localise import feature_residuals, where

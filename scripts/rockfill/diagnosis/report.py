@@ -274,11 +274,15 @@ def facts_markdown(doc):
         region = "; ".join(f"{k} {_g(a, '.3g')}–{_g(b, '.3g')}" for k, (a, b) in (m["region"] or {}).items())
         rows.append((m["model"], "**yes**" if m["reproduces"] else "no", _g(m["share_reproducing"], ".0%"),
                      "yes" if m["consistent"] else "no", _g(m["share_consistent"], ".0%"),
+                     "yes" if m.get("within_scatter") else "no", _g(m.get("share_within_scatter"), ".0%"),
                      m["best"].get("described", "–"), ", ".join(f"{k} = {v:.3g}" for k, v in m["best"]["calibration"].items()),
                      zs, region or "–"))
     parts.append("*reproduces*: the model's mean response within 2 s.d. (fact ⊕ seed-to-seed spread) of every "
-                 "quantitative lab fact; *consistent*: the same with the emulator's s.d. added (not excluded).")
-    parts.append(_table(["model", "reproduces", "share of box", "consistent", "share", "best strength",
+                 "quantitative lab fact; *consistent*: the same with the emulator's s.d. added (not excluded); "
+                 "*within scatter*: within 2 s.d. of fact ⊕ the scatter of one specimen there, the effect's own "
+                 "included (some specimens show the facts; read as normal, generous for an all-or-nothing effect).")
+    parts.append(_table(["model", "reproduces", "share of box", "consistent", "share", "within scatter", "share",
+                         "best strength",
                          "best calibration", "z at best", "region that reproduces"], rows))
     feats = sorted({k for m in doc["models"] for k in m["best_features"]})
     parts.append(_table(["model"] + feats, [(m["model"],) + tuple(
