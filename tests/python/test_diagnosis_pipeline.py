@@ -231,6 +231,22 @@ def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot
     assert "reproduce" in open(tmp_path / "report.md").read() and os.path.getsize(tmp_path / "figures" / "facts.png") > 1000
 
 
+def test_an_order_fact_is_stated_for_every_model_at_its_best_point():
+    """The compressibility order (DU50.3 > DU50.2 > DU50.1) is a sign check: the conclusions say
+    for which models it holds at the best point, with the base's values and their seed spread."""
+    order = labdata.facts_by_id(labdata.load_facts())["compressibility_order"]
+    names = [f"{t}.Cc_eps" for t in order["value"]]
+
+    def model(name, values, holds):
+        return {"model": name, "best_order_holds": {order["id"]: holds},
+                "best_features": dict(zip(names, values)), "best_spread": dict.fromkeys(names, 2e-4)}
+    doc = {"facts_evaluated": [order["id"]], "fact_targets": {order["id"]: names},
+           "models": [model("base", [4.8e-4, 4.9e-4, 5.0e-4], False), model("corrosionRate", [6e-4, 5e-4, 4e-4], True)]}
+    (line,) = facts._order_statements(doc, [order])
+    assert line.startswith("compressibility_order (DU50.3 > DU50.2 > DU50.1")
+    assert "holds for corrosionRate, not for base" in line and "DU50.3.Cc_eps 0.00048 ± 0.0002" in line
+
+
 # ---------------------------------------------------------------- twins, readings, protocols
 def test_twin_is_a_lab_table_and_its_truth_is_apart(folder):
     path = make(folder, "t", "corrosionRate", 5e-3, seed=107)

@@ -275,6 +275,24 @@ def _emulator_caveats(doc, facts, models):
     return out
 
 
+def _order_statements(doc, facts):
+    """An order fact is a sign check (no uncertainty): whether each model's mean at its best point
+    ranks the tests as the fact does, with the base's values beside the seed spread."""
+    out = []
+    base = next(m for m in doc["models"] if m["model"] == BASE)
+    for f in facts:
+        if f["id"] not in doc["facts_evaluated"] or f["relation"] != "order":
+            continue
+        holds = [m["model"] for m in doc["models"] if m["best_order_holds"].get(f["id"])]
+        fails = [m["model"] for m in doc["models"] if m["model"] not in holds]
+        values = ", ".join(f"{n} {base['best_features'][n]:.3g} ± {base['best_spread'][n]:.2g}"
+                           for n in doc["fact_targets"][f["id"]])
+        out.append(f"{f['id']} ({' > '.join(f['value'])}; a sign check, no uncertainty): at its best point it holds "
+                   f"for {', '.join(holds) or 'no model'}, not for {', '.join(fails) or 'any other'}; the base there: "
+                   f"{values} (mean ± seed spread).")
+    return out
+
+
 def conclusions(doc, facts):
     """Plain statements of what the facts decide and what they cannot."""
     out = []
@@ -308,6 +326,7 @@ def conclusions(doc, facts):
         else:
             out.append(f"{fid}: agreed with by {', '.join(agree) or 'no model'}; it excludes "
                        f"{', '.join(m['model'] for m in models if m['model'] not in agree)} (alone).")
+    out += _order_statements(doc, facts)
     out += _emulator_caveats(doc, facts, repro)
     if len(repro) > 1:
         out.append("More than one candidate reproduces the facts: the facts alone cannot tell them apart; curves "
