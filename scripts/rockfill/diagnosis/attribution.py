@@ -202,8 +202,9 @@ def profile_interval(model, likelihood, full, p, hi, level_drop=1.92, n=21):
 
 def try_pairs(emulators, likelihood, ranked, options):
     """Is a second effect needed? The best flagged candidate with each other flagged or top-ranked
-    one (or, when none is flagged alone, pairs of the top-ranked ones), additively (no interaction), each
-    tested against the better of its two singles with the boundary LRT; Holm over the pairs."""
+    one (or, when none is flagged alone, pairs of the top-ranked ones), additively (no
+    interaction), each tested against the better of its two singles with the boundary LRT; Holm
+    over the pairs."""
     best = next((r for r in ranked if r["flagged"]), None)
     top = [r for i, r in enumerate(ranked) if i < options.pair_pool or r["flagged"]]  # every flagged one is asked
     pairs = [(best, r) for r in top if r is not best] if best else list(itertools.combinations(top, 2))
@@ -247,6 +248,7 @@ def attribution(ranked, pairs, gap_after_remains, testable):
     needed = [n for n, p in with_best.items() if p.get("flagged") and testable.get(n, True)]
     untestable = [n for n, p in with_best.items() if p.get("flagged") and not testable.get(n, True)]
     explained = [n for n in others if n in with_best and not with_best[n].get("flagged")]  # try_pairs asks each
+
     def gain(n):
         p = with_best[n]
         return (f"{name} + {n} fits better than {name} alone (Lambda {p['Lambda_vs_best_single']:.2f}, "
