@@ -228,6 +228,10 @@ def _pair(emulators, likelihood, a, b):
             "Lambda_vs_best_single": lam, "p": pval}
 
 
+def _pair_lrt(p):
+    return f"Lambda {p['Lambda_vs_best_single']:.2f}, Holm-adjusted p {p['p_holm']:.3g}"
+
+
 def attribution(ranked, pairs, gap_after_remains, testable):
     """Which effects the data attribute the gap to, from the ranked rows and the pairs: the best
     flagged candidate, and each testable one whose pair with it is flagged (needed beside it; an
@@ -237,9 +241,8 @@ def attribution(ranked, pairs, gap_after_remains, testable):
     best = next((r for r in ranked if r["flagged"]), None)
     if best is None:
         joint = [p for p in pairs if p.get("flagged")]
-        hint = "".join(f" The pair {' + '.join(p['pair'])} fits better than either alone (Lambda "
-                       f"{p['Lambda_vs_best_single']:.2f}, Holm-adjusted p {p['p_holm']:.3g}), which is a reason "
-                       "to run both, not a result." for p in joint)
+        hint = "".join(f" The pair {' + '.join(p['pair'])} fits better than either alone ({_pair_lrt(p)}), "
+                       "which is a reason to run both, not a result." for p in joint)
         return {"effects": [], "explained_by_best": [], "joint_pairs": [p["pair"] for p in joint],
                 "statement": "No candidate is attributed: none is flagged." + hint}
     name = best["candidate"]
@@ -250,19 +253,15 @@ def attribution(ranked, pairs, gap_after_remains, testable):
     explained = [n for n in others if n in with_best and not with_best[n].get("flagged")]  # try_pairs asks each
 
     def gain(n):
-        p = with_best[n]
-        return (f"{name} + {n} fits better than {name} alone (Lambda {p['Lambda_vs_best_single']:.2f}, "
-                f"Holm-adjusted p {p['p_holm']:.3g}")
+        return f"{name} + {n} fits better than {name} alone ({_pair_lrt(with_best[n])}"
 
     text = [f"Attributed to {name}" + (" together with " + ", ".join(needed) if needed else "") + "."]
     text += [gain(n) + "; additive, no DEM run with both: run both to confirm)." for n in needed]
     text += [gain(n) + f"), but {n} is not testable with these data, so the gain is not attributed to it."
              for n in untestable]
-    for n in explained:
-        p = with_best[n]
-        text.append(f"{n} is flagged on its own but adds nothing significant once {name} is in (pair Lambda "
-                    f"{p['Lambda_vs_best_single']:.2f}, Holm-adjusted p {p['p_holm']:.3g}): the gain it makes is "
-                    f"one {name} makes too, so it is not attributed.")
+    text += [f"{n} is flagged on its own but adds nothing significant once {name} is in (pair "
+             f"{_pair_lrt(with_best[n])}): the gain it makes is one {name} makes too, so it is not attributed."
+             for n in explained]
     if gap_after_remains:
         text.append(f"A gap remains after {name}" + ("" if needed else ", which no pair explains") + ".")
     return {"effects": [name] + needed, "explained_by_best": explained,

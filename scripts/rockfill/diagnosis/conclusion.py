@@ -2,15 +2,12 @@
 the base, where it is largest, which effects it is attributed to (attribution.attribution),
 which candidates these data cannot test, and how far the gap shrinks. Read off report.json's
 document; nothing is computed here that the sections below it do not show."""
-
-
-from .stats import SUM_DRAWS
+from .stats import at_monte_carlo_floor
 
 
 def _p(p):
     """A p-value; at the Monte Carlo floor of the t reference an upper bound."""
-    floor = 1.0 / (SUM_DRAWS + 1)
-    return f"<= {p:.3g}" if abs(p - floor) <= 1e-9 * floor else f"{p:.3g}"
+    return f"<= {p:.3g}" if at_monte_carlo_floor(p) else f"{p:.3g}"
 
 
 def _gap(doc):

@@ -311,10 +311,12 @@ def conclusions(doc, facts):
         out.append("Not excluded, but only through the emulator's uncertainty (too few or too scattered runs "
                    "there): " + ", ".join(maybe) + ".")
     scatter = [m for m in models if m.get("within_scatter") and not m["reproduces"]]
+
     def closest(m):
         w = m["within_scatter_best"]
         return ", ".join(f"{feat} {w['features'][feat]:.3g} ± {w['scatter'][feat]:.2g}"
                          for fid in quant for feat in doc["fact_targets"].get(fid, [])[:1])
+
     if scatter:
         out.append("Within the scatter of one specimen, though not by their mean response: " + "; ".join(
             f"{m['model']} (at its closest, {closest(m)})" for m in scatter)

@@ -9,7 +9,7 @@ import re
 import numpy as np
 
 from ..atomic import atomic_write_text
-from .stats import SUM_DRAWS
+from .stats import at_monte_carlo_floor
 
 
 def jsonable(o):
@@ -34,9 +34,8 @@ def _g(x, fmt=".3g"):
 
 
 def _pv(p):
-    """A p-value; at the Monte Carlo floor of the t reference (stats.SUM_DRAWS) an upper bound."""
-    floor = 1.0 / (SUM_DRAWS + 1)
-    return f"≤ {_g(p)}" if p is not None and abs(p - floor) <= 1e-9 * floor else _g(p)
+    """A p-value; at the Monte Carlo floor of the t reference an upper bound."""
+    return f"≤ {_g(p)}" if at_monte_carlo_floor(p) else _g(p)
 
 
 def _table(header, rows):

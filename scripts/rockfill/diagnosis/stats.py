@@ -51,6 +51,13 @@ def unit_t_scale2(dof):
 SUM_DRAWS = 100_000
 
 
+def at_monte_carlo_floor(p):
+    """Whether p is the smallest p-value sum_of_squares_sf reports (1 / (SUM_DRAWS + 1)): then
+    only an upper bound."""
+    floor = 1.0 / (SUM_DRAWS + 1)
+    return p is not None and abs(p - floor) <= 1e-9 * floor
+
+
 @functools.lru_cache(maxsize=64)
 def _sums_of_t_squares(n, dof):
     """Sorted sums of n squared unit-variance Student t draws (dof), SUM_DRAWS of them; a fixed
