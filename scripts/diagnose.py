@@ -76,6 +76,9 @@ def parse_args(argv):
     ap.add_argument("tables", nargs="*", help="lab tables (rockfill-lab/1 CSV, sidecar beside)")
     ap.add_argument("--facts", default=None, help="diagnose against reported facts (rockfill-facts/1) instead")
     ap.add_argument("--facts-tests", default="DU50.2", help="tests run for --facts (comma-separated; default DU50.2)")
+    ap.add_argument("--confirm", type=int, default=None, metavar="N",
+                    help="--facts: run each model at its best point on N packings no design run used and count "
+                         "the specimens that show the facts (default 5; 0: none)")
     ap.add_argument("--out", default=None, help="report folder (default out/diagnosis/NAME)")
     ap.add_argument("--bands", default=",".join(f"{b:g}" for b in observations.DEFAULT_BANDS_KPA),
                     help="stress band edges of the heat map, kPa")
@@ -84,6 +87,12 @@ def parse_args(argv):
     if bool(a.tables) == bool(a.facts):
         ap.error("give lab tables or --facts (one of them)")
     check_model_options(ap, a)
+    if a.confirm is not None and not a.facts:
+        ap.error("--confirm applies to --facts only")
+    if a.confirm is None:
+        a.confirm = 5
+    if a.confirm < 0:
+        ap.error(f"--confirm = {a.confirm}: must be >= 0 (0: no confirmation runs)")
     return a
 
 
@@ -135,7 +144,7 @@ def run_facts(a, space, evaluator, log):
     for t in tests:
         params.load_protocol(t)
     out = a.out or os.path.join("out", "diagnosis", "facts")
-    doc = facts.diagnose_facts(doc_facts, tests, space, evaluator, options_for(a), log)
+    doc = facts.diagnose_facts(doc_facts, tests, space, evaluator, options_for(a), log, confirm_runs=a.confirm)
     doc["inputs"] = {"facts": a.facts, "calibration": [c.describe() for c in space.calibration],
                      "candidates": [c.describe_range() for c in space.candidates], "scale": a.scale,
                      "stand_in": a.stand_in, "max_stage_steps": a.max_stage_steps}

@@ -228,6 +228,22 @@ def test_sobol_refuses_a_constant_model():
         sensitivity.sobol_indices(lambda x: np.ones(len(x)), [(0, 1)] * 2, 256, np.random.default_rng(0))
 
 
+# ---------------------------------------------------------------- binomial interval (confirmation runs)
+def test_clopper_pearson_interval_has_its_closed_forms_and_covers_at_least_its_level():
+    # with no success (all successes) the bound solves (1 - p)^n = 0.025 (p^n = 0.025)
+    assert dstats.clopper_pearson(0, 5) == (0.0, pytest.approx(1 - 0.025 ** 0.2))
+    assert dstats.clopper_pearson(5, 5) == (pytest.approx(0.025 ** 0.2), 1.0)
+    lo, hi = dstats.clopper_pearson(3, 8)
+    assert dstats.clopper_pearson(5, 8) == (pytest.approx(1 - hi), pytest.approx(1 - lo))
+    n = 8
+    bounds = [dstats.clopper_pearson(k, n) for k in range(n + 1)]
+    for p in np.linspace(0.01, 0.99, 99):  # exact coverage over the binomial's outcomes
+        cover = sum(stats.binom.pmf(k, n, p) for k, (a, b) in enumerate(bounds) if a <= p <= b)
+        assert cover >= 0.95 - 1e-12
+    with pytest.raises(ValueError, match="k = 6, n = 5"):
+        dstats.clopper_pearson(6, 5)
+
+
 # ---------------------------------------------------------------- boundary LRT
 def test_boundary_lrt_pvalue_is_half_the_chi2_tail():
     lam = np.array([-1e-9, 0.0, 1.0, 2.7055, 9.0])

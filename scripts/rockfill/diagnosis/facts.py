@@ -9,13 +9,16 @@ from the run); the features are emulated over calibration x strength (the same d
 z-score (rockfill.labdata.fact_zscore, the model's s.d. = seed spread of the feature and the
 emulator's s.d.; apart, one specimen's scatter, an effect's own included). A model reproduces
 the quantitative lab facts where all |z| <= Z_OK (and, for the yield stress, where the model's
-curve bends at all)."""
+curve bends at all). Then each model is run directly at its best point on packings no design run
+used (confirm): how many single specimens show the facts, which an emulated mean and a normal
+scatter cannot say where an effect acts in some packings and not in others."""
 import math
 
 import numpy as np
 
 from .. import labdata
 from ..params import load_protocol
+from . import stats
 from .candidates import INVERSE
 from .emulation import BASE, Design, fit_emulators, run_points
 from .emulator import EmulatorInvalid
@@ -181,17 +184,160 @@ def _model_verdict(space, name, emu, names, seed_sd, facts, evaluable):
             "within_scatter_region": _region(space, name, U[within]) if within.any() else None,
             "within_scatter_best": dict(_point(space, name, U[ks]),
                                         z={i: float(v[ks]) for i, v in z_scatter.items()},
+                                        emulator_sd={n: float(sd_em[ks, i]) for i, n in enumerate(names)},
                                         scatter={n: float(scatter[ks, i]) for i, n in enumerate(names)},
                                         features={n: float(mean[ks, i]) for i, n in enumerate(names)}),
             "best": _point(space, name, U[k]), "best_z": {i: float(v[k]) for i, v in z_match.items()},
             "best_z_with_emulator": {i: float(v[k]) for i, v in z.items()},
             "best_side_z": {i: float(v[k]) for i, v in side.items()},
             "best_order_holds": {i: bool(v[k]) for i, v in orders.items()},
+            "share_order_holds": {i: float(v.mean()) for i, v in orders.items()},
+            "share_order_holds_within_scatter": {i: float(v[within].mean()) if within.any() else None
+                                                 for i, v in orders.items()},
             "region": _region(space, name, U[match]) if match.any() else None,
             "consistent_region": _region(space, name, U[ok]) if ok.any() else None,
             "best_features": {n: float(mean[k, i]) for i, n in enumerate(names)},
             "best_spread": {n: float(spread[k, i]) for i, n in enumerate(names)},
-            "best_emulator_sd": {n: float(sd_em[k, i]) for i, n in enumerate(names)}}
+            "best_emulator_sd": {n: float(sd_em[k, i]) for i, n in enumerate(names)},
+            "best_scatter": {n: float(scatter[k, i]) for i, n in enumerate(names)}}
+
+
+# ---------------------------------------------------------------- confirmation runs
+CONFIRM_SEED0 = 1001  # packings the design never uses (its seeds are 1..replicates)
+
+
+def confirmation_point(m):
+    """Where a model is run directly: its best point if its mean response reproduces the facts
+    (that verdict is what is checked), else its within-scatter best. (kind, point, emulated
+    features, their emulator s.d., one specimen's scatter)."""
+    if m["reproduces"]:
+        return "best", m["best"], m["best_features"], m["best_emulator_sd"], m["best_scatter"]
+    w = m["within_scatter_best"]
+    return "within-scatter best", w, w["features"], w["emulator_sd"], w["scatter"]
+
+
+def run_shows(fact, targets, names, row):
+    """Whether one run's features (row, ordered as names) show a fact: its z with the fact's own
+    s.d. alone (one specimen against the one lab specimen) within Z_OK; a yield stress also needs
+    the curve to bend; an order fact, its ranking."""
+    v = dict(zip(names, row))
+    if fact["relation"] == "order":
+        return labdata.order_holds(fact, {t: v[f"{t}.Cc_eps"] for t in fact["value"]})
+    if fact["quantity"] == "clastic_yield_stress_kPa":
+        test = fact["tests"][0]
+        if not v[f"{test}.log_bend_ratio"] >= math.log(BEND_MIN):
+            return False
+        return abs(labdata.fact_zscore(fact, v[f"{test}.yield_stress_kPa"])) <= Z_OK
+    return all(abs(labdata.fact_zscore(fact, v[n])) <= Z_OK for n in targets)
+
+
+def confirm(evaluator, space, layout_tests, outputs, models, facts, evaluable, n, log=print):
+    """DEM runs at each model's best point (confirmation_point) on n packings that no design
+    run used: how many single specimens show each fact, with the exact 95 % interval of
+    that probability (what the emulator's normal scatter can only approximate where an effect is
+    all-or-nothing), and the runs' mean features beside the emulator's prediction there."""
+    seeds = [CONFIRM_SEED0 + i for i in range(n)]
+    points = []
+    for m in models:
+        u = np.asarray(confirmation_point(m)[1]["u"])
+        strengths = {} if m["model"] == BASE else {m["model"]: float(u[space.p])}
+        points += [(u[:space.p], strengths, s) for s in seeds]
+    log(f"confirmation: {len(points)} DEM runs ({len(models)} models x {n} packings, seeds {seeds[0]}-{seeds[-1]})")
+    Y = run_points(evaluator, space, layout_tests, points, outputs)
+    names = outputs.names
+    lab = [f for f in facts if f["id"] in evaluable and f["origin"] == "lab" and f["relation"] != "order"]
+    out = []
+    for i, m in enumerate(models):
+        rows = [r for r in Y[i * n:(i + 1) * n] if not np.isnan(r).any()]
+        kind, point, emulated, emulated_sd, scatter = confirmation_point(m)
+        entry = {"model": m["model"], "at": kind, "runs": len(rows), "failed": n - len(rows), "seeds": seeds,
+                 "point": {k: point[k] for k in ("calibration", "strength", "described") if k in point}, "facts": {}}
+        if rows:
+            R = np.array(rows)
+            shows = {f["id"]: [run_shows(f, evaluable[f["id"]], names, r) for r in R]
+                     for f in facts if f["id"] in evaluable}
+            if lab:
+                shows["all_lab_facts"] = [all(shows[f["id"]][j] for f in lab) for j in range(len(R))]
+            for fid, flags in shows.items():
+                k = int(sum(flags))
+                entry["facts"][fid] = {"shown": k, "of": len(R), "interval_95": list(stats.clopper_pearson(k, len(R)))}
+            for f in lab:
+                if f["relation"] == "eq" and f["quantity"] != "clastic_yield_stress_kPa":
+                    z = np.array([labdata.fact_zscore(f, r[names.index(evaluable[f["id"]][0])]) for r in R])
+                    entry["facts"][f["id"]].update(below=int(np.sum(z < -Z_OK)), above=int(np.sum(z > Z_OK)))
+            entry["features"] = {nm: {"runs_mean": float(R[:, j].mean()),
+                                      "runs_sd": float(R[:, j].std(ddof=1)) if len(R) > 1 else None,
+                                      "runs": [float(x) for x in R[:, j]], "emulated": emulated[nm],
+                                      "emulated_sd": emulated_sd[nm], "scatter": scatter[nm]}
+                                 for j, nm in enumerate(names)}
+        out.append(entry)
+    return {"packings": seeds, "per_packing_runs": n, "models": out}
+
+
+def _confirmation_statements(doc, facts):
+    """What the direct runs say: per model, how many single specimens show the lab facts."""
+    c = doc.get("confirmation")
+    if not c:
+        return []
+    parts = []
+    for e in c["models"]:
+        f = e["facts"].get("all_lab_facts")
+        if f is None:
+            continue
+        lo, hi = f["interval_95"]
+        parts.append(f"{e['model']} {f['shown']} of {f['of']} ({lo:.0%}-{hi:.0%})")
+    if not parts:
+        return []
+    out = [f"Direct DEM runs at each model's best point (its within-scatter best if its mean reproduces nothing), "
+           f"on {c['per_packing_runs']} packings that no design run used (seeds {c['packings'][0]}-"
+           f"{c['packings'][-1]}): single specimens that show every quantitative lab fact (each within 2 s.d. "
+           "of the fact's own uncertainty): " + "; ".join(parts) + " (exact 95 % interval of the probability "
+           "that one specimen does). This, not the emulator's normal scatter, is the chance that one specimen "
+           "shows the facts."]
+    straddle = [f"{e['model']} {fid} ({x['below']} below, {x['shown']} within, {x['above']} above)"
+                for e in c["models"] for fid, x in e["facts"].items() if x.get("below") and x.get("above")]
+    if straddle:
+        out.append("The fact lies inside the spread of single specimens (some below its ±2 s.d., some above): "
+                   + "; ".join(straddle) + ".")
+    unborne = not_borne_out(doc)
+    if unborne:
+        out.append(f"Not borne out by the direct runs: {', '.join(unborne)} (reproducing or within scatter by the "
+                   "emulator, but no specimen run at that point shows the facts).")
+    off = [f"{e['model']} {n} (runs {v['runs_mean']:.3g}, emulated {v['emulated']:.3g})"
+           for e in c["models"] for n, v in e.get("features", {}).items()
+           if emulator_off(v, e["runs"], materiality(doc, n))]
+    if off:
+        out.append("Where the runs' mean differs from the emulator's by more than 3 s.d. (emulator ⊕ one specimen's "
+                   f"scatter / sqrt(runs)) and by more than the fact's own s.d., the emulator is wrong at that point: "
+                   f"{'; '.join(off)}.")
+    return out
+
+
+def not_borne_out(doc):
+    """Models that reproduce the facts, or have them within scatter, by the emulator, and whose
+    direct runs show them in no specimen."""
+    verdicts = {m["model"]: m for m in doc["models"]}
+    return [e["model"] for e in doc.get("confirmation", {}).get("models", [])
+            if e["facts"].get("all_lab_facts", {}).get("shown") == 0
+            and (verdicts[e["model"]]["reproduces"] or verdicts[e["model"]].get("within_scatter"))]
+
+
+def materiality(doc, feature):
+    """The least difference in a feature that matters to the facts: the s.d. of the fact it is
+    compared with; for the bend ratio (on a log scale) the gate's factor 1.5."""
+    if feature.endswith("log_bend_ratio"):
+        return math.log(BEND_MIN)
+    sigmas = [doc["fact_values"][fid]["sigma"] for fid, targets in doc.get("fact_targets", {}).items()
+              if feature in targets and doc.get("fact_values", {}).get(fid, {}).get("sigma")]
+    return min(sigmas) if sigmas else 0.0
+
+
+def emulator_off(v, n, floor=0.0, z=3.0):
+    """Whether the mean of n direct runs lies more than z s.d. from the emulator's mean there, and
+    by more than floor (a difference that matters)."""
+    diff = abs(v["runs_mean"] - v["emulated"])
+    sd = math.hypot(v["emulated_sd"], v["scatter"] / math.sqrt(n))
+    return diff > floor and (diff > z * sd if sd > 0 else diff > 0)
 
 
 def _point(space, name, u):
@@ -215,8 +361,9 @@ def _region(space, name, U):
     return out
 
 
-def diagnose_facts(facts_doc, tests, space, evaluator, options, log=print):
-    """Which models reproduce the facts; the document of report.json (facts mode)."""
+def diagnose_facts(facts_doc, tests, space, evaluator, options, log=print, confirm_runs=0):
+    """Which models reproduce the facts; the document of report.json (facts mode). confirm_runs:
+    packings on which each model is run directly at its best point (confirm)."""
     layout_tests = FactTests(tests)
     facts = facts_doc["facts"]
     evaluable, not_evaluated = {}, {}
@@ -247,6 +394,11 @@ def diagnose_facts(facts_doc, tests, space, evaluator, options, log=print):
     models = [(BASE, em.base)] + [(c.name, em.candidates[c.name]) for c in space.candidates]
     doc["models"] = [_model_verdict(space, n, e, outputs.names, seed_sd, facts, evaluable) for n, e in models]
     doc["fact_targets"] = evaluable
+    doc["fact_values"] = {f["id"]: {k: f.get(k) for k in ("value", "sigma", "relation", "origin")} for f in facts
+                          if f["id"] in evaluable}
+    if confirm_runs:
+        doc["confirmation"] = confirm(evaluator, space, layout_tests, outputs, doc["models"], facts, evaluable,
+                                      confirm_runs, log)
     doc["status"] = "done"
     doc["conclusions"] = conclusions(doc, facts)
     return doc
@@ -287,9 +439,14 @@ def _order_statements(doc, facts):
         fails = [m["model"] for m in doc["models"] if m["model"] not in holds]
         values = ", ".join(f"{n} {base['best_features'][n]:.3g} ± {base['best_spread'][n]:.2g}"
                            for n in doc["fact_targets"][f["id"]])
+        share = "; ".join(f"{m['model']} {m['share_order_holds'][f['id']]:.0%}"
+                          + (f" ({w:.0%} of its within-scatter region)"
+                             if (w := m.get("share_order_holds_within_scatter", {}).get(f["id"])) is not None else "")
+                          for m in doc["models"] if f["id"] in m.get("share_order_holds", {}))
         out.append(f"{f['id']} ({' > '.join(f['value'])}; a sign check, no uncertainty): at its best point it holds "
                    f"for {', '.join(holds) or 'no model'}, not for {', '.join(fails) or 'any other'}; the base there: "
-                   f"{values} (mean ± seed spread).")
+                   f"{values} (mean ± seed spread)." + (f" Share of each box where the mean holds it: {share}."
+                                                         if share else ""))
     return out
 
 
@@ -331,8 +488,10 @@ def conclusions(doc, facts):
             out.append(f"{fid}: agreed with by {', '.join(agree) or 'no model'}; it excludes "
                        f"{', '.join(m['model'] for m in models if m['model'] not in agree)} (alone).")
     out += _order_statements(doc, facts)
+    out += _confirmation_statements(doc, facts)
     out += _emulator_caveats(doc, facts, repro)
-    if len(repro) > 1:
+    standing = [m for m in repro if m not in not_borne_out(doc)]
+    if len(standing) > 1:
         out.append("More than one candidate reproduces the facts: the facts alone cannot tell them apart; curves "
                    "(lab tables) or other tests are needed.")
     for fid, why in doc["facts_not_evaluated"].items():

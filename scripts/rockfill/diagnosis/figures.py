@@ -181,3 +181,39 @@ def facts_figure(doc, path):
     ax.set_xlabel("|z| at the model's best point (capped at 50)")
     ax.legend(fontsize=7)
     _save(fig, path)
+
+
+def confirmation_figure(doc, path):
+    """The direct runs at each model's best point, one dot per packing, beside the fact's
+    +-2 s.d. band and the emulator's mean +-2 s.d. of one specimen: an all-or-nothing effect shows
+    as dots at 0 and far beyond the fact, around an emulated mean that no specimen has."""
+    plt = _plt()
+    c, values = doc["confirmation"], doc.get("fact_values", {})
+    panels = [(fid, doc["fact_targets"][fid][0]) for fid, v in values.items()
+              if v["relation"] != "order" and fid in doc["fact_targets"]]
+    if not panels:
+        return
+    models = [e for e in c["models"] if e.get("features")]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 0.45 * len(models) + 1.8), squeeze=False)
+    rng = np.random.default_rng(0)
+    for ax, (fid, feat) in zip(axes[0], panels):
+        v = values[fid]
+        lo, hi = v["value"] - 2 * v["sigma"], v["value"] + 2 * v["sigma"]
+        if v["relation"] == "lt":
+            lo = min(lo, 0.0)
+        ax.axvspan(lo, hi, color="tab:green", alpha=0.2, label=f"fact ±2 s.d. ({v['relation']})")
+        for i, e in enumerate(models):
+            f = e["features"][feat]
+            y = i + 0.15 * rng.uniform(-1, 1, len(f["runs"]))
+            bends = e["features"].get(feat.replace("yield_stress_kPa", "log_bend_ratio"), {}).get("runs")
+            hollow = [b < math.log(1.5) for b in bends] if "yield" in feat and bends else [False] * len(f["runs"])
+            ax.scatter(f["runs"], y, s=18, facecolors=["none" if h else "tab:blue" for h in hollow],
+                       edgecolors="tab:blue", label="direct runs" if i == 0 else None, zorder=3)
+            ax.errorbar(f["emulated"], i + 0.3, xerr=2 * math.hypot(f["emulated_sd"], f["scatter"]), fmt="D",
+                        color="tab:red", ms=4, label="emulator ±2 s.d. (one specimen)" if i == 0 else None)
+        ax.set_yticks(np.arange(len(models)), [e["model"] for e in models])
+        ax.invert_yaxis()
+        ax.set_xlabel(feat + ("  (hollow: no bend)" if "yield" in feat else ""))
+        ax.set_title(fid, fontsize=9)
+    axes[0][0].legend(fontsize=7, loc="lower right")
+    _save(fig, path)

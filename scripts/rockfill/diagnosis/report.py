@@ -287,10 +287,37 @@ def facts_markdown(doc):
     parts.append(_table(["model"] + feats, [(m["model"],) + tuple(
         f"{_g(m['best_features'][k], '.3g')} ± {_g(m['best_spread'][k], '.2g')}" for k in feats) for m in doc["models"]]))
     parts.append("Features at each model's best point: mean ± seed-to-seed spread.")
+    if doc.get("confirmation"):
+        parts += _confirmation_section(doc["confirmation"])
     parts.append("## What the facts decide, and what they cannot")
     parts.append("\n".join(f"- {c}" for c in doc["conclusions"]))
     parts.append("![facts](figures/facts.png)")
     return "\n\n".join(parts) + "\n"
+
+
+def _confirmation_section(c):
+    """Direct runs at each model's best point: specimens showing each fact, and the runs'
+    features beside the emulator's."""
+    fids = sorted({f for e in c["models"] for f in e["facts"]}, key=lambda f: (f == "all_lab_facts", f))
+    rows = [(e["model"], e.get("at", "–"), e["point"].get("described", "–"),
+             ", ".join(f"{k} = {v:.3g}" for k, v in e["point"].get("calibration", {}).items()),
+             f"{e['runs']}" + (f" ({e['failed']} failed)" if e["failed"] else ""))
+            + tuple(f"{x['shown']}/{x['of']} ({x['interval_95'][0]:.0%}–{x['interval_95'][1]:.0%})"
+                    + (f", {x['below']} below, {x['above']} above" if "below" in x else "")
+                    if (x := e["facts"].get(f)) else "–" for f in fids) for e in c["models"]]
+    feats = sorted({k for e in c["models"] for k in e.get("features", {})})
+    frows = [(e["model"],) + tuple(
+        f"{_g(v['runs_mean'], '.3g')} ± {_g(v['runs_sd'], '.2g')} / {_g(v['emulated'], '.3g')} ± {_g(v['scatter'], '.2g')}"
+        if (v := e.get("features", {}).get(k)) else "–" for k in feats) for e in c["models"]]
+    return ["## Confirmation runs",
+            f"Each model run by the DEM at its best point (where its mean response reproduces the facts; its "
+            f"within-scatter best if it reproduces nothing) on {c['per_packing_runs']} packings "
+            f"that no design run used (seeds {c['packings'][0]}–{c['packings'][-1]}). A specimen *shows* a fact when "
+            "its value is within 2 s.d. of the fact's own uncertainty (a yield also needs the curve to bend); the "
+            "interval is the exact 95 % interval of the probability that one specimen does.",
+            _table(["model", "at", "strength", "calibration", "runs"] + fids, rows),
+            "Features of the runs (mean ± s.d. over the packings) / the emulator's mean ± one specimen's scatter:",
+            _table(["model"] + feats, frows), "![confirmation](figures/confirmation.png)"]
 
 
 def write_facts_report(doc, out):
@@ -299,4 +326,6 @@ def write_facts_report(doc, out):
     if doc["status"] == "done":
         from . import figures
         figures.facts_figure(doc, os.path.join(out, "figures", "facts.png"))
+        if doc.get("confirmation"):
+            figures.confirmation_figure(doc, os.path.join(out, "figures", "confirmation.png"))
     return doc

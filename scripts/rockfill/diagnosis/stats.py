@@ -1,7 +1,8 @@
 """Tests and multiple-testing control for the gap diagnosis (docs/diagnosis-statistics.md):
 the boundary-corrected likelihood-ratio test, the sum of squared innovations against its
-distribution (normal or Student t), Holm's step-down correction (candidate effects) and
-Benjamini-Hochberg's false discovery rate (cells of the residual heat map)."""
+distribution (normal or Student t), Holm's step-down correction (candidate effects),
+Benjamini-Hochberg's false discovery rate (cells of the residual heat map), and the exact
+binomial interval of the facts mode's confirmation runs."""
 import functools
 
 import numpy as np
@@ -46,6 +47,18 @@ def unit_t_scale2(dof):
     if not dof > 2:
         raise ValueError(f"dof = {dof}: a unit-variance Student t needs dof > 2")
     return (dof - 2) / dof
+
+
+def clopper_pearson(k, n, level=0.95):
+    """Exact (Clopper-Pearson) interval of a binomial probability from k successes in n trials:
+    it covers at least `level` for every true probability, which matters at the few runs a
+    confirmation has (0 of 5 still allows up to 52 %)."""
+    if not (0 <= k <= n and n >= 1):
+        raise ValueError(f"k = {k}, n = {n}: need 0 <= k <= n and n >= 1")
+    tail = (1 - level) / 2
+    lo = 0.0 if k == 0 else float(stats.beta.ppf(tail, k, n - k + 1))
+    hi = 1.0 if k == n else float(stats.beta.ppf(1 - tail, k + 1, n - k))
+    return lo, hi
 
 
 SUM_DRAWS = 100_000
