@@ -310,6 +310,8 @@ def test_the_order_fact_over_the_box_and_in_single_specimens_on_the_stand_in():
     for e in doc["confirmation"]["models"]:
         assert e["facts"]["compressibility_order"] == {"shown": 3, "of": 3,
                                                        "interval_95": [pytest.approx(0.025 ** (1 / 3)), 1.0]}
+    assert "compressibility_order in single specimens (the same packing run in every test): base 3/3, " \
+        "weakeningLoss 3/3." in doc["conclusions"]
 
 
 # ---------------------------------------------------------------- twins, readings, protocols

@@ -294,6 +294,11 @@ def _confirmation_statements(doc, facts):
            "of the fact's own uncertainty): " + "; ".join(parts) + " (exact 95 % interval of the probability "
            "that one specimen does). This, not the emulator's normal scatter, is the chance that one specimen "
            "shows the facts."]
+    for f in facts:
+        if f["relation"] == "order" and f["id"] in doc.get("facts_evaluated", []):
+            counts = [f"{e['model']} {x['shown']}/{x['of']}" for e in c["models"] if (x := e["facts"].get(f["id"]))]
+            out.append(f"{f['id']} in single specimens (the same packing run in every test): " + ", ".join(counts)
+                       + ".")
     straddle = [f"{e['model']} {fid} ({x['below']} below, {x['shown']} within, {x['above']} above)"
                 for e in c["models"] for fid, x in e["facts"].items() if x.get("below") and x.get("above")]
     if straddle:
