@@ -243,6 +243,7 @@ def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot
     report.write_facts_report(doc, str(tmp_path))
     md = open(tmp_path / "report.md").read()
     assert "reproduce" in md and "## Confirmation runs" in md
+    assert re.search(r"\| weakeningLoss \| \*\*yes\*\* \|.* \| 4/4 \|\n", md)  # beside the emulated verdict
     for f in ("facts", "confirmation"):
         assert os.path.getsize(tmp_path / "figures" / f"{f}.png") > 1000
 

@@ -267,6 +267,7 @@ def facts_markdown(doc):
     parts.append(_table(["emulator", "held-out runs", "95 % coverage"],
                         [(m, v["n_points"], _g(v["coverage_95"], ".0%")) for m, v in doc["emulators"].items()]))
     parts.append("## Which models reproduce the facts")
+    direct = {e["model"]: e["facts"].get("all_lab_facts") for e in doc.get("confirmation", {}).get("models", [])}
     rows = []
     for m in doc["models"]:
         zs = ", ".join(f"{k}: {_g(v, '+.2f')}" for k, v in m["best_z"].items())
@@ -275,14 +276,17 @@ def facts_markdown(doc):
                      "yes" if m["consistent"] else "no", _g(m["share_consistent"], ".0%"),
                      "yes" if m.get("within_scatter") else "no", _g(m.get("share_within_scatter"), ".0%"),
                      m["best"].get("described", "–"), ", ".join(f"{k} = {v:.3g}" for k, v in m["best"]["calibration"].items()),
-                     zs, region or "–"))
+                     zs, region or "–",
+                     f"{x['shown']}/{x['of']}" if (x := direct.get(m["model"])) else "–"))
     parts.append("*reproduces*: the model's mean response within 2 s.d. (fact ⊕ seed-to-seed spread) of every "
                  "quantitative lab fact; *consistent*: the same with the emulator's s.d. added (not excluded); "
                  "*within scatter*: within 2 s.d. of fact ⊕ the scatter of one specimen there, the effect's own "
-                 "included (some specimens show the facts; read as normal, generous for an all-or-nothing effect).")
+                 "included (some specimens show the facts; read as normal, generous for an all-or-nothing effect); "
+                 "*direct runs*: specimens run by the DEM at the model's best point that show every quantitative lab "
+                 "fact (Confirmation runs, below): these verdicts are the emulator's, that count is not.")
     parts.append(_table(["model", "reproduces", "share of box", "consistent", "share", "within scatter", "share",
                          "best strength",
-                         "best calibration", "z at best", "region that reproduces"], rows))
+                         "best calibration", "z at best", "region that reproduces", "direct runs"], rows))
     feats = sorted({k for m in doc["models"] for k in m["best_features"]})
     parts.append(_table(["model"] + feats, [(m["model"],) + tuple(
         f"{_g(m['best_features'][k], '.3g')} ± {_g(m['best_spread'][k], '.2g')}" for k in feats) for m in doc["models"]]))
