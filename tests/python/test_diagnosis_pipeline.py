@@ -228,7 +228,7 @@ def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot
     assert "flooded" in doc["facts_not_evaluated"]["DU50.3.no_swelling_on_flooding"] or \
         "DU50.3" in doc["facts_not_evaluated"]["DU50.3.no_swelling_on_flooding"]
     assert any("not evaluated" in c for c in doc["conclusions"])
-    # run directly at its closest point on packings the design never used, E1 shows the collapse in
+    # run directly at its best point on packings the design never used, E1 shows the collapse in
     # single specimens and the base in none; what the runs give is what the emulator predicted there
     conf = {e["model"]: e for e in doc["confirmation"]["models"]}
     assert doc["confirmation"]["packings"] == [1001, 1002, 1003, 1004]
