@@ -137,10 +137,14 @@ def _grid(d):
     return np.array(np.meshgrid(*axes, indexing="ij")).reshape(d, -1).T
 
 
+def quantitative_lab(facts, evaluated):
+    """The evaluated lab facts that are numbers (eq/lt/gt), not orderings."""
+    return [f for f in facts if f["id"] in evaluated and f["origin"] == "lab" and f["relation"] != "order"]
+
+
 def _z_maps(facts, evaluable, names, mean, sd):
     """{fact id: z per grid point} of the quantitative lab facts."""
-    quant = [f for f in facts if f["id"] in evaluable and f["relation"] in ("eq", "lt", "gt") and f["origin"] == "lab"]
-    return {f["id"]: fact_z(f, evaluable[f["id"]], names, mean, sd) for f in quant}
+    return {f["id"]: fact_z(f, evaluable[f["id"]], names, mean, sd) for f in quantitative_lab(facts, evaluable)}
 
 
 def _agreement(z, n):
@@ -216,19 +220,21 @@ def confirmation_point(m):
     return "within-scatter best", w, w["features"], w["emulator_sd"], w["scatter"]
 
 
-def run_shows(fact, targets, names, row):
-    """Whether one run's features (row, ordered as names) show a fact: its z with the fact's own
-    s.d. alone (one specimen against the one lab specimen) within Z_OK; a yield stress also needs
-    the curve to bend; an order fact, its ranking."""
-    v = dict(zip(names, row))
+def runs_z(fact, targets, names, R):
+    """z of each run (rows of R, features ordered as names) against a quantitative fact, with the
+    fact's own s.d. alone: one specimen against the one lab specimen (+inf where a yield stress is
+    asked of a curve that does not bend)."""
+    return fact_z(fact, targets, names, R, np.zeros_like(R))
+
+
+def runs_show(fact, targets, names, R):
+    """Whether each run shows a fact: |z| <= Z_OK (runs_z) at every target feature of that run
+    (fact_z's worst target is the worst over all rows), or for an order fact its ranking."""
     if fact["relation"] == "order":
-        return labdata.order_holds(fact, {t: v[f"{t}.Cc_eps"] for t in fact["value"]})
+        return order_ok(fact, names, R)
     if fact["quantity"] == "clastic_yield_stress_kPa":
-        test = fact["tests"][0]
-        if not v[f"{test}.log_bend_ratio"] >= math.log(BEND_MIN):
-            return False
-        return abs(labdata.fact_zscore(fact, v[f"{test}.yield_stress_kPa"])) <= Z_OK
-    return all(abs(labdata.fact_zscore(fact, v[n])) <= Z_OK for n in targets)
+        return np.abs(runs_z(fact, targets, names, R)) <= Z_OK
+    return np.all([np.abs(runs_z(fact, [t], names, R)) <= Z_OK for t in targets], axis=0)
 
 
 def confirm(evaluator, space, layout_tests, outputs, models, facts, evaluable, n, log=print):
@@ -237,33 +243,32 @@ def confirm(evaluator, space, layout_tests, outputs, models, facts, evaluable, n
     that probability (what the emulator's normal scatter can only approximate where an effect is
     all-or-nothing), and the runs' mean features beside the emulator's prediction there."""
     seeds = [CONFIRM_SEED0 + i for i in range(n)]
+    picks = [confirmation_point(m) for m in models]
     points = []
-    for m in models:
-        u = np.asarray(confirmation_point(m)[1]["u"])
+    for m, (_, point, *_) in zip(models, picks):
+        u = np.asarray(point["u"])
         strengths = {} if m["model"] == BASE else {m["model"]: float(u[space.p])}
         points += [(u[:space.p], strengths, s) for s in seeds]
     log(f"confirmation: {len(points)} DEM runs ({len(models)} models x {n} packings, seeds {seeds[0]}-{seeds[-1]})")
     Y = run_points(evaluator, space, layout_tests, points, outputs)
     names = outputs.names
-    lab = [f for f in facts if f["id"] in evaluable and f["origin"] == "lab" and f["relation"] != "order"]
+    lab = quantitative_lab(facts, evaluable)
     out = []
-    for i, m in enumerate(models):
+    for i, (m, (kind, point, emulated, emulated_sd, scatter)) in enumerate(zip(models, picks)):
         rows = [r for r in Y[i * n:(i + 1) * n] if not np.isnan(r).any()]
-        kind, point, emulated, emulated_sd, scatter = confirmation_point(m)
         entry = {"model": m["model"], "at": kind, "runs": len(rows), "failed": n - len(rows), "seeds": seeds,
                  "point": {k: point[k] for k in ("calibration", "strength", "described") if k in point}, "facts": {}}
         if rows:
             R = np.array(rows)
-            shows = {f["id"]: [run_shows(f, evaluable[f["id"]], names, r) for r in R]
-                     for f in facts if f["id"] in evaluable}
+            shows = {f["id"]: runs_show(f, evaluable[f["id"]], names, R) for f in facts if f["id"] in evaluable}
             if lab:
-                shows["all_lab_facts"] = [all(shows[f["id"]][j] for f in lab) for j in range(len(R))]
+                shows["all_lab_facts"] = np.all([shows[f["id"]] for f in lab], axis=0)
             for fid, flags in shows.items():
                 k = int(sum(flags))
                 entry["facts"][fid] = {"shown": k, "of": len(R), "interval_95": list(stats.clopper_pearson(k, len(R)))}
             for f in lab:
                 if f["relation"] == "eq" and f["quantity"] != "clastic_yield_stress_kPa":
-                    z = np.array([labdata.fact_zscore(f, r[names.index(evaluable[f["id"]][0])]) for r in R])
+                    z = runs_z(f, evaluable[f["id"]], names, R)
                     entry["facts"][f["id"]].update(below=int(np.sum(z < -Z_OK)), above=int(np.sum(z > Z_OK)))
             entry["features"] = {nm: {"runs_mean": float(R[:, j].mean()),
                                       "runs_sd": float(R[:, j].std(ddof=1)) if len(R) > 1 else None,
@@ -459,7 +464,7 @@ def conclusions(doc, facts):
     """Plain statements of what the facts decide and what they cannot."""
     out = []
     models = doc["models"]
-    quant = [f["id"] for f in facts if f["id"] in doc["facts_evaluated"] and f["origin"] == "lab" and f["relation"] != "order"]
+    quant = [f["id"] for f in quantitative_lab(facts, doc["facts_evaluated"])]
     out.append(f"Quantitative lab facts compared: {', '.join(quant) or 'none'}; each is one number with its stated "
                f"s.d.: together they constrain at most {len(quant)} combinations of parameters.")
     base = next(m for m in models if m["model"] == BASE)
