@@ -1,5 +1,7 @@
-"""Force-chain snapshots (SPEC 7): contacts with forces as CSV and VTK PolyData, a picture like
-the study's Figure 4 (line width proportional to normal force), and strong-network statistics.
+"""Force-chain snapshots: contacts with forces and the disks as CSV, the contacts as VTK PolyData,
+a picture like the study's Figure 4 (the grains in grey, contact forces as lines of width
+proportional to the normal force, over the whole specimen and over a detail of its top), and
+strong-network statistics.
 
 Strong network and chains (documented criterion): a contact is *strong* when its normal force
 exceeds the mean normal force of all touching contacts (Radjai et al. 1998). A *chain* is a
@@ -11,10 +13,11 @@ import os
 
 import numpy as np
 
-from .atomic import atomic_write_bytes, atomic_write_text
+from .atomic import atomic_write_text
 
 CSV_COLUMNS = ("a", "b", "xa", "ya", "xb", "yb", "fn", "fs", "bonded")
-
+DISK_COLUMNS = ("x", "y", "r", "clump", "grain")
+INT_COLUMNS = frozenset(("a", "b", "bonded", "clump", "grain"))
 
 def snapshot(S):
     """Touching disk-disk contacts of the scene, with the force of any intact bond of the same
@@ -55,11 +58,36 @@ def snapshot(S):
             "fn": fn, "fs": fs, "bonded": bonded}
 
 
-def write_csv(snap, path):
-    lines = [",".join(CSV_COLUMNS)]
-    for row in zip(*(snap[k] for k in CSV_COLUMNS)):
-        lines.append(",".join(str(int(v)) if k in ("a", "b", "bonded") else f"{v:.9g}" for k, v in zip(CSV_COLUMNS, row)))
+def disks(S):
+    """Every disk of the scene: centre, radius, clump (its body) and grain (-1: a body outside any
+    grain); a dict of arrays (DISK_COLUMNS)."""
+    xy, body = S.diskPositions(), S.diskBodies()
+    return {"x": xy[:, 0], "y": xy[:, 1], "r": S.diskRadii(), "clump": body, "grain": S.bodyGrains()[body]}
+
+
+def write_table(table, columns, path):
+    """A dict of arrays as CSV: integer columns (INT_COLUMNS) as integers, the others to 9 digits."""
+    lines = [",".join(columns)]
+    for row in zip(*(table[k] for k in columns)):
+        lines.append(",".join(str(int(v)) if k in INT_COLUMNS else f"{v:.9g}" for k, v in zip(columns, row)))
     atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def write_csv(snap, path):
+    write_table(snap, CSV_COLUMNS, path)
+
+
+def read_table(path):
+    """A CSV written by write_table, back as a dict of numpy arrays (an empty table gives empty
+    arrays)."""
+    from .oedometer import read_curve  # the run's CSV reader (imported here: oedometer imports this module)
+    t = read_curve(path)
+    return {k: np.asarray(t[k], dtype=np.int64 if k in INT_COLUMNS else float) for k in t.keys()}
+
+
+def read_snapshot(stem):
+    """(contacts, disks) of a snapshot from its files STEM.csv and STEM_disks.csv."""
+    return read_table(stem + ".csv"), read_table(stem + "_disks.csv")
 
 
 def write_vtp(snap, disk_xy, disk_r, path):
@@ -122,38 +150,156 @@ def strong_network(snap):
             "vertical_share": float(vertical.mean()) if strong.any() else 0.0}
 
 
-def plot(snap, box, path, title=""):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection
+# The grains in two light greys by grain id (neighbouring grains of different parity stand
+# apart), a thin darker outline; contact categories drawn on top in this order.
+GREYS = ("0.86", "0.72")
+NO_GRAIN_GREY = "0.95"
+OUTLINE = "0.4"
+CATEGORIES = (("contact", "black", "contact"), ("bonded", "tab:red", "bonded pair"),
+              ("tension", "tab:blue", "bond in tension (fn < 0)"))
+TOP_SHARE = 0.4  # the top detail: a square at the top centre, this share of the width wide
+
+
+def top_window(box, share=TOP_SHARE):
+    """The detail of the top of the specimen: a square window at the top centre, `share` of the
+    width wide (no higher than the specimen)."""
     x0, x1, y0, y1 = box
-    fig, ax = plt.subplots(figsize=(6, 6 * (y1 - y0) / (x1 - x0)))
-    fn = np.clip(snap["fn"], 0, None)
-    wmax = fn.max() if fn.size and fn.max() > 0 else 1.0
+    w = share * (x1 - x0)
+    h = min(w, y1 - y0)
+    xc = 0.5 * (x0 + x1)
+    return (xc - 0.5 * w, xc + 0.5 * w, y1 - h, y1)
+
+
+def disk_envelope(dk):
+    """The box the disks fill (the walls' positions to within the wall overlaps), for a snapshot
+    read from files without its box."""
+    x, y, r = dk["x"], dk["y"], dk["r"]
+    return (float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r)))
+
+
+def _points_per_metre(ax, window):
+    """Scale of `ax` once the equal aspect fits `window` into it (known before the figure draws)."""
+    fig = ax.get_figure()
+    pos = ax.get_position()
+    w_in, h_in = fig.get_figwidth() * pos.width, fig.get_figheight() * pos.height
+    x0, x1, y0, y1 = window
+    return 72.0 / max((x1 - x0) / w_in, (y1 - y0) / h_in)
+
+
+def category(snap):
+    """The drawing category of each contact: 'tension' where fn < 0, else 'bonded' or 'contact'."""
+    return np.where(snap["fn"] < 0, "tension", np.where(snap["bonded"] == 1, "bonded", "contact"))
+
+
+def legend_handles(kinds=None):
+    """Legend entries: the grains, then the contact categories in `kinds` (default all)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    return [Patch(facecolor=GREYS[0], edgecolor=OUTLINE, label="grain (sub-disks)")] + [
+        Line2D([], [], color=colour, lw=2, label=label) for key, colour, label in CATEGORIES
+        if kinds is None or key in kinds]
+
+
+def draw(ax, snap, dk, box, window=None, mark=None, title=None, legend=True):
+    """The one drawing of a snapshot, on `ax`: the disks of `dk` in grey, the contacts of `snap` as
+    lines between disk centres, width proportional to |fn| (the largest force in `window` gets a
+    line 0.7 of the median disk diameter wide), the box outline, and `mark` (a window drawn dashed,
+    e.g. where the top detail is). window: the part to show (default the box). Returns that
+    largest force. Line widths follow the axes' size at the call: lay the figure out first."""
+    from matplotlib.collections import EllipseCollection, LineCollection
+    from matplotlib.colors import to_rgba, to_rgba_array
+    from matplotlib.patches import Rectangle
+    win = tuple(box if window is None else window)
+    x0, x1, y0, y1 = win
+    ppm = _points_per_metre(ax, win)
+    r = dk["r"]
+    pad = 2 * float(r.max()) if r.size else 0.0
+    inside = (dk["x"] + r >= x0) & (dk["x"] - r <= x1) & (dk["y"] + r >= y0) & (dk["y"] - r <= y1)
+    diam_pt = 2 * float(np.median(r)) * ppm if r.size else 10.0
+    if inside.any():
+        face = to_rgba_array(GREYS)[dk["grain"][inside] % 2]
+        face[dk["grain"][inside] < 0] = to_rgba(NO_GRAIN_GREY)
+        d = 2 * r[inside]
+        ax.add_collection(EllipseCollection(d, d, np.zeros_like(d), units="xy", offset_transform=ax.transData,
+                                            offsets=np.column_stack([dk["x"][inside], dk["y"][inside]]),
+                                            facecolors=face, edgecolors=OUTLINE,
+                                            linewidths=float(np.clip(0.05 * diam_pt, 0.1, 0.8)), zorder=1))
+    # Drawn: contacts with a disk centre near the window (a line may reach in); the largest force
+    # of those with a centre inside sets the widths (a line reaching in from outside with a larger
+    # force is drawn no wider).
+    def near(x, y, pad):
+        return (x >= x0 - pad) & (x <= x1 + pad) & (y >= y0 - pad) & (y <= y1 + pad)
+    shown = near(snap["xa"], snap["ya"], pad) | near(snap["xb"], snap["yb"], pad)
+    within = near(snap["xa"], snap["ya"], 0.0) | near(snap["xb"], snap["yb"], 0.0)
+    fmag = np.abs(snap["fn"])
+    fmax = float(fmag[within].max()) if within.any() else 0.0
+    if fmax <= 0 and shown.any():  # no force inside: scale by the lines reaching in
+        fmax = float(fmag[shown].max())
+    widest = float(np.clip(0.7 * diam_pt, 0.5, 20.0))
+    kind = category(snap)
     seg = np.stack([np.column_stack([snap["xa"], snap["ya"]]), np.column_stack([snap["xb"], snap["yb"]])], axis=1)
-    for mask, colour, label in ((snap["bonded"] == 0, "black", "contact"), (snap["bonded"] == 1, "tab:red", "bonded pair")):
-        if mask.any():
-            ax.add_collection(LineCollection(seg[mask], linewidths=0.2 + 4.0 * fn[mask] / wmax, colors=colour, label=label))
-    ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="0.5", lw=1)
+    drawn = []
+    for z, (key, colour, _) in enumerate(CATEGORIES):
+        m = shown & (kind == key) & (fmag > 0)
+        if m.any():
+            ax.add_collection(LineCollection(seg[m], linewidths=widest * np.minimum(fmag[m] / fmax, 1.0), colors=colour,
+                                             capstyle="round", zorder=2 + z))
+            drawn.append(key)
+    ax.add_patch(Rectangle((box[0], box[2]), box[1] - box[0], box[3] - box[2], fill=False, ec="0.2", lw=1.2,
+                           zorder=6))
+    if mark is not None:
+        ax.add_patch(Rectangle((mark[0], mark[2]), mark[1] - mark[0], mark[3] - mark[2], fill=False, ec="tab:orange",
+                               lw=1.2, ls="--", zorder=7))
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
-    ax.set_title(title or "force chains (line width ∝ normal force)")
-    ax.legend(loc="upper right", fontsize=7)
     ax.set_xticks([])
     ax.set_yticks([])
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=130, bbox_inches="tight")
+    if title is not None:
+        ax.set_title(title, fontsize=9)
+    if legend:
+        handles = legend_handles(drawn)
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=len(handles), fontsize=7,
+                  frameon=False, handlelength=1.5, columnspacing=1.0,
+                  title=f"line width ∝ |fn|; widest {fmax:.3g} N" if fmax > 0 else "no contact force",
+                  title_fontsize=7)
+    return fmax
+
+
+def plot(snap, dk, box, path, title="", window=None, width_in=7.0, dpi=150):
+    """A snapshot drawn (draw) into a PNG of its own; window: the part shown (default the box, with
+    the top detail marked)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from .runio import atomic_savefig
+    win = tuple(box if window is None else window)
+    fig, ax = plt.subplots(figsize=(width_in, width_in * (win[3] - win[2]) / (win[1] - win[0])))
+    draw(ax, snap, dk, box, window=win, mark=top_window(box) if window is None else None,
+         title=title or "force chains (line width ∝ normal force)")
+    atomic_savefig(fig, path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+
+
+def plot_files(stem, box=None, title=""):
+    """STEM.png (the whole specimen) and STEM_top.png (the top detail, top_window) from the files
+    STEM.csv and STEM_disks.csv alone; box: the walls (default the disks' envelope). The run's
+    own pictures are drawn this way. Returns the two paths."""
+    snap, dk = read_snapshot(stem)
+    box = disk_envelope(dk) if box is None else tuple(box)
+    plot(snap, dk, box, stem + ".png", title)
+    plot(snap, dk, box, stem + "_top.png", (title + ": " if title else "") + "top detail", window=top_window(box))
+    return stem + ".png", stem + "_top.png"
 
 
 def write_all(S, outdir, name, box, title=""):
-    """CSV, VTP and PNG of the scene's force network; returns the strong-network statistics."""
+    """Contacts CSV, disks CSV, VTP and the two PNGs (drawn from the CSVs) of the scene's force
+    network; returns the strong-network statistics."""
     os.makedirs(outdir, exist_ok=True)
-    snap = snapshot(S)
-    write_csv(snap, os.path.join(outdir, name + ".csv"))
-    write_vtp(snap, S.diskPositions(), S.diskRadii(), os.path.join(outdir, name + ".vtp"))
-    plot(snap, box, os.path.join(outdir, name + ".png"), title)
+    stem = os.path.join(outdir, name)
+    snap, dk = snapshot(S), disks(S)
+    write_csv(snap, stem + ".csv")
+    write_table(dk, DISK_COLUMNS, stem + "_disks.csv")
+    write_vtp(snap, np.column_stack([dk["x"], dk["y"]]), dk["r"], stem + ".vtp")
+    plot_files(stem, box, title)
     return strong_network(snap)

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from rockfill import oedometer, packing, params, specimen
+from rockfill import forcechains, oedometer, packing, params, specimen
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -161,7 +161,8 @@ def test_outputs_exist_and_reread(small_specimen, tmp_path):
     out = tmp_path / "out"
     rows = oedometer.run(spec, p, short_protocol(), str(out), progress=False, snapshot_stages=[2], log=lambda m: None)
     for f in ("manifest.json", "curve.csv", "curve.png", "breaks.csv", "grain_sizes.csv", "packing.csv",
-              "strong_network.csv", "forcechains/stage_02.csv", "forcechains/stage_02.vtp", "forcechains/stage_02.png"):
+              "strong_network.csv", "forcechains/stage_02.csv", "forcechains/stage_02.vtp", "forcechains/stage_02.png",
+              "forcechains/stage_02_disks.csv", "forcechains/stage_02_top.png"):
         assert (out / f).exists(), f
     df = oedometer.read_curve(str(out / "curve.csv"))
     assert list(df.columns) == list(oedometer.CURVE_COLUMNS)
@@ -178,6 +179,8 @@ def test_outputs_exist_and_reread(small_specimen, tmp_path):
     m = json.load(open(out / "manifest.json"))
     assert m["seed"] == 1 and m["status"] == "finished" and m["code_version"].startswith("0.")
     assert m["specimen"]["sha256"] == spec._digest()
+    dk = forcechains.read_table(str(out / "forcechains/stage_02_disks.csv"))
+    assert len(dk["r"]) == spec.n_disks and set(dk["grain"]) == set(range(spec.n_grains))
     # The VTK file parses with the vtk module: one line per contact, forces as in the CSV.
     vtk = pytest.importorskip("vtk")
     rd = vtk.vtkXMLPolyDataReader()
