@@ -12,7 +12,7 @@ struct DiskContact {
     FrictPhys phys;
     double fn = 0.0, fs = 0.0;   // normal and shear force components (fs: state)
     Vec2 normal, point, force;   // force on b; a receives -force
-    double rolling = 0.0;        // E5 rolling moment on b (a receives -rolling)
+    double rolling = 0.0;        // E5 rolling moment on b (a receives -rolling); 0 while E5 is off
     double slip = 0.0;           // Coulomb dissipation this step (energy tracking)
     std::uint8_t touching = 0;
 };
@@ -22,7 +22,7 @@ struct WallContact {
     FrictPhys phys;
     double fn = 0.0, fs = 0.0;
     Vec2 point, force;           // force on the disk; the wall receives -force
-    double rolling = 0.0;        // E5 rolling moment on the disk
+    double rolling = 0.0;        // E5 rolling moment on the disk; 0 while E5 is off
     double slip = 0.0;
     std::uint8_t touching = 0;
 };

@@ -203,6 +203,13 @@ void Scene::setEffects(const EffectParams& e) {
     effects = e;
     if (e3Changed) refreshBondStrengthFactors();
     if (e4Changed || e.e5()) physDirty = true;
+    // The contact loop updates the stored rolling moments only while E5 is on, and the body sums
+    // always add them: with E5 off they must be zero, so nothing acts, and E5 switched on again
+    // starts from fresh moments.
+    if (!e.e5()) {
+        for (auto& k : contacts) k.rolling = 0.0;
+        for (auto& k : wallContacts) k.rolling = 0.0;
+    }
 }
 
 // ---------------------------------------------------------------- lab time (E2)

@@ -152,6 +152,46 @@ TEST(Effects, E5RollingResistanceDeceleration) {
     EXPECT_NEAR(s.bodies.omega[d] * r, -s.bodies.vx[d], 0.02 * s.bodies.vx[d]);
 }
 
+// E5 switched off: the rolling moments built up while it was on stop acting at once (they are
+// updated only while E5 is on), and switching it on again starts them from zero.
+TEST(Effects, E5OffLeavesNoRollingMoment) {
+    Scene s;
+    const double r = 0.01, overlap = 1e-4, eta = 0.1;
+    // Frictionless: the contact forces pass through the centres, so any torque is a rolling moment.
+    const int mat = s.addMaterial(frictMat(2000.0, 1e6, 1e6, 0.0));
+    s.addWall(Vec2(0, 0), Vec2(0, 1), mat);
+    const int a = s.addDisk(Vec2(0.0, r - overlap), r, mat);          // on the floor
+    const int b = s.addDisk(Vec2(2 * r - overlap, r - overlap), r, mat);  // on the floor, against a
+    for (int d : {a, b}) s.setBodyBlocked(d, BlockX | BlockY | BlockRot);
+    EffectParams e;
+    e.rollingCoefficient = eta;
+    s.setEffects(e);
+    standardEngines(s, 0.0);
+    s.setDt(1e-5);
+    s.setBodyVelocity(a, Vec2(), 1.0);  // a spins (prescribed): both its contacts build a moment
+    s.run(300);
+    ASSERT_EQ(s.wallContacts.size(), 2u);
+    ASSERT_EQ(s.contacts.size(), 1u);
+    const double limit = eta * r * s.wallContacts[0].fn;  // the wall contact's moment saturates
+    ASSERT_GT(std::fabs(s.bodies.torque[a]), limit);        // wall and disk contact together
+    ASSERT_GT(std::fabs(s.bodies.torque[b]), 0.1 * limit);
+
+    s.setEffects(EffectParams());
+    for (int d : {a, b}) {
+        s.setBodyBlocked(d, BlockX | BlockY);  // free to rotate now
+        s.setBodyVelocity(d, Vec2(), 0.0);
+    }
+    s.run(1000);
+    for (int d : {a, b}) {
+        EXPECT_NEAR(s.bodies.torque[d], 0.0, 1e-12 * limit);
+        EXPECT_NEAR(s.bodies.omega[d], 0.0, 1e-9);
+    }
+    // On again, at rest: no moment left over from before.
+    s.setEffects(e);
+    s.run(1);
+    for (int d : {a, b}) EXPECT_NEAR(s.bodies.torque[d], 0.0, 1e-12 * limit);
+}
+
 TEST(Effects, OutOfRangeParametersRefused) {
     EffectParams e;
     e.weakeningLoss = 1.0;
