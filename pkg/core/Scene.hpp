@@ -96,14 +96,20 @@ public:
 
     EffectParams effects;
     void setEffects(const EffectParams& e);
-    // Strengths of a bond now (E3 factor, E1 factor f1 of the current suction, and E2 damage
-    // for the tensile one). f1 is passed in so that loops evaluate it once.
+    // Undamaged strength factor of a bond: E3 factor times the E1 factor f1 of the current
+    // suction (f1 is passed in so that loops evaluate it once).
+    static double bondStrengthFactor(const ParallelBond& k, double f1) { return k.strengthFactor * f1; }
+    // Strengths of a bond now: the E2 damage takes (1 - D) off both.
     static double bondTensileStrength(const ParallelBond& k, double f1) {
-        return k.tensile * k.strengthFactor * f1 * (1.0 - k.damage);
+        return k.tensile * bondStrengthFactor(k, f1) * (1.0 - k.damage);
     }
-    static double bondShearStrength(const ParallelBond& k, double f1) { return k.shear * k.strengthFactor * f1; }
-    // E2: advance lab time by dtLab, accumulating damage at the current bond stresses; bonds
-    // whose damaged strength falls below their stress break (logged). Returns how many broke.
+    static double bondShearStrength(const ParallelBond& k, double f1) {
+        return k.shear * bondStrengthFactor(k, f1) * (1.0 - k.damage);
+    }
+    // E2: advance lab time by dtLab, accumulating damage at the current bond stresses (held
+    // constant over the increment, sub-stepped inside it); a bond whose stress reaches its
+    // damaged strength breaks, logged at the lab time it broke, in tension or shear. Returns how
+    // many broke.
     int advanceLabTime(double dtLab);
     double labTime = 0.0;   // s, advanced by hold stages; separate from the mechanical time
     int stage = 0;          // protocol stage label, copied into events
@@ -144,6 +150,7 @@ private:
     friend struct Checkpoint;   // saves and restores the private state (Checkpoint.hpp)
     void buildBondIndex();
     void refreshBondStrengthFactors();
+    void recordBreak(std::size_t bond, double atLabTime);  // one of recordBreaks, at a given lab time
     double dt_ = 1e-8;
     double suction_ = 0.0;
 };

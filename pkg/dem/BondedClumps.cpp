@@ -215,36 +215,44 @@ void Scene::setEffects(const EffectParams& e) {
 // ---------------------------------------------------------------- lab time (E2)
 int Scene::advanceLabTime(double dtLab) {
     requirePositive("lab time increment [s]", dtLab);
-    const double f1 = waterWeakeningFactor(effects, suction_);
-    int broke = 0;
+    std::vector<std::pair<double, int>> broken;  // (lab time into the increment, bond)
     if (effects.e2()) {
-        for (auto& k : bonds) {
+        const double f1 = waterWeakeningFactor(effects, suction_);
+        for (std::size_t i = 0; i < bonds.size(); ++i) {
+            ParallelBond& k = bonds[i];
             if (!k.intact) continue;
-            const double nominal = k.tensile * k.strengthFactor * f1;
-            k.damage = std::min(1.0, k.damage + dtLab * corrosionDamageRate(effects, k.sigma / nominal, suction_));
-            if (k.sigma >= bondTensileStrength(k, f1)) {
-                k.intact = 0;
-                k.brokeNow = BrokenTension;
-                ++broke;
-            }
+            const double u = bondStrengthFactor(k, f1);
+            const double rt = k.sigma / (k.tensile * u), rs = k.tau / (k.shear * u), r0 = std::max(rt, rs);
+            const double before = k.damage;
+            const CorrosionOutcome c = corrodeBond(effects, r0, suction_, before, dtLab);
+            k.damage = c.damage;
+            if (c.failedAfter < 0.0) continue;
+            // Tension if its criterion is met at failure, checked first as in the mechanical law:
+            // sigma >= (1 - D) sigma_eff with D = max(before, 1 - r0).
+            k.intact = 0;
+            k.brokeNow = rt >= std::min(1.0 - before, r0) ? BrokenTension : BrokenShear;
+            broken.emplace_back(c.failedAfter, int(i));
         }
     }
+    std::sort(broken.begin(), broken.end());  // the log in lab-time order (bond order at equal times)
+    for (const auto& [after, i] : broken) recordBreak(std::size_t(i), labTime + after);
     labTime += dtLab;
-    if (broke) recordBreaks();
-    return broke;
+    return int(broken.size());
 }
 
 void Scene::recordBreaks() {
-    for (std::size_t i = 0; i < bonds.size(); ++i) {
-        ParallelBond& k = bonds[i];
-        if (k.brokeNow == NotBroken) continue;
-        if (trackEnergy) energy.bondBreakage += Law2_ScGeom2D_BondedClumpPhys_ParallelBond::elasticEnergy(k);
-        breakEvents.push_back(BondBreakEvent{iter, time, labTime, stage, int(i), k.a, k.b, k.grain, k.brokeNow,
-                                             k.point.x, k.point.y, k.sigma, k.tau, k.damage});
-        k.brokeNow = NotBroken;
-        k.fn = k.fs = k.moment = k.sigma = k.tau = 0.0;  // the event keeps the stresses at the break
-        k.force = Vec2();
-    }
+    for (std::size_t i = 0; i < bonds.size(); ++i)
+        if (bonds[i].brokeNow != NotBroken) recordBreak(i, labTime);
+}
+
+void Scene::recordBreak(std::size_t i, double atLabTime) {
+    ParallelBond& k = bonds[i];
+    if (trackEnergy) energy.bondBreakage += Law2_ScGeom2D_BondedClumpPhys_ParallelBond::elasticEnergy(k);
+    breakEvents.push_back(BondBreakEvent{iter, time, atLabTime, stage, int(i), k.a, k.b, k.grain, k.brokeNow, k.point.x,
+                                         k.point.y, k.sigma, k.tau, k.damage});
+    k.brokeNow = NotBroken;
+    k.fn = k.fs = k.moment = k.sigma = k.tau = 0.0;  // the event keeps the stresses at the break
+    k.force = Vec2();
 }
 
 // ---------------------------------------------------------------- fragments

@@ -10,8 +10,11 @@ struct EffectParams {
     // E1 water weakening: strengths times 1 - loss * exp(-psi / suctionScale).
     double weakeningLoss = 0.0;            // [-], in [0, 1)
     double weakeningSuction = 10e6;        // [Pa], > 0
-    // E2 stress corrosion: dD/dt_lab = rate exp(-psi/suctionScale) <(r - r_th)/(1 - r_th)>^n,
-    // r = sigma_max / sigma_eff (undamaged); strength (1 - D) sigma_eff.
+    // E2 stress corrosion (Charles-type subcritical growth):
+    //   dD/dt_lab = rate exp(-psi/suctionScale) <(r - r_th)/(1 - r_th)>^n,
+    //   r = max(sigma_max / ((1 - D) sigma_eff), tau_max / ((1 - D) tau_eff)),
+    // the stress over the damaged strength, so the growth accelerates as D grows; both strengths
+    // are (1 - D) times their E3, E1 values. docs/effects/E2-stress-corrosion.md.
     double corrosionRate = 0.0;            // [1/s], >= 0
     double corrosionExponent = 10.0;       // n [-], >= 1
     double corrosionThreshold = 0.3;       // r_th [-], in [0, 1)
@@ -39,12 +42,22 @@ inline double waterWeakeningFactor(const EffectParams& p, double psi) {
     return p.e1() ? 1.0 - p.weakeningLoss * std::exp(-psi / p.weakeningSuction) : 1.0;
 }
 
-// E2: damage rate at stress ratio r (peak stress over undamaged strength) and suction psi.
+// E2: damage rate [1/s] at stress ratio r (peak stress over damaged strength, the larger of
+// tension and shear) and suction psi.
 inline double corrosionDamageRate(const EffectParams& p, double r, double psi) {
     if (!p.e2() || r <= p.corrosionThreshold) return 0.0;
     const double x = (r - p.corrosionThreshold) / (1.0 - p.corrosionThreshold);
     return p.corrosionRate * std::exp(-psi / p.corrosionSuction) * std::pow(x, p.corrosionExponent);
 }
+
+// E2 over one lab-time increment at constant stresses (the mechanics re-equilibrate between
+// increments). r0 = max(sigma_max / sigma_eff, tau_max / tau_eff) is the undamaged ratio, so
+// r = r0 / (1 - D) and the bond fails when D reaches 1 - r0 (r = 1).
+struct CorrosionOutcome {
+    double damage;       // D at the end of the increment, or at failure
+    double failedAfter;  // lab time from the start of the increment to failure [s]; < 0: intact
+};
+CorrosionOutcome corrodeBond(const EffectParams& p, double r0, double psi, double damage, double dtLab);
 
 // E3: a reproducible uniform number in (0, 1) for (seed, grain): splitmix64 of both, so a
 // grain's strength does not depend on the order in which grains are visited.

@@ -38,38 +38,121 @@ TEST(Effects, E1WaterWeakeningLowersTheBreakForce) {
     EXPECT_NEAR(waterWeakeningFactor(e, 30e6), 1.0 - loss * std::exp(-3.0), 1e-12);
 }
 
-// E2: a bond held at constant stress ratio r fails when D = 1 - r, i.e. at
-// t_f = (1 - r) / (A exp(-psi/psi_c) ((r - r_th)/(1 - r_th))^n).
-TEST(Effects, E2FailureTimeMatchesTheIntegratedDamageLaw) {
-    const double sc = 1e6, kn = 1e9, r = 0.8;
-    BondedPair p(bondedMat(kn, kn, sc, 1e12));
+namespace {
+// E2 at the suction psi of the failure-time tests; n = 4, r_th = 0.3.
+constexpr double kPsi = 10e6;
+EffectParams corrosion() {
     EffectParams e;
     e.corrosionRate = 1e-3;
     e.corrosionExponent = 4.0;
     e.corrosionThreshold = 0.3;
     e.corrosionSuction = 20e6;
-    p.s.setEffects(e);
-    const double psi = 10e6;
-    p.s.setSuction(psi);
-    p.s.setDt(1e-6);
-    // Open the bond to sigma = r sigma_c, then hold it.
-    p.s.setBodyVelocity(p.b, Vec2(r * sc / kn / (2000 * 1e-6), 0.0), 0.0);
-    p.s.run(2000);
-    p.s.setBodyVelocity(p.b, Vec2(), 0.0);
-    p.s.run(1);
-    ASSERT_NEAR(p.bond().sigma / sc, r, 1e-6);
-    const double x = (r - 0.3) / 0.7;
-    const double tf = (1.0 - r) / (1e-3 * std::exp(-psi / 20e6) * std::pow(x, 4.0));
-    const double dtLab = tf / 2000.0;
-    while (p.bond().intact && p.s.labTime < 2 * tf) {
-        p.s.advanceLabTime(dtLab);
-        p.s.step();  // mechanical re-equilibration between increments
+    return e;
+}
+
+// The damage rate written out from docs/effects/E2-stress-corrosion.md (not the engine's kernel).
+double rateAt(const EffectParams& e, double r) {
+    const double x = std::max(0.0, (r - e.corrosionThreshold) / (1.0 - e.corrosionThreshold));
+    return e.corrosionRate * std::exp(-kPsi / e.corrosionSuction) * std::pow(x, e.corrosionExponent);
+}
+
+// Failure time at a constant undamaged ratio r0: t_f = int_0^{1-r0} dD / rate(r0 / (1 - D)),
+// composite Simpson with 10^5 intervals.
+double failureTime(const EffectParams& e, double r0) {
+    const int n = 100000;
+    const double h = (1.0 - r0) / n;
+    double sum = 0.0;
+    for (int i = 0; i <= n; ++i) sum += (i == 0 || i == n ? 1.0 : i % 2 ? 4.0 : 2.0) / rateAt(e, r0 / (1.0 - i * h));
+    return sum * h / 3.0;
+}
+
+// A bonded pair under E2, loaded along `dir` (x: tension, y: shear) to the ratio r of the
+// strength that is not huge (sc), then held still.
+struct HeldBond : BondedPair {
+    HeldBond(Vec2 dir, double r, double sc)
+        : BondedPair(bondedMat(1e11, 1e11, dir.x != 0.0 ? sc : 1e12, dir.y != 0.0 ? sc : 1e12)) {
+        s.setEffects(corrosion());
+        s.setSuction(kPsi);
+        s.setDt(1e-6);
+        s.setBodyVelocity(b, dir * (r * sc / 1e11 / (2000 * 1e-6)), 0.0);
+        s.run(2000);
+        s.setBodyVelocity(b, Vec2(), 0.0);
+        s.run(1);
     }
-    ASSERT_FALSE(p.bond().intact);
-    EXPECT_NEAR(p.s.breakEvents.back().labTime / tf, 1.0, 0.02);
-    EXPECT_GT(p.s.breakEvents.back().damage, 0.19);
+    // Alternates lab-time increments with mechanical steps (as a hold stage does) until the
+    // bond breaks or `until`.
+    void hold(double dtLab, double until) {
+        while (bond().intact && s.labTime < until) {
+            s.advanceLabTime(dtLab);
+            s.step();
+        }
+    }
+    // Holds with increments dtLab: the bond must break in `mode` at t_f, when D = 1 - r0.
+    void expectBreak(double tf, double r0, BondBreakMode mode, double dtLab) {
+        hold(dtLab, 2 * tf);
+        ASSERT_FALSE(bond().intact);
+        const BondBreakEvent& ev = s.breakEvents.back();
+        EXPECT_EQ(ev.mode, mode);
+        EXPECT_NEAR(ev.labTime / tf, 1.0, 0.02);
+        EXPECT_NEAR(ev.damage, 1.0 - r0, 1e-9);
+    }
+};
+}  // namespace
+
+// E2: a bond held at a constant stress fails when r = r0 / (1 - D) reaches 1, at the integral
+// t_f; the growth accelerates, so t_f is well below the non-accelerating (1 - r0) / rate(r0).
+TEST(Effects, E2TensileFailureTimeIsTheAcceleratingIntegral) {
+    const double sc = 1e6;
+    HeldBond p(Vec2(1, 0), 0.8, sc);
+    const double r0 = p.bond().sigma / sc;
+    ASSERT_NEAR(r0, 0.8, 1e-6);
+    const double tf = failureTime(corrosion(), r0);
+    const double tfConstantRatio = (1.0 - r0) / rateAt(corrosion(), r0);
+    ASSERT_GT(tfConstantRatio / tf, 1.1);  // the test tells the two laws apart
+    p.expectBreak(tf, r0, BrokenTension, tf / 2000.0);
     // Below the threshold nothing accumulates.
-    EXPECT_DOUBLE_EQ(corrosionDamageRate(e, 0.3, 0.0), 0.0);
+    EXPECT_DOUBLE_EQ(corrosionDamageRate(corrosion(), 0.3, 0.0), 0.0);
+}
+
+// E2 in shear: tau / tau_eff = r0 gives the same failure time, and the break is logged as shear.
+TEST(Effects, E2ShearFailureTimeIsTheSameIntegral) {
+    const double sc = 1e6;
+    HeldBond p(Vec2(0, 1), 0.8, sc);
+    const double r0 = p.bond().tau / sc;
+    ASSERT_NEAR(r0, 0.8, 1e-6);
+    ASSERT_LT(p.bond().sigma, 1e-3 * sc);  // pure shear: the tensile ratio is negligible
+    const double tf = failureTime(corrosion(), r0);
+    p.expectBreak(tf, r0, BrokenShear, tf / 2000.0);
+}
+
+// E2 with long increments (10 over 2 t_f): the sub-steps inside advanceLabTime follow the
+// accelerating growth, and the break is logged at the lab time it happened inside its increment.
+TEST(Effects, E2LongLabTimeIncrementsKeepTheFailureTime) {
+    const double sc = 1e6;
+    HeldBond p(Vec2(1, 0), 0.8, sc);
+    const double r0 = p.bond().sigma / sc, tf = failureTime(corrosion(), r0);
+    p.expectBreak(tf, r0, BrokenTension, 0.2 * tf);
+    EXPECT_LE(p.s.labTime, 1.2 * tf + 1e-9 * tf);  // broke in the increment that holds t_f
+}
+
+// E2 damage lowers both strengths in the mechanical law: a bond at D breaks at (1 - D) sigma_c
+// in tension, (1 - D) tau_c in shear.
+TEST(Effects, E2DamageLowersTensileAndShearStrength) {
+    const double sc = 1e6, kn = 1e9, D = 0.3;
+    for (const Vec2 dir : {Vec2(1, 0), Vec2(0, 1)}) {
+        BondedPair p(bondedMat(kn, kn, sc, sc));
+        p.s.bonds[0].damage = D;
+        p.s.setDt(1e-6);
+        p.s.setBodyVelocity(p.b, dir * (1e-4 * sc / (kn * 1e-6)), 0.0);
+        double peak = 0.0;
+        for (int i = 0; i < 100000 && p.bond().intact; ++i) {
+            p.s.step();
+            if (p.bond().intact) peak = std::max(peak, dir.x != 0.0 ? p.bond().sigma : p.bond().tau);
+        }
+        ASSERT_FALSE(p.bond().intact);
+        EXPECT_EQ(p.s.breakEvents.back().mode, dir.x != 0.0 ? BrokenTension : BrokenShear);
+        EXPECT_NEAR(peak / sc, 1.0 - D, 0.005);
+    }
 }
 
 // E3: W = factor at d = d0 follows Weibull(m, 1) (Kolmogorov-Smirnov at a fixed seed), and the
