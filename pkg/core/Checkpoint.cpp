@@ -255,6 +255,8 @@ void checkConsistent(const Scene& s, const ByteReader& r) {
         if (!in(k.wall, nw) || !in(k.disk, nd)) bad("wall contact out of range");
     for (const auto& k : s.bonds)
         if (!in(k.a, nd) || !in(k.b, nd)) bad("bond between disks out of range");
+    const double f = s.densityScaling();
+    if (!(f >= Scene::kMinDensityScaling && f <= Scene::kMaxDensityScaling)) bad("densityScaling = " + str(f) + " out of range");
 }
 }  // namespace
 
@@ -296,6 +298,8 @@ void Checkpoint::sceneFields(Io& io, SceneT& s) {
     fields(io, s.effects);
     io.section("time");
     io.pods(s.time, s.iter, s.dt_, s.autoDtSafety, s.labTime, s.stage);
+    io.section("density scaling");
+    io.pod(s.densityScaling_);
     io.section("energy");
     io.pod(s.trackEnergy);
     fields(io, s.energy);

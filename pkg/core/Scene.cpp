@@ -292,8 +292,10 @@ CriticalStep Scene::criticalStep() const {
             ktb = std::max(p.kn, p.ks);
             krb = std::max(p.kn, p.ks) * R * R;
         }
-        if (!(bodies.blocked[b] & BlockX) || !(bodies.blocked[b] & BlockY)) keep(std::sqrt(bodies.mass[b] / ktb), b);
-        if (!(bodies.blocked[b] & BlockRot) && krb > 0.0) keep(std::sqrt(bodies.inertia[b] / krb), b);
+        // Inertial mass and moment of inertia: density scaling lengthens the step by sqrt(f).
+        if (!(bodies.blocked[b] & BlockX) || !(bodies.blocked[b] & BlockY))
+            keep(std::sqrt(densityScaling_ * bodies.mass[b] / ktb), b);
+        if (!(bodies.blocked[b] & BlockRot) && krb > 0.0) keep(std::sqrt(densityScaling_ * bodies.inertia[b] / krb), b);
     }
     return c;
 }
@@ -324,6 +326,12 @@ void Scene::checkDtAfterPairsChanged() {
     }
 }
 
+void Scene::setDensityScaling(double f) {
+    requireRange("densityScaling", f, kMinDensityScaling, kMaxDensityScaling);
+    densityScaling_ = f;
+    physDirty = true;  // the critical step changed: dt is checked again before the next step
+}
+
 void Scene::setDtUnchecked(double dt) {
     requirePositive("dt", dt);
     dt_ = dt;
@@ -351,7 +359,7 @@ double Scene::kineticEnergy() const {
     for (std::size_t b = 0; b < bodies.size(); ++b)
         e += 0.5 * bodies.mass[b] * (bodies.vx[b] * bodies.vx[b] + bodies.vy[b] * bodies.vy[b]) +
              0.5 * bodies.inertia[b] * bodies.omega[b] * bodies.omega[b];
-    return e;
+    return densityScaling_ * e;  // with the inertial masses, the energy balance still closes
 }
 
 double Scene::elasticEnergy() const {

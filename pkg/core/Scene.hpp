@@ -64,6 +64,13 @@ public:
     // dt = autoDtSafety * criticalDt, otherwise throws SimulationError if dt > criticalDt.
     void checkDtAfterPairsChanged();
     double autoDtSafety = 0.0;
+    // Density scaling f (inertial mass scaling for quasi-static stages, as in PFC): every body
+    // moves with inertial mass f m and moment of inertia f I (NewtonIntegrator, the critical
+    // step, the kinetic energy) while its weight stays m g. Changing it has the time step
+    // checked again before the next step. docs/engine.md.
+    static constexpr double kMinDensityScaling = 1.0, kMaxDensityScaling = 1e8;
+    double densityScaling() const { return densityScaling_; }
+    void setDensityScaling(double f);
     double time = 0.0;
     long iter = 0;
 
@@ -136,7 +143,8 @@ public:
     // the body on side e%2 (0: a, 1: b); e < 0 is wall contact -e-1.
     std::vector<int> bodyContactStart, bodyContactEntry;
     VerletGrid grid;
-    bool physDirty = false;       // materials changed: recompute pair physics before next step
+    bool physDirty = false;       // materials or the critical step changed: recompute pair physics
+                                  // and check dt before the next step
     bool structureDirty = true;   // bodies or walls added: pairs must be rebuilt
 
     // Pair physics from the Ip2 functor set of the interaction loop; set by InteractionLoop.
@@ -152,6 +160,7 @@ private:
     void refreshBondStrengthFactors();
     void recordBreak(std::size_t bond, double atLabTime);  // one of recordBreaks, at a given lab time
     double dt_ = 1e-8;
+    double densityScaling_ = 1.0;
     double suction_ = 0.0;
 };
 

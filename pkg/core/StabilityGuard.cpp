@@ -196,9 +196,9 @@ void StabilityGuard::checkEnergy(const Scene& s) {
         const Vec2 g = gravityOf(s);
         const double work = history.wallWork + g.x * (mx - history.momentX) + g.y * (my - history.momentY);
         // Floor: every body moving a millionth of the mean radius per step (a scene at rest has
-        // no energy to grow from).
+        // no energy to grow from), with the inertial mass of the kinetic energy.
         const double v = 1e-6 * rmean / s.dt();
-        const double floor = 0.5 * mass * v * v;
+        const double floor = 0.5 * s.densityScaling() * mass * v * v;
         const double allowed = energyGrowth * (history.energy + std::max(work, 0.0) + floor);
         if (energy > allowed) {
             std::vector<std::pair<double, int>> ke;

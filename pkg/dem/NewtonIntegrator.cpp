@@ -29,20 +29,22 @@ inline double advance(double f, double inv, double alpha, double dt, double& v, 
 template <bool Energy>
 void NewtonIntegrator::integrate(Scene& s) {
     RigidBodyArrays& B = s.bodies;
-    const double dt = s.dt(), a = damping, gx = gravity.x, gy = gravity.y;
+    const double dt = s.dt(), a = damping, gx = gravity.x, gy = gravity.y, f = s.densityScaling();
     const long nb = long(B.size());
     double dampWork = 0.0, gravWork = 0.0;
 #pragma omp parallel for schedule(static) reduction(+ : dampWork, gravWork) if (nb > 256)
     for (long b = 0; b < nb; ++b) {
         const double m = B.mass[b];
         const std::uint8_t blk = B.blocked[b];
-        const double fx = B.fx[b] + m * gx, fy = B.fy[b] + m * gy;
+        const double fx = B.fx[b] + m * gx, fy = B.fy[b] + m * gy;  // the true weight
+        const double invM = 1.0 / (f * m);                          // the inertial mass (density scaling)
         const double x0 = B.x[b], y0 = B.y[b];
-        if (!(blk & BlockX)) dampWork += advance<Energy>(fx, 1.0 / m, a, dt, B.vx[b], B.x[b]);
+        if (!(blk & BlockX)) dampWork += advance<Energy>(fx, invM, a, dt, B.vx[b], B.x[b]);
         else B.x[b] += B.vx[b] * dt;   // blocked: velocity prescribed, not driven by forces
-        if (!(blk & BlockY)) dampWork += advance<Energy>(fy, 1.0 / m, a, dt, B.vy[b], B.y[b]);
+        if (!(blk & BlockY)) dampWork += advance<Energy>(fy, invM, a, dt, B.vy[b], B.y[b]);
         else B.y[b] += B.vy[b] * dt;
-        if (!(blk & BlockRot)) dampWork += advance<Energy>(B.torque[b], 1.0 / B.inertia[b], a, dt, B.omega[b], B.theta[b]);
+        if (!(blk & BlockRot))
+            dampWork += advance<Energy>(B.torque[b], 1.0 / (f * B.inertia[b]), a, dt, B.omega[b], B.theta[b]);
         else B.theta[b] += B.omega[b] * dt;
         // Gravity works only on the free degrees of freedom (a blocked one moves as prescribed).
         if (Energy) gravWork += m * ((blk & BlockX ? 0.0 : gx * (B.x[b] - x0)) + (blk & BlockY ? 0.0 : gy * (B.y[b] - y0)));

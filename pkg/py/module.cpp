@@ -641,6 +641,7 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .add_property("nPairs", +[](Scene& s) { return s.contacts.size() + s.wallContacts.size(); })
         .add_property("rebuilds", +[](Scene& s) { return s.grid.rebuilds; })
         .add_property("dt", &Scene::dt, &Scene::setDt)
+        .add_property("densityScaling", &Scene::densityScaling, &Scene::setDensityScaling)
         .def("setDtUnchecked", &Scene::setDtUnchecked)
         .def("criticalDt", &Scene::criticalDt)
         .def_readwrite("time", &Scene::time)

@@ -186,9 +186,11 @@ TEST(Checkpoint, DamagedFilesAndOtherVersionsAreRefused) {
     std::string flipped = good;
     flipped[good.size() / 2] ^= 0x10;
     refused(flipped, "checksum mismatch");
-    std::string v2 = good;
-    v2[8] = 2;  // the format version follows the 8 magic bytes
-    refused(v2, "format version 2");
+    for (const std::uint32_t v : {Checkpoint::formatVersion - 1, Checkpoint::formatVersion + 1}) {  // older, newer
+        std::string other = good;
+        other[8] = char(v);  // the format version follows the 8 magic bytes (little-endian)
+        refused(other, "format version " + std::to_string(v));
+    }
     std::string other = good;
     other[0] = 'X';
     refused(other, "not a rockfill checkpoint");

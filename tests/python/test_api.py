@@ -179,3 +179,18 @@ def test_bad_wall_normal_and_gravity():
         rf.NewtonIntegrator(gravity=(float("nan"), 0.0))
     with pytest.raises(ValueError, match="number of steps"):
         S.run(-1)
+
+
+def test_density_scaling_property_checkpoint_and_range(tmp_path):
+    S, _ = scene_with_pair()
+    assert S.densityScaling == 1.0
+    dtc = S.criticalDt()
+    S.densityScaling = 100.0
+    assert S.densityScaling == 100.0
+    assert S.criticalDt() == pytest.approx(10.0 * dtc, rel=1e-12)  # inertia 100x: the step 10x
+    S.saveCheckpoint(str(tmp_path / "s.rfck"))
+    assert rf.Scene.loadCheckpoint(str(tmp_path / "s.rfck")).densityScaling == 100.0
+    for bad in (0.5, 0.0, 2e8, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=r"densityScaling = .*: allowed range is \[1, 100000000\]"):
+            S.densityScaling = bad
+    assert S.densityScaling == 100.0  # a refused value changes nothing
