@@ -34,14 +34,14 @@ template <class Io, class K>
 If<K, DiskContact> fields(Io& io, K& k) {
     io.pods(k.a, k.b);
     fields(io, k.phys);
-    io.pods(k.fn, k.fs, k.normal, k.point, k.force, k.rolling, k.slip, k.touching);
+    io.pods(k.fn, k.fs, k.un0, k.normal, k.point, k.force, k.rolling, k.slip, k.touching);
 }
 
 template <class Io, class K>
 If<K, WallContact> fields(Io& io, K& k) {
     io.pods(k.wall, k.disk);
     fields(io, k.phys);
-    io.pods(k.fn, k.fs, k.point, k.force, k.rolling, k.slip, k.touching);
+    io.pods(k.fn, k.fs, k.un0, k.point, k.force, k.rolling, k.slip, k.touching);
 }
 
 template <class Io, class K>
@@ -255,6 +255,8 @@ void checkConsistent(const Scene& s, const ByteReader& r) {
         if (!in(k.wall, nw) || !in(k.disk, nd)) bad("wall contact out of range");
     for (const auto& k : s.bonds)
         if (!in(k.a, nd) || !in(k.b, nd)) bad("bond between disks out of range");
+    const double f = s.densityScaling();
+    if (!(f >= Scene::kMinDensityScaling && f <= Scene::kMaxDensityScaling)) bad("densityScaling = " + str(f) + " out of range");
 }
 }  // namespace
 
@@ -275,8 +277,9 @@ void Checkpoint::sceneFields(Io& io, SceneT& s) {
     io.array(B.blocked);
     io.section("walls");
     io.records(s.walls, each);
-    // The pair lists as they are (order, shear forces, rolling moments, touching flags), and the
-    // positions of the last rebuild, which decide when the next one happens.
+    // The pair lists as they are (order, shear forces, reference overlaps, rolling moments,
+    // touching flags), and the positions of the last rebuild, which decide when the next one
+    // happens.
     io.section("contacts");
     io.records(s.contacts, each);
     io.records(s.wallContacts, each);
@@ -296,6 +299,8 @@ void Checkpoint::sceneFields(Io& io, SceneT& s) {
     fields(io, s.effects);
     io.section("time");
     io.pods(s.time, s.iter, s.dt_, s.autoDtSafety, s.labTime, s.stage);
+    io.section("density scaling");
+    io.pod(s.densityScaling_);
     io.section("energy");
     io.pod(s.trackEnergy);
     fields(io, s.energy);

@@ -27,7 +27,12 @@ class Scene {
 public:
     // --- building ---------------------------------------------------------------------
     int addMaterial(const Material& m);
-    void setMaterial(int id, const Material& m);
+    // Replaces material `id` (same density). The pairs take the new physics before the next
+    // step. keepContactForces: every touching disk-disk and wall-disk contact of a pair that
+    // involves the material keeps its current normal force, Fn_old = kn_old (un - un0), by
+    // getting the reference overlap un0 = un - Fn_old / kn_new (docs/linear-contact.md); the
+    // shear force is incremental and kept either way. Without it, Fn = kn_new (un - un0).
+    void setMaterial(int id, const Material& m, bool keepContactForces = false);
     const Material& material(int id) const;
     // A free disk; returns its rigid-body id. Its disk id is disks.size()-1.
     int addDisk(Vec2 centre, double radius, int material);
@@ -64,6 +69,13 @@ public:
     // dt = autoDtSafety * criticalDt, otherwise throws SimulationError if dt > criticalDt.
     void checkDtAfterPairsChanged();
     double autoDtSafety = 0.0;
+    // Density scaling f (inertial mass scaling for quasi-static stages, as in PFC): every body
+    // moves with inertial mass f m and moment of inertia f I (NewtonIntegrator, the critical
+    // step, the kinetic energy) while its weight stays m g. Changing it has the time step
+    // checked again before the next step. docs/engine.md.
+    static constexpr double kMinDensityScaling = 1.0, kMaxDensityScaling = 1e8;
+    double densityScaling() const { return densityScaling_; }
+    void setDensityScaling(double f);
     double time = 0.0;
     long iter = 0;
 
@@ -96,14 +108,20 @@ public:
 
     EffectParams effects;
     void setEffects(const EffectParams& e);
-    // Strengths of a bond now (E3 factor, E1 factor f1 of the current suction, and E2 damage
-    // for the tensile one). f1 is passed in so that loops evaluate it once.
+    // Undamaged strength factor of a bond: E3 factor times the E1 factor f1 of the current
+    // suction (f1 is passed in so that loops evaluate it once).
+    static double bondStrengthFactor(const ParallelBond& k, double f1) { return k.strengthFactor * f1; }
+    // Strengths of a bond now: the E2 damage takes (1 - D) off both.
     static double bondTensileStrength(const ParallelBond& k, double f1) {
-        return k.tensile * k.strengthFactor * f1 * (1.0 - k.damage);
+        return k.tensile * bondStrengthFactor(k, f1) * (1.0 - k.damage);
     }
-    static double bondShearStrength(const ParallelBond& k, double f1) { return k.shear * k.strengthFactor * f1; }
-    // E2: advance lab time by dtLab, accumulating damage at the current bond stresses; bonds
-    // whose damaged strength falls below their stress break (logged). Returns how many broke.
+    static double bondShearStrength(const ParallelBond& k, double f1) {
+        return k.shear * bondStrengthFactor(k, f1) * (1.0 - k.damage);
+    }
+    // E2: advance lab time by dtLab, accumulating damage at the current bond stresses (held
+    // constant over the increment, sub-stepped inside it); a bond whose stress reaches its
+    // damaged strength breaks, logged at the lab time it broke, in tension or shear. Returns how
+    // many broke.
     int advanceLabTime(double dtLab);
     double labTime = 0.0;   // s, advanced by hold stages; separate from the mechanical time
     int stage = 0;          // protocol stage label, copied into events
@@ -130,7 +148,8 @@ public:
     // the body on side e%2 (0: a, 1: b); e < 0 is wall contact -e-1.
     std::vector<int> bodyContactStart, bodyContactEntry;
     VerletGrid grid;
-    bool physDirty = false;       // materials changed: recompute pair physics before next step
+    bool physDirty = false;       // materials or the critical step changed: recompute pair physics
+                                  // and check dt before the next step
     bool structureDirty = true;   // bodies or walls added: pairs must be rebuilt
 
     // Pair physics from the Ip2 functor set of the interaction loop; set by InteractionLoop.
@@ -144,7 +163,9 @@ private:
     friend struct Checkpoint;   // saves and restores the private state (Checkpoint.hpp)
     void buildBondIndex();
     void refreshBondStrengthFactors();
+    void recordBreak(std::size_t bond, double atLabTime);  // one of recordBreaks, at a given lab time
     double dt_ = 1e-8;
+    double densityScaling_ = 1.0;
     double suction_ = 0.0;
 };
 
