@@ -34,14 +34,14 @@ template <class Io, class K>
 If<K, DiskContact> fields(Io& io, K& k) {
     io.pods(k.a, k.b);
     fields(io, k.phys);
-    io.pods(k.fn, k.fs, k.normal, k.point, k.force, k.rolling, k.slip, k.touching);
+    io.pods(k.fn, k.fs, k.un0, k.normal, k.point, k.force, k.rolling, k.slip, k.touching);
 }
 
 template <class Io, class K>
 If<K, WallContact> fields(Io& io, K& k) {
     io.pods(k.wall, k.disk);
     fields(io, k.phys);
-    io.pods(k.fn, k.fs, k.point, k.force, k.rolling, k.slip, k.touching);
+    io.pods(k.fn, k.fs, k.un0, k.point, k.force, k.rolling, k.slip, k.touching);
 }
 
 template <class Io, class K>
@@ -277,8 +277,9 @@ void Checkpoint::sceneFields(Io& io, SceneT& s) {
     io.array(B.blocked);
     io.section("walls");
     io.records(s.walls, each);
-    // The pair lists as they are (order, shear forces, rolling moments, touching flags), and the
-    // positions of the last rebuild, which decide when the next one happens.
+    // The pair lists as they are (order, shear forces, reference overlaps, rolling moments,
+    // touching flags), and the positions of the last rebuild, which decide when the next one
+    // happens.
     io.section("contacts");
     io.records(s.contacts, each);
     io.records(s.wallContacts, each);

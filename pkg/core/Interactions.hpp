@@ -11,6 +11,8 @@ struct DiskContact {
     int a = -1, b = -1;     // disk indices, a < b, different rigid bodies
     FrictPhys phys;
     double fn = 0.0, fs = 0.0;   // normal and shear force components (fs: state)
+    double un0 = 0.0;            // reference overlap, m: Fn = kn (un - un0) (state; 0 but after
+                                 // Scene::setMaterial(..., keepContactForces), reset when lost)
     Vec2 normal, point, force;   // force on b; a receives -force
     double rolling = 0.0;        // E5 rolling moment on b (a receives -rolling); 0 while E5 is off
     double slip = 0.0;           // Coulomb dissipation this step (energy tracking)
@@ -21,6 +23,7 @@ struct WallContact {
     int wall = -1, disk = -1;
     FrictPhys phys;
     double fn = 0.0, fs = 0.0;
+    double un0 = 0.0;            // reference overlap, m, as in DiskContact
     Vec2 point, force;           // force on the disk; the wall receives -force
     double rolling = 0.0;        // E5 rolling moment on the disk; 0 while E5 is off
     double slip = 0.0;

@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include "../dem/Ig2_Disk_Disk_ScGeom2D.hpp"
+#include "../dem/Ig2_Wall_Disk_ScGeom2D.hpp"
 #include "../dem/Ip2_FrictMat_FrictMat_FrictPhys.hpp"
 #include "../dem/Law2_ScGeom2D_BondedClumpPhys_ParallelBond.hpp"
 #include "../dem/Law2_ScGeom2D_FrictPhys_CundallStrack.hpp"
@@ -36,15 +38,50 @@ const Material& Scene::material(int id) const {
     return materials[id];
 }
 
-void Scene::setMaterial(int id, const Material& m) {
+namespace {
+// The reference overlap that keeps a contact's normal force when its physics goes from `before`
+// to `after`: the force now, from the geometry (un, touching) and the old physics, is carried by
+// the new stiffness. A pair not touching carries nothing (un0 = 0); a touching one already
+// force-free (un <= un0) keeps its un0, so it stays force-free over the same range of overlap.
+double rebasedUn0(bool touching, double un, double un0, const FrictPhys& before, const FrictPhys& after) {
+    if (!touching) return 0.0;
+    const double fn = Law2_ScGeom2D_FrictPhys_CundallStrack::normalForce(before, un, un0);
+    return fn > 0.0 ? un - fn / after.kn : un0;
+}
+}  // namespace
+
+void Scene::setMaterial(int id, const Material& m, bool keepContactForces) {
     checkMaterial(id);
     m.validate();
     if (m.density != materials[id].density)
         throw InputError(m.field("density") + " = " + str(m.density) + ": the density of material " + str(id) +
                          " cannot change once bodies use it (their masses are fixed); it is " +
                          str(materials[id].density));
+    if (keepContactForces) {
+        // The pairs of the current positions with their current (old) physics; the stored fn is
+        // the last step's (or 0 before the first one), so the force is taken from the geometry.
+        grid.update(*this);
+        if (physDirty) refreshPhys();
+    }
     materials[id] = m;
-    physDirty = true;
+    if (keepContactForces) {
+        const auto& D = disks;
+        for (auto& k : contacts) {
+            if (D.material[k.a] != id && D.material[k.b] != id) continue;
+            ScGeom2D g;
+            const bool touching = Ig2_Disk_Disk_ScGeom2D::go(Vec2(D.x[k.a], D.y[k.a]), D.r[k.a], Vec2(D.x[k.b], D.y[k.b]),
+                                                             D.r[k.b], g);
+            k.un0 = rebasedUn0(touching, touching ? g.penetration : 0.0, k.un0, k.phys, diskPairPhys(k.a, k.b));
+        }
+        for (auto& k : wallContacts) {
+            if (walls[k.wall].material != id && D.material[k.disk] != id) continue;
+            ScGeom2D g;
+            const bool touching =
+                Ig2_Wall_Disk_ScGeom2D::go(walls[k.wall].point, walls[k.wall].normal, Vec2(D.x[k.disk], D.y[k.disk]), D.r[k.disk], g);
+            k.un0 = rebasedUn0(touching, touching ? g.penetration : 0.0, k.un0, k.phys, wallPairPhys(k.wall, k.disk));
+        }
+    }
+    physDirty = true;  // the new pair physics, and the time step checked again, before the next step
 }
 
 int Scene::addDisk(Vec2 c, double r, int mat) {

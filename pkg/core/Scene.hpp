@@ -27,7 +27,12 @@ class Scene {
 public:
     // --- building ---------------------------------------------------------------------
     int addMaterial(const Material& m);
-    void setMaterial(int id, const Material& m);
+    // Replaces material `id` (same density). The pairs take the new physics before the next
+    // step. keepContactForces: every touching disk-disk and wall-disk contact of a pair that
+    // involves the material keeps its current normal force, Fn_old = kn_old (un - un0), by
+    // getting the reference overlap un0 = un - Fn_old / kn_new (docs/linear-contact.md); the
+    // shear force is incremental and kept either way. Without it, Fn = kn_new (un - un0).
+    void setMaterial(int id, const Material& m, bool keepContactForces = false);
     const Material& material(int id) const;
     // A free disk; returns its rigid-body id. Its disk id is disks.size()-1.
     int addDisk(Vec2 centre, double radius, int material);

@@ -45,8 +45,9 @@ inline std::uint64_t pairKey(int a, int b) { return (std::uint64_t(std::uint32_t
 inline std::uint64_t keyOf(const DiskContact& k) { return pairKey(k.a, k.b); }
 inline std::uint64_t keyOf(const WallContact& k) { return pairKey(k.wall, k.disk); }
 
-// Moves the state (shear force, physics) of pairs that persist from `old` into `fresh` (both
-// sorted by key); new pairs get their physics from `makePhys`. Then `fresh` replaces `old`.
+// Moves the state of pairs that persist from `old` into `fresh` (both sorted by key): the whole
+// record, so shear force, reference overlap un0, rolling moment and physics; new pairs get their
+// physics from `makePhys` (and un0 = 0). Then `fresh` replaces `old`.
 template <class Contact, class MakePhys>
 void carryState(std::vector<Contact>& fresh, std::vector<Contact>& old, MakePhys makePhys) {
     std::size_t o = 0;

@@ -98,13 +98,14 @@ void InteractionLoop::contactForces(Scene& s) {
         if (!Ig2_Disk_Disk_ScGeom2D::go(Vec2(D.x[k.a], D.y[k.a]), D.r[k.a], Vec2(D.x[k.b], D.y[k.b]), D.r[k.b], g)) {
             k.touching = 0;
             k.fn = k.fs = k.rolling = 0.0;  // contact lost: its history goes with it
+            k.un0 = 0.0;
             k.force = Vec2();
             k.slip = 0.0;
             continue;
         }
         const int ba = D.body[k.a], bb = D.body[k.b];
         const Vec2 rel = pointVelocity(B, bb, g.contactPoint) - pointVelocity(B, ba, g.contactPoint);
-        const ContactForce f = Law2_ScGeom2D_FrictPhys_CundallStrack::go(g, k.phys, rel, k.fs, dt);
+        const ContactForce f = Law2_ScGeom2D_FrictPhys_CundallStrack::go(g, k.phys, rel, k.fs, k.un0, dt);
         k.touching = 1;
         k.fn = f.fn;
         k.fs = f.fs;
@@ -131,13 +132,14 @@ void InteractionLoop::contactForces(Scene& s) {
         if (!Ig2_Wall_Disk_ScGeom2D::go(wall.point, wall.normal, Vec2(D.x[k.disk], D.y[k.disk]), D.r[k.disk], g)) {
             k.touching = 0;
             k.fn = k.fs = k.rolling = 0.0;
+            k.un0 = 0.0;
             k.force = Vec2();
             k.slip = 0.0;
             continue;
         }
         const int b = D.body[k.disk];
         const Vec2 rel = pointVelocity(B, b, g.contactPoint) - wall.velocity;
-        const ContactForce f = Law2_ScGeom2D_FrictPhys_CundallStrack::go(g, k.phys, rel, k.fs, dt);
+        const ContactForce f = Law2_ScGeom2D_FrictPhys_CundallStrack::go(g, k.phys, rel, k.fs, k.un0, dt);
         k.touching = 1;
         k.fn = f.fn;
         k.fs = f.fs;

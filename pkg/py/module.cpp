@@ -609,7 +609,7 @@ BOOST_PYTHON_MODULE(_rockfill) {
 
     py::class_<Scene, std::shared_ptr<Scene>, boost::noncopyable>("Scene")
         .def("addMaterial", &Scene::addMaterial)
-        .def("setMaterial", &Scene::setMaterial)
+        .def("setMaterial", &Scene::setMaterial, (py::arg("id"), py::arg("material"), py::arg("keepContactForces") = false))
         .def("material", &Scene::material, py::return_value_policy<py::copy_const_reference>())
         .def("addDisk", addDisk)
         .def("addClump", addClump)

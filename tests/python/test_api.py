@@ -194,3 +194,59 @@ def test_density_scaling_property_checkpoint_and_range(tmp_path):
         with pytest.raises(ValueError, match=r"densityScaling = .*: allowed range is \[1, 100000000\]"):
             S.densityScaling = bad
     assert S.densityScaling == 100.0  # a refused value changes nothing
+
+
+def _pressed_row(kn):
+    """Three disks in a row squeezed between two walls (overlaps set at build time), at rest."""
+    S = rf.Scene()
+    m = S.addMaterial(rf.FrictMat(density=2000.0, kn=kn, ks=kn, mu=0.5))
+    w = S.addMaterial(rf.FrictMat(density=2000.0, kn=4e6, ks=4e6, mu=0.3))
+    S.addDisks([0.0099, 0.0297, 0.0494], [0.0, 0.0, 0.0], [0.01, 0.01, 0.01], m)
+    S.addWall(0.0, 0.0, 1.0, 0.0, w)
+    S.addWall(0.0592, 0.0, -1.0, 0.0, w)
+    S.engines = rf.defaultEngines(damping=0.0)
+    S.dt = 0.2 * S.criticalDt()
+    return S, m, w
+
+
+def test_set_material_keeps_contact_forces():
+    ref, m, w = _pressed_row(1e6)
+    ref.step()
+    f_ref, fw_ref = ref.contacts()["fn"], ref.wallContacts()["fn"]
+    assert len(f_ref) == 2 and len(fw_ref) == 2 and min(f_ref.min(), fw_ref.min()) > 0.0
+    for kn in (4e5, 2.5e6):  # softer, stiffer
+        new = rf.FrictMat(density=2000.0, kn=kn, ks=kn, mu=0.5)
+        kept, _, _ = _pressed_row(1e6)
+        kept.setMaterial(m, new, keepContactForces=True)
+        kept.step()
+        np.testing.assert_allclose(kept.contacts()["fn"], f_ref, rtol=1e-12)
+        np.testing.assert_allclose(kept.wallContacts()["fn"], fw_ref, rtol=1e-12)
+        assert kept.contacts()["kn"][0] == pytest.approx(kn / 2, rel=1e-15)  # the new pair stiffness
+        total, _, _ = _pressed_row(1e6)
+        total.setMaterial(m, new)  # the default: the total law Fn = kn un
+        total.step()
+        np.testing.assert_allclose(total.contacts()["fn"], f_ref * kn / 1e6, rtol=1e-12)
+        series = lambda a, b: a * b / (a + b)  # noqa: E731
+        np.testing.assert_allclose(total.wallContacts()["fn"], fw_ref * series(4e6, kn) / series(4e6, 1e6), rtol=1e-12)
+
+
+def test_set_material_keep_forces_survives_checkpoint_and_validates(tmp_path):
+    S, m, w = _pressed_row(1e6)
+    S.setMaterial(w, rf.FrictMat(density=2000.0, kn=1e7, ks=1e7, mu=0.3), True)  # positional too
+    S.step()
+    S.saveCheckpoint(str(tmp_path / "k.rfck"))
+    S.run(50)
+    again = rf.Scene.loadCheckpoint(str(tmp_path / "k.rfck"))
+    again.run(50)
+    np.testing.assert_array_equal(again.wallContacts()["fn"], S.wallContacts()["fn"])
+    np.testing.assert_array_equal(again.bodyPositions(), S.bodyPositions())
+    with pytest.raises(IndexError, match="material id = 7"):
+        S.setMaterial(7, rf.FrictMat(), keepContactForces=True)
+    with pytest.raises(ValueError, match="density of material"):
+        S.setMaterial(m, rf.FrictMat(density=1000.0), keepContactForces=True)
+    with pytest.raises(ValueError, match="FrictMat.kn = "):
+        bad = rf.FrictMat(density=2000.0)
+        bad.kn = -1.0
+        S.setMaterial(m, bad, keepContactForces=True)
+    with pytest.raises(TypeError, match="keepContactForces"):  # the keyword is checked by name
+        S.setMaterial(m, rf.FrictMat(density=2000.0), keepForces=True)
