@@ -44,6 +44,17 @@ struct DiskOnWall {
 };
 
 double rel(double a, double b) { return std::fabs(a - b) / std::max(std::fabs(b), 1e-300); }
+
+// Steps once at disk stiffness k1 and overlap u, switches to k2 keeping the force; checks that
+// the force is kept and un0 = u (1 - kp1/kp2) (kp: the pair's series stiffness). Returns un0.
+double switchKeepingForce(DiskOnWall& t, double k1, double k2, double u) {
+    const double kp1 = series(DiskOnWall::kWall, k1), kp2 = series(DiskOnWall::kWall, k2);
+    t.fn();
+    t.switchTo(k2, true);
+    EXPECT_LT(rel(t.fn(), kp1 * u), 1e-12);
+    EXPECT_NEAR(t.contact().un0, u * (1.0 - kp1 / kp2), 1e-18);
+    return t.contact().un0;
+}
 }  // namespace
 
 // (1) The force is unchanged by the switch; a further approach du adds k2 du; without keeping,
@@ -74,17 +85,13 @@ TEST(KeepContactForces, DiskOnWallForceKeptThenIncremental) {
 //      touching and force-free until un exceeds un0 again; it separates with un0 reset.
 TEST(KeepContactForces, StifferSwitchUnloadsToZeroBeforeSeparation) {
     const double k1 = 2e8, k2 = 5e8, u = 1e-5;
-    const double kp1 = series(DiskOnWall::kWall, k1), kp2 = series(DiskOnWall::kWall, k2);
     DiskOnWall t(k1, u);
-    t.fn();
-    t.switchTo(k2, true);
-    EXPECT_LT(rel(t.fn(), kp1 * u), 1e-12);
-    const double un0 = t.contact().un0;
-    EXPECT_NEAR(un0, u * (1.0 - kp1 / kp2), 1e-18);
+    const double un0 = switchKeepingForce(t, k1, k2, u);
     ASSERT_GT(un0, 0.0);
+    const double f0 = t.contact().fn, kp2 = series(DiskOnWall::kWall, k2);
     for (const double f : {0.9, 0.5, 0.1}) {  // unloading, still loaded
         t.overlap(un0 + f * (u - un0));
-        EXPECT_LT(rel(t.fn(), f * kp1 * u), 1e-9) << f;
+        EXPECT_LT(rel(t.fn(), f * f0), 1e-9) << f;
     }
     for (const double f : {0.99, 0.5, 0.01}) {  // 0 < un <= un0: touching, no force, un0 kept
         t.overlap(f * un0);
@@ -106,15 +113,10 @@ TEST(KeepContactForces, StifferSwitchUnloadsToZeroBeforeSeparation) {
 // (2b) Softer (k2 < k1, un0 < 0): the force at geometric separation is k2 |un0|, then 0, and
 //      un0 resets.
 TEST(KeepContactForces, SofterSwitchDropsItsRemainingForceAtSeparation) {
-    const double k1 = 5e8, k2 = 2e8, u = 1e-5;
-    const double kp1 = series(DiskOnWall::kWall, k1), kp2 = series(DiskOnWall::kWall, k2);
+    const double k1 = 5e8, k2 = 2e8, u = 1e-5, kp2 = series(DiskOnWall::kWall, k2);
     DiskOnWall t(k1, u);
-    t.fn();
-    t.switchTo(k2, true);
-    EXPECT_LT(rel(t.fn(), kp1 * u), 1e-12);
-    const double un0 = t.contact().un0;
+    const double un0 = switchKeepingForce(t, k1, k2, u);
     ASSERT_LT(un0, 0.0);
-    EXPECT_NEAR(un0, u * (1.0 - kp1 / kp2), 1e-18);
     t.overlap(0.5 * u);
     EXPECT_LT(rel(t.fn(), kp2 * (0.5 * u - un0)), 1e-9);
     t.overlap(1e-12);  // about to separate: the remaining force k2 |un0|
