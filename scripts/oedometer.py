@@ -17,9 +17,9 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
 import rockfill as rf  # noqa: E402
-from rockfill import checkpoint, oedometer, params, specimen  # noqa: E402
+from rockfill import checkpoint, oedometer, params, runio, specimen  # noqa: E402
 from rockfill.params import InputFileError, parse_effects  # noqa: E402
-from rockfill.specimen_cache import specimen_for  # noqa: E402
+from rockfill.specimen_cache import preparation_bond_stiffness, specimen_for  # noqa: E402
 
 
 def main(argv):
@@ -31,10 +31,11 @@ def main(argv):
     ap.add_argument("--out", default=None, help="output folder (default out/oedometer/TEST_scaleS_seedN)")
     ap.add_argument("--overwrite", action="store_true", help="reuse an output folder that already holds a run")
     ap.add_argument("--specimen", default=None, help="a saved specimen file (default: build or reuse one for scale/seed)")
-    ap.add_argument("--prep-per-test", action="store_true",
-                    help="prepare the specimen with the test's own bond stiffness (bond_stiffness_by_test, as the "
-                         "study's Table 2) instead of preparation.bond_stiffness")
-    ap.add_argument("--params", default=None, help="study parameter file (default data/study.json)")
+    ap.add_argument("--shared-specimen", action="store_true",
+                    help="prepare the specimen with preparation.bond_stiffness, one specimen for all tests (default: "
+                         "with the test's own bond stiffness, bond_stiffness_by_test, as the study prepared each test)")
+    ap.add_argument("--params", default=None, help="study parameter file (default data/study.json, the calibrated "
+                    "reading; data/study-literal.json is the tables as printed)")
     ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter, e.g. --set test.friction=0.4")
     ap.add_argument("--effect", action="append", metavar="NAME=VALUE", help="switch an effect on, e.g. --effect weakeningLoss=0.3")
     ap.add_argument("--threads", type=int, default=None)
@@ -62,16 +63,21 @@ def main(argv):
             ap.error(f"output folder {out} already holds a run; pass --overwrite or choose another --out")
         if a.threads:
             rf.setNumThreads(a.threads)
+        oedometer.check_quasi_static(p, a.scale, protocol)  # before a specimen is built or a file written
         if a.specimen:
             spec, spath = specimen.load(a.specimen), a.specimen
         else:
-            kb = p["bond_stiffness_by_test"].get(protocol["name"]) if a.prep_per_test else None
-            if a.prep_per_test and kb is None:
-                ap.error(f"--prep-per-test: test {protocol['name']!r} has no entry in bond_stiffness_by_test "
-                         f"({', '.join(p['bond_stiffness_by_test'])})")
-            spec, spath = specimen_for(p, a.scale, a.seed, os.path.join("out", "specimens"), log, bond_stiffness=kb)
+            kb = preparation_bond_stiffness(p, protocol["name"], a.shared_specimen)
+            status = runio.StatusLine("specimen") if not a.quiet else None
+            try:
+                spec, spath = specimen_for(p, a.scale, a.seed, os.path.join("out", "specimens"), log, bond_stiffness=kb,
+                                           status=status)
+            finally:
+                if status:
+                    status.close()
         log(f"{protocol['name']}: {spec.n_grains} grains, {spec.n_clumps} clumps, {spec.n_disks} disks, "
-            f"{spec.n_bonds} bonds, e0 = {spec.void_ratio():.3f}")
+            f"{spec.n_bonds} bonds, e = {spec.void_ratio():.3f} on the sub-disks, {spec.envelope_void_ratio():.3f} on "
+            f"the grains' envelopes")
         t = time.perf_counter()
         checkpoint.stop_on_signals()  # SIGTERM: checkpoint, then stop (exit 143)
         rows = oedometer.run(spec, p, protocol, out, effects=effects, snapshot_stages=snaps,
@@ -91,7 +97,8 @@ def main(argv):
               f"{ck if os.path.exists(ck) else 'none (no checkpoint was saved)'}", file=sys.stderr)
         return 3
     s = oedometer.summary(rows, spec.n_bonds)
-    print(f"{protocol['name']} done in {time.perf_counter() - t:.0f} s: e0 {s['e0']:.4f}, e at peak {s['e_peak']:.4f} "
+    print(f"{protocol['name']} done in {time.perf_counter() - t:.0f} s: e0 {s['e0']:.4f} (sub-disks), "
+          f"{s['e0_envelope']:.4f} (grain envelopes), e at peak {s['e_peak']:.4f} "
           f"(strain {100 * s['eps_peak']:.2f} %), bonds broken at peak {100 * s['broken_fraction_at_peak']:.2f} %, "
           f"broken during unloading {s['broken_during_unloading']}, irrecoverable strain {100 * s['irrecoverable_eps']:.2f} %")
     print(f"results: {out}/curve.csv, plots: {out}/curve.png, force chains: {out}/forcechains/")

@@ -114,7 +114,7 @@ If<E, NewtonIntegrator> engineFields(Io& io, E& e) {
 template <class Io, class E>
 If<E, OedometerServo> engineFields(Io& io, E& e) {
     io.pods(e.topWall, e.bottomWall, e.leftWall, e.rightWall, e.targetStress, e.maxVelocity, e.band, e.deadband,
-            e.active, e.lateral);
+            e.stepGain, e.active, e.lateral);
 }
 
 template <class Io, class E>

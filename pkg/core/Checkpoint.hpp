@@ -16,7 +16,7 @@ class Scene;
 enum class EngineRestore { MatchExisting, Recreate };
 
 struct Checkpoint {
-    static constexpr std::uint32_t formatVersion = 3;  // 2: density scaling; 3: contact un0 (docs/checkpoint.md)
+    static constexpr std::uint32_t formatVersion = 4;  // 2: density scaling; 3: contact un0; 4: servo stepGain (docs/checkpoint.md)
 
     static std::string bytes(const Scene& s, const std::string& appData = "");
     // Atomic: an interrupted save leaves the previous file under `path`.

@@ -30,6 +30,7 @@ void OedometerServo::check(const Scene& s) const {
     requirePositive("OedometerServo.maxVelocity", maxVelocity);
     requireRange("OedometerServo.band", band, 1e-6, 10.0);
     requireRange("OedometerServo.deadband", deadband, 0.0, 1.0);
+    requireRange("OedometerServo.stepGain", stepGain, 0.0, 1.0);
 }
 
 double OedometerServo::width(const Scene& s) const {
@@ -55,16 +56,25 @@ void OedometerServo::action(Scene& s) {
     // Runs after the interaction loop: the wall forces are this step's. Proportional control:
     // full speed beyond `band` (a fraction of the target) of stress error, linear inside it.
     const double scale = band * std::max(targetStress, 1.0);
-    auto speed = [&](double stress) {
+    double stiffness[4] = {0.0, 0.0, 0.0, 0.0};  // sum of kn of each moving wall's touching contacts
+    if (stepGain > 0.0)
+        for (const auto& k : s.wallContacts)
+            if (k.touching)
+                for (int i = 0; i < 4; ++i)
+                    if (k.wall == moving[i]) stiffness[i] += k.phys.kn;
+    auto speed = [&](int i, double stress, double length) {
         const double err = targetStress - stress;
         if (std::fabs(err) <= deadband * targetStress) return 0.0;  // close enough: let it settle
-        return maxVelocity * std::max(-1.0, std::min(1.0, err / scale));
+        const double v = maxVelocity * std::max(-1.0, std::min(1.0, err / scale));
+        if (stepGain <= 0.0 || stiffness[i] <= 0.0) return v;
+        const double limit = stepGain * std::fabs(err) * length / (stiffness[i] * s.dt());
+        return std::max(-limit, std::min(limit, v));
     };
-    s.setWallVelocity(topWall, Vec2(0.0, -speed(topStress(s))));
-    s.setWallVelocity(bottomWall, Vec2(0.0, speed(bottomStress(s))));
+    s.setWallVelocity(topWall, Vec2(0.0, -speed(0, topStress(s), width(s))));
+    s.setWallVelocity(bottomWall, Vec2(0.0, speed(1, bottomStress(s), width(s))));
     if (lateral) {
-        s.setWallVelocity(leftWall, Vec2(speed(leftStress(s)), 0.0));
-        s.setWallVelocity(rightWall, Vec2(-speed(rightStress(s)), 0.0));
+        s.setWallVelocity(leftWall, Vec2(speed(2, leftStress(s), height(s)), 0.0));
+        s.setWallVelocity(rightWall, Vec2(-speed(3, rightStress(s), height(s)), 0.0));
     }
 }
 

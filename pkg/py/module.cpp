@@ -574,6 +574,10 @@ BOOST_PYTHON_MODULE(_rockfill) {
             requireRange("OedometerServo.deadband", v, 0.0, 1.0);
             o.deadband = v;
         })
+        .add_property("stepGain", +[](OedometerServo& o) { return o.stepGain; }, +[](OedometerServo& o, double v) {
+            requireRange("OedometerServo.stepGain", v, 0.0, 1.0);
+            o.stepGain = v;
+        })
         .def_readwrite("active", &OedometerServo::active)
         .def_readwrite("lateral", &OedometerServo::lateral)
         .def("verticalStress", &OedometerServo::verticalStress)
@@ -653,6 +657,7 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .def("wallLateral", +[](Scene& s, int w) { s.checkWall(w); return s.walls[w].lateral; })
         .def("setGrains", setGrains)
         .def("setFreeDiskRadius", &Scene::setFreeDiskRadius)
+        .def("scaleBodies", &Scene::scaleBodies)
         .def("unbalancedForce", &Scene::unbalancedForce)
         .def("coordinationNumber", &Scene::coordinationNumber)
         .def("_setBondState", +[](Scene& s, py::object fn, py::object fs, py::object m, py::object intact, py::object dmg) {

@@ -1,5 +1,5 @@
-"""The oedometer test (SPEC 4): a protocol of stages on a saved specimen, with the curve,
-bond breaks, grain sizes and force chains written as they come (docs/run-outputs.md)."""
+"""The oedometer test (docs/oedometer.md): a protocol of stages on a saved specimen, with the
+curve, bond breaks, grain sizes and force chains written as they come (docs/run-outputs.md)."""
 import json
 import math
 import os
@@ -13,7 +13,8 @@ from . import checkpoint, equilibrium, forcechains, holds, packing, params, runi
 from .atomic import atomic_write_text
 from .specimen import BOTTOM, LEFT, RIGHT, TOP
 
-CURVE_COLUMNS = ("stage", "phase", "target_kPa", "sigma_v_kPa", "sigma_h_kPa", "eps_v", "e", "e_over_e0", "height_m",
+CURVE_COLUMNS = ("stage", "phase", "target_kPa", "sigma_v_kPa", "sigma_h_kPa", "eps_v", "e", "e_over_e0", "e_envelope",
+                 "e_envelope_over_e0", "height_m",
                  "broken_bonds", "broken_fraction", "coordination", "unbalanced", "sim_time_s", "lab_time_s",
                  "suction_MPa", "steps", "converged")
 
@@ -27,6 +28,38 @@ def suction_map(spec, p):
         pts.append((rf.kelvinSuction(rh), spec.bond_stiffness(p, k)))
     pts.sort()
     return rf.SuctionStiffnessMap.table([q[0] for q in pts], [q[1] for q in pts])
+
+
+class RateError(ValueError):
+    """A density scaling or wall speed outside the quasi-static range (the run is refused)."""
+
+
+def inertial_number(p, scale, stress):
+    """The inertial number of the loading, I = strain rate x d x sqrt(f rho / sigma): both walls at
+    loading.wall_speed over the nominal height (box.height x sqrt(scale)), d the mean grain
+    diameter of the radius distribution, f the density scaling, rho the density and sigma the
+    stress (docs/oedometer.md, rate independence). From the parameters alone, so that a run can
+    be refused before anything is built or written."""
+    L, g = p["loading"], p["grains"]
+    lo, hi = g["radius_min"], g["radius_max"]
+    mean_r = (hi - lo) / math.log(hi / lo) if g["radius_distribution"] == "log-uniform" and hi > lo else 0.5 * (lo + hi)
+    rate = 2.0 * L["wall_speed"] / (p["box"]["height"] * math.sqrt(scale))
+    return rate * 2.0 * mean_r * math.sqrt(L["density_scaling"] * p["density"] / stress)
+
+
+def check_quasi_static(p, scale, protocol):
+    """Refuse a density scaling or wall speed whose inertial number at the lowest stress the walls
+    are driven to exceeds loading.max_inertial_number (RateError naming both parameters)."""
+    L = p["loading"]
+    low = min([protocol["initial"]["stress"]] + [s["stress"] for s in protocol["stages"] if "stress" in s])
+    i = inertial_number(p, scale, low)
+    if i > L["max_inertial_number"]:
+        raise RateError(
+            f"loading.density_scaling = {L['density_scaling']:g} with loading.wall_speed = {L['wall_speed']:g} m/s gives an "
+            f"inertial number I = {i:.3g} at {low / 1e3:g} kPa, above loading.max_inertial_number = "
+            f"{L['max_inertial_number']:g} (the range where the curve was checked rate independent, docs/oedometer.md); "
+            f"lower the density scaling (I grows as its square root) or the wall speed")
+    return i
 
 
 class Oedometer:
@@ -47,11 +80,12 @@ class Oedometer:
                                        band=L["servo_band"], deadband=0.5 * L["stress_tolerance"])
         eng = rf.defaultEngines(damping=L["damping"], timeStepper=0.5)
         S.engines = eng[:-1] + [self.servo, eng[-1], rf.StabilityGuard()]  # guard: docs/checkpoint.md
+        S.densityScaling = L["density_scaling"]
         S.dt = 0.5 * S.criticalDt()
-        self.solid = float(np.sum(np.pi * spec.a["disk_r"] ** 2))
+        self.solid, self.envelope = spec.solid_area(), spec.envelope_area()
         self.bonds0 = S.nIntactBonds
         self.h0 = None
-        self.e0 = None
+        self.e0 = self.e0_envelope = None
         self.checkpoints = None  # a checkpoint.RunCheckpoints, when run() attaches one
 
     # ---- measurements
@@ -62,7 +96,12 @@ class Oedometer:
         return self.S.wallPoint(self.walls[RIGHT])[0] - self.S.wallPoint(self.walls[LEFT])[0]
 
     def void_ratio(self):
+        """e on the sub-disks."""
         return (self.width() * self.height() - self.solid) / self.solid
+
+    def envelope_void_ratio(self):
+        """e on the grains' envelopes (their exo-disks)."""
+        return (self.width() * self.height() - self.envelope) / self.envelope
 
     def sigma_v(self):
         return self.servo.verticalStress(self.S)
@@ -82,16 +121,23 @@ class Oedometer:
     def hold(self, flag):
         self.servo.active = not flag
 
+    def set_bond_strength(self, stage):
+        """The bonds' strength of the preparation (during the seating, which ends the study's
+        preparation at 5 kPa: no bond broke there) or of the test (from the first stage on)."""
+        s = self.spec.bond_strength(self.p, self.p[stage]["bond_strength"])
+        self.S.setBondProperties(-1, -1, s, s)
+
     def row(self, stage, phase, target, steps, converged):
         S = self.S
-        e = self.void_ratio()
+        e, ee = self.void_ratio(), self.envelope_void_ratio()
         h = self.height()
         if self.h0 is None:
-            self.h0, self.e0 = h, e
+            self.h0, self.e0, self.e0_envelope = h, e, ee
         broken = self.bonds0 - S.nIntactBonds
         return {"stage": stage, "phase": phase, "target_kPa": target / 1e3, "sigma_v_kPa": self.sigma_v() / 1e3,
                 "sigma_h_kPa": self.servo.lateralStress(S) / 1e3, "eps_v": (self.h0 - h) / self.h0, "e": e,
-                "e_over_e0": e / self.e0, "height_m": h, "broken_bonds": broken,
+                "e_over_e0": e / self.e0, "e_envelope": ee, "e_envelope_over_e0": ee / self.e0_envelope,
+                "height_m": h, "broken_bonds": broken,
                 "broken_fraction": broken / max(self.bonds0, 1), "coordination": S.coordinationNumber(),
                 "unbalanced": S.unbalancedForce(), "sim_time_s": S.time, "lab_time_s": S.labTime,
                 "suction_MPa": S.suction / 1e6, "steps": steps, "converged": int(converged)}
@@ -172,6 +218,7 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
     checkpoint_every_steps / checkpoint_every_s: save a checkpoint (outdir/checkpoint.rfck) that
     often; resume: continue from it, bit-identically (docs/checkpoint.md)."""
     t0 = time.perf_counter()
+    check_quasi_static(p, spec.header.get("scale", 1.0), protocol)  # before anything is written
     os.makedirs(outdir, exist_ok=True)
     oed = Oedometer(spec, p, effects=effects, threads=threads, max_stage_steps=max_stage_steps, log=log)
     S = oed.S
@@ -182,7 +229,17 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
                       "specimen": {"path": os.path.abspath(specimen_path) if specimen_path else None,
                                    "sha256": spec._digest(), "seed": spec.header.get("seed"),
                                    "grains": spec.n_grains, "clumps": spec.n_clumps, "disks": spec.n_disks,
-                                   "bonds": spec.n_bonds}}
+                                   "bonds": spec.n_bonds, "void_ratio": spec.void_ratio(),
+                                   "envelope_void_ratio": spec.envelope_void_ratio(),
+                                   "preparation_density_scaling": spec.header.get("density_scaling"),
+                                   "preparation_converged": spec.header.get("preparation_converged")},
+                      "bonds": bond_summary(spec, p),
+                      "density_scaling": {"test": p["loading"]["density_scaling"],
+                                          "inertial_number_at_seating": inertial_number(p, spec.header.get("scale", 1.0),
+                                                                                        protocol["initial"]["stress"]),
+                                          "note": "inertial masses x f in every stage (PFC's density scaling); weight "
+                                                  "unscaled, and there is no gravity"},
+                      "calibrated": p.get("calibrated", {})}
     run_seed = spec.header.get("seed") if seed is None else seed
     ck = checkpoint.RunCheckpoints(oed, outdir, checkpoint.run_identity(manifest_extra, p, max_stage_steps, snaps),
                                    checkpoint_every_steps, checkpoint_every_s, log)
@@ -196,8 +253,10 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
     init = protocol["initial"]
     if ck.enter(0):
         S.setRelativeHumidity(init["relative_humidity"])
+        oed.set_bond_strength("preparation")
     if not ck.done(0):
         steps, ok = oed.equilibrate(init["stress"])
+        oed.set_bond_strength("test")
         rows.append(oed.row(0, "seating", init["stress"], steps, ok))
         grains.append(_grain_row(S, 0))
         packed.append(packing.packing_row(S, oed.walls, friction, 0))
@@ -242,9 +301,21 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
     from . import plots
     plots.curve_plot(rows, os.path.join(outdir, "curve.png"), protocol["name"])
     runio.write_manifest(outdir, p, run_seed, dict(manifest_extra, status="finished",
+                                                   e0={"subdisks": rows[0]["e"], "envelopes": rows[0]["e_envelope"]},
                                                    run_seconds=time.perf_counter() - t0, steps=S.iter,
                                                    checkpoints=ck.summary(time.perf_counter() - t0)))
     return rows
+
+
+def bond_summary(spec, p):
+    """The bond law's values of this run in the law's units, from the parameter file's (one
+    convention: docs/study-parameters.md), with the stretch that breaks a bond in pure tension."""
+    kn = spec.bond_stiffness(p, p["bond_stiffness_by_test"].get("DU50.2", p["preparation"]["bond_stiffness"]))
+    sc = spec.bond_strength(p, p["test"]["bond_strength"])
+    return {"stiffness_units": p["bond_stiffness_units"], "strength_units": p["bond_strength_units"],
+            "area_ref_m2": spec.bond_area_ref(p), "test_strength_Pa": sc,
+            "preparation_strength_Pa": spec.bond_strength(p, p["preparation"]["bond_strength"]),
+            "breaking_stretch_m": sc / kn}
 
 
 def _warn_cap(log, what, cap, row, pk):
@@ -265,7 +336,7 @@ def summary(rows, n_bonds):
     peak = max(rows, key=lambda r: r["target_kPa"])
     after = rows[rows.index(peak):]
     unload = [r for r in after if r["phase"] == "unloading"]
-    return {"e0": rows[0]["e"], "e_peak": peak["e"], "eps_peak": peak["eps_v"],
+    return {"e0": rows[0]["e"], "e0_envelope": rows[0]["e_envelope"], "e_peak": peak["e"], "eps_peak": peak["eps_v"],
             "broken_fraction_at_peak": peak["broken_fraction"],
             "broken_during_unloading": (unload[-1]["broken_bonds"] - peak["broken_bonds"]) if unload else 0,
             "e_after_unloading": unload[-1]["e"] if unload else math.nan,

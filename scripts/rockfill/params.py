@@ -77,11 +77,16 @@ _POSITIVE = {
     "box.height", "box.width", "grains.radius_min", "grains.radius_max", "grains.undersize", "grains.subdisk_ratio",
     "grains.clump_size", "density", "generation.normal_stiffness", "generation.wall_stiffness",
     "preparation.normal_stiffness", "preparation.wall_stiffness", "preparation.bond_stiffness",
-    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.stress", "preparation.wall_speed",
-    "preparation.unloading_speed", "preparation.jammed_unbalanced", "test.normal_stiffness",
+    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.wall_speed",
+    "test.normal_stiffness",
     "test.wall_stiffness", "test.bond_strength", "test.radius_multiplier", "loading.wall_speed",
-    "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band"}
-_NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation.friction",
+    "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band", "loading.max_inertial_number"}
+# Density scaling factors: 1 (off) up to this (docs/engine.md).
+_SCALING = {"preparation.density_scaling", "loading.density_scaling"}
+MAX_DENSITY_SCALING = 1e8
+# Bond units: stiffness and strength in one convention (docs/study-parameters.md).
+BOND_UNITS = {"N/m": "N", "Pa/m": "Pa"}
+_NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation.friction", "preparation.coordination",
                 "preparation.shear_stiffness", "test.friction", "test.shear_stiffness", "test.wall_friction",
                 "grains.clump_size_tolerance", "loading.damping"}
 
@@ -110,11 +115,14 @@ def validate_study(p, path="study parameters"):
         _bad(path, "top level", "must be a JSON object")
     if p.get("format") != "rockfill-study/1":
         _bad(path, "format", f"{_short(p.get('format'))}: expected 'rockfill-study/1'")
-    flat = {k: _lookup(p, k) for k in _POSITIVE | _NONNEGATIVE}
+    flat = {k: _lookup(p, k) for k in _POSITIVE | _NONNEGATIVE | _SCALING}
     for k in sorted(flat):
         if flat[k] is _MISSING:
             _bad(path, k, "missing")
-        _num(path, k, flat[k], lo=0.0, lo_open=k in _POSITIVE)
+        if k in _SCALING:
+            _num(path, k, flat[k], lo=1.0, hi=MAX_DENSITY_SCALING)
+        else:
+            _num(path, k, flat[k], lo=0.0, lo_open=k in _POSITIVE)
     if flat["grains.radius_min"] > flat["grains.radius_max"]:
         _bad(path, "grains.radius_min", f"{flat['grains.radius_min']} > radius_max {flat['grains.radius_max']}")
     if flat["grains.undersize"] > 1:
@@ -125,23 +133,41 @@ def validate_study(p, path="study parameters"):
         _bad(path, "loading.damping", f"{flat['loading.damping']}: must be in [0, 1]")
     if flat["loading.servo_band"] > 10:
         _bad(path, "loading.servo_band", f"{flat['loading.servo_band']}: must be in (0, 10]")
-    ms = p["preparation"].get("max_steps")
-    if isinstance(ms, bool) or not isinstance(ms, int) or ms < 1000:
-        _bad(path, "preparation.max_steps", f"{_short(ms)}: must be an integer >= 1000")
+    for k, least in (("max_steps", 1000), ("relax_steps", 0)):
+        ms = p["preparation"].get(k)
+        if isinstance(ms, bool) or not isinstance(ms, int) or ms < least:
+            _bad(path, f"preparation.{k}", f"{_short(ms)}: must be an integer >= {least}")
+    if flat["preparation.coordination"] > 12:
+        _bad(path, "preparation.coordination", f"{flat['preparation.coordination']}: must be in [0, 12] contacts per grain")
+
     c = p["grains"].get("count")
     if isinstance(c, bool) or not isinstance(c, int) or c < 1:
         _bad(path, "grains.count", f"{_short(c)}: must be an integer >= 1")
     if p["grains"].get("radius_distribution") not in ("log-uniform", "uniform"):
         _bad(path, "grains.radius_distribution", f"{_short(p['grains'].get('radius_distribution'))}: allowed 'log-uniform', 'uniform'")
-    if p.get("bond_stiffness_units") not in ("N/m", "Pa/m"):
-        _bad(path, "bond_stiffness_units", f"{_short(p.get('bond_stiffness_units'))}: allowed 'N/m' (force stiffness of a bond "
-             f"of mean size, the study's printed unit) or 'Pa/m' (stress per displacement)")
+    _check_bond_units(p, path)
     bst = p.get("bond_stiffness_by_test", {})
     if not isinstance(bst, dict):
         _bad(path, "bond_stiffness_by_test", f"{_short(bst)}: must be an object of test name: stiffness")
     for name, v in bst.items():
         _num(path, f"bond_stiffness_by_test.{name}", v, lo=0.0, lo_open=True)
     return p
+
+
+def _check_bond_units(p, path):
+    """Bond stiffness and strength must be given in one convention: per bond (N/m, N: the force
+    stiffness and breaking force of a bond of the specimen's mean size) or per area (Pa/m, Pa:
+    the law's stress per displacement and stress). Mixing them is what made a bond's breaking
+    stretch sigma_c / k_n 28 mm, ten sub-disk radii (docs/study-parameters.md)."""
+    ks, fs = p.get("bond_stiffness_units", _MISSING), p.get("bond_strength_units", _MISSING)
+    for name, v, allowed in (("bond_stiffness_units", ks, BOND_UNITS), ("bond_strength_units", fs, BOND_UNITS.values())):
+        if v is _MISSING:
+            _bad(path, name, f"missing: the unit of the bond {name.split('_')[1]} values ({', '.join(map(repr, allowed))})")
+        if v not in allowed:
+            _bad(path, name, f"{_short(v)}: allowed {', '.join(map(repr, allowed))}")
+    if BOND_UNITS[ks] != fs:
+        _bad(path, "bond_strength_units", f"{fs!r} with bond_stiffness_units {ks!r}: inconsistent; a stiffness in {ks} goes "
+             f"with a strength in {BOND_UNITS[ks]!r} (per bond N/m and N, or per area Pa/m and Pa)")
 
 
 def load_study(path=None):

@@ -97,3 +97,47 @@ class Progress:
         if self.tty:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class StatusLine:
+    """One progress line for long work whose length is not known in steps: status(stage,
+    fraction or None, note) redraws it on a terminal (at most `every` s apart, with an ETA for the
+    stage when a fraction is given); where stderr is not a terminal, it prints a line when the
+    stage changes and then at most every `plain_every` s. close() ends the line."""
+
+    def __init__(self, label, stream=None, every=0.5, plain_every=30.0, clock=time.monotonic):
+        self.label, self.stream, self.clock = label, stream or sys.stderr, clock
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self.every, self.plain_every = every, plain_every
+        self.stage, self.stage_t0, self.last, self.width = None, 0.0, -1e300, 0
+
+    def eta(self, fraction, now):
+        if fraction is None or not 0.0 < fraction < 1.0:
+            return ""
+        spent = now - self.stage_t0
+        return f", ETA {spent / fraction - spent:.0f} s"
+
+    def __call__(self, stage, fraction=None, note=""):
+        now = self.clock()
+        new = stage != self.stage
+        if new:
+            self.stage, self.stage_t0 = stage, now
+        if not new and now - self.last < (self.every if self.tty else self.plain_every):
+            return
+        self.last = now
+        pct = "" if fraction is None else f" {100 * min(max(fraction, 0.0), 1.0):3.0f}%"
+        text = f"{self.label}: {stage}{pct}{self.eta(fraction, now)}: {note}"
+        if self.tty:  # one line: cut to the terminal's width, or the carriage return would not reach its start
+            import shutil
+            text = text[:max(shutil.get_terminal_size().columns - 1, 20)]
+            self.stream.write("\r" + text.ljust(self.width))
+            self.width = len(text)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self):
+        if self.tty and self.width:
+            self.stream.write("\n")
+            self.stream.flush()
+        self.width = 0

@@ -1,6 +1,8 @@
-"""The study's specimen (SPEC 4): random exo-disks, radius expansion, hexagonal sub-disk packing,
-clumps of about 10 mm, bonds within grains, equilibrium at 5 kPa with the preparation
-properties. Saved to and loaded from a versioned, checksummed file (docs/specimen-format.md).
+"""The study's specimen (docs/oedometer.md): exo-disks grown in the box (radius expansion),
+hexagonal sub-disk packing, clumps of about 10 mm, bonds within grains, homogeneous vertical
+compaction and a settling at 5 kPa with the preparation properties, the lateral walls fixed at
+the box's width throughout. Saved to and loaded from a versioned, checksummed file
+(docs/specimen-format.md).
 
     spec = specimen.build(params.load_study(), scale=0.05, seed=1)
     spec.save("out/specimen.npz");  spec = specimen.load("out/specimen.npz")
@@ -10,20 +12,18 @@ import hashlib
 import io
 import json
 import math
-import time
 import zipfile
 
 import numpy as np
 
 import rockfill as rf
 
-from . import equilibrium
 from .atomic import atomic_write_bytes
 from .params import InputFileError
 
-FORMAT = "rockfill-specimen/1"
+FORMAT = "rockfill-specimen/2"
 ARRAYS = ("disk_x", "disk_y", "disk_r", "disk_clump", "clump_grain", "bond_a", "bond_b", "bond_fn", "bond_fs",
-          "bond_moment", "bond_intact", "bond_damage", "wall_point")
+          "bond_moment", "bond_intact", "bond_damage", "wall_point", "grain_radius")
 LEFT, RIGHT, BOTTOM, TOP = range(4)
 
 
@@ -42,36 +42,22 @@ def exo_radii(p, n, rng):
     return np.sort(r)[::-1]
 
 
-def place_without_overlap(radii, width, height, rng, attempts=20000):
-    """Random sequential placement (largest first) inside [0, W] x [0, H], no overlap."""
+def place_exo_disks(radii, width, height, rng, undersize):
+    """Random exo-disk centres for the radius expansion, in a way that cannot fail: the box is cut
+    into at least as many equal cells as there are disks, each disk gets a cell of its own (a
+    random permutation) and a random centre in it, at the radius factor alpha = min(undersize,
+    0.45 cell / R_max), so that no two disks can overlap whatever the seed. Returns (xy, alpha).
+    (Random sequential placement at a fixed size fails for some seeds once the packing is dense.)"""
     n = len(radii)
-    cell = 2 * radii.max()
-    nx, ny = int(width / cell) + 1, int(height / cell) + 1
-    grid = {}
-    xy = np.zeros((n, 2))
-    for i, r in enumerate(radii):
-        for _ in range(attempts):
-            x, y = rng.uniform(r, width - r), rng.uniform(r, height - r)
-            cx, cy = int(x / cell), int(y / cell)
-            ok = True
-            for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
-                    for j in grid.get((gx, gy), ()):
-                        if (xy[j, 0] - x) ** 2 + (xy[j, 1] - y) ** 2 < (radii[j] + r) ** 2:
-                            ok = False
-                            break
-                    if not ok:
-                        break
-                if not ok:
-                    break
-            if ok:
-                xy[i] = (x, y)
-                grid.setdefault((cx, cy), []).append(i)
-                break
-        else:
-            raise PreparationError(f"could not place exo-disk {i + 1} of {n} without overlap in {attempts} tries: "
-                                   f"too many grains for the box (lower grains.count or grains.undersize)")
-    return xy
+    ny = max(1, math.ceil(math.sqrt(n * height / width)))
+    nx = math.ceil(n / ny)
+    cw, ch = width / nx, height / ny
+    alpha = min(undersize, 0.45 * min(cw, ch) / float(np.max(radii)))
+    cell = rng.permutation(nx * ny)[:n]
+    r0 = alpha * radii
+    x = (cell % nx) * cw + r0 + rng.uniform(0.0, 1.0, n) * (cw - 2 * r0)
+    y = (cell // nx) * ch + r0 + rng.uniform(0.0, 1.0, n) * (ch - 2 * r0)
+    return np.column_stack([x, y]), alpha
 
 
 def hex_subdisks(R, ratio, angle):
@@ -120,6 +106,11 @@ def group_clumps(centres, r, size, rng):
             label[j] = nxt
         nxt += 1
     return label
+
+
+def _void_ratio(box, solid):
+    x0, x1, y0, y1 = box
+    return ((x1 - x0) * (y1 - y0) - solid) / solid
 
 
 def _force_preserving_shift(overlaps, k_old, k_new, iterations=100):
@@ -184,51 +175,82 @@ class Specimen:
             out.append(sign * _force_preserving_shift(delta[delta > 0], k_prep, k_test))
         return x0 + out[0], x1 + out[1], y0 + out[2], y1 + out[3]
 
-    def void_ratio(self):
-        """e = (box area - solid area) / solid area, solids = total (sub-)disk area."""
-        x0, x1, y0, y1 = self.box()
-        solid = float(np.sum(np.pi * self.a["disk_r"] ** 2))
-        return ((x1 - x0) * (y1 - y0) - solid) / solid
+    def void_ratio(self, box=None):
+        """e on the sub-disks: (box area - total sub-disk area) / total sub-disk area."""
+        return _void_ratio(box or self.box(), self.solid_area())
+
+    def envelope_void_ratio(self, box=None):
+        """e on the grains' envelopes: solids = the exo-disks the grains were made from
+        (sum of pi R^2; the 19 sub-disks fill 0.76 of their exo-disk)."""
+        return _void_ratio(box or self.box(), self.envelope_area())
+
+    def solid_area(self):
+        return float(np.sum(np.pi * self.a["disk_r"] ** 2))
+
+    def envelope_area(self):
+        return float(np.sum(np.pi * self.a["grain_radius"] ** 2))
 
     def bond_area_ref(self, p):
-        """Reference bond area A = 2 lambda r_mean t, converting the study's bond stiffness,
-        printed in N/m, to the law's stress per displacement (docs/study-parameters.md)."""
+        """Reference bond area A = 2 lambda r_mean t (r_mean the mean sub-disk radius): converts
+        the parameter file's per-bond force units (N/m, N) to the law's per-area ones (Pa/m,
+        Pa); docs/study-parameters.md."""
         return 2.0 * p["test"]["radius_multiplier"] * float(np.mean(self.a["disk_r"]))
 
     def bond_stiffness(self, p, value):
         """A bond stiffness of the parameter file in the law's Pa/m."""
-        return value / self.bond_area_ref(p) if p["bond_stiffness_units"] == "N/m" else value
+        return value / self.bond_area_ref(p) if p["bond_stiffness_units"] == "N/m" else float(value)
+
+    def bond_strength(self, p, value):
+        """A bond strength of the parameter file in the law's Pa."""
+        return value / self.bond_area_ref(p) if p["bond_strength_units"] == "N" else float(value)
 
     # ---- a scene
+    def materials(self, p, stage, bond_stiffness=None):
+        """(grain material, wall material) with the preparation's or the test's properties;
+        bond_stiffness in the parameter file's unit (default preparation.bond_stiffness)."""
+        q = p[stage]
+        ks = q["shear_stiffness"]
+        kb = self.bond_stiffness(p, bond_stiffness or p["preparation"]["bond_stiffness"])
+        strength = self.bond_strength(p, q["bond_strength"])
+        grain = rf.BondedClumpMat(density=p["density"], kn=q["normal_stiffness"], ks=ks, mu=q["friction"], bondKn=kb,
+                                  bondKs=kb, bondTensile=strength, bondShear=strength,
+                                  radiusMultiplier=q["radius_multiplier"])
+        wall = rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["wall_stiffness"] if ks > 0 else 0.0,
+                           mu=q.get("wall_friction", 0.0))
+        return grain, wall
+
     def scene(self, p, stage="test", bond_stiffness=None, threads=None):
         """A Scene of this specimen with the preparation or the test properties (materials and
-        bond strengths; bond_stiffness in the parameter file's unit); bond forces restored; walls left, right, bottom, top (lateral ones
-        marked for E4). Returns (S, wall ids)."""
+        bond strengths; bond_stiffness in the parameter file's unit); bond forces restored; walls
+        left, right, bottom, top (lateral ones marked for E4). Returns (S, wall ids).
+
+        The test scene is the preparation's with its materials then switched to the test's,
+        keeping every contact's force (Scene.setMaterial(keepContactForces=True)): the contact
+        stiffness drops from 5e10 to 2e10 N/m and the walls' rises 400-fold, and overlaps carried
+        over as they are would change every contact force at once (the lateral walls, fixed,
+        would lose their load)."""
         if stage not in ("preparation", "test"):
             raise ValueError(f"stage = {stage!r}: allowed 'preparation', 'test'")
         if threads:
             rf.setNumThreads(threads)
-        q = p[stage]
-        prep = p["preparation"]
         S = rf.Scene()
-        ks = q["shear_stiffness"]
-        kb = self.bond_stiffness(p, bond_stiffness or prep["bond_stiffness"])
-        mat = S.addMaterial(rf.BondedClumpMat(
-            density=p["density"], kn=q["normal_stiffness"], ks=ks, mu=q["friction"], bondKn=kb, bondKs=kb,
-            bondTensile=q["bond_strength"], bondShear=q["bond_strength"], radiusMultiplier=q["radius_multiplier"]))
-        wall_mu = q.get("wall_friction", 0.0)
-        wmat = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["wall_stiffness"] if ks > 0 else 0.0,
-                                         mu=wall_mu))
+        grain, wall = self.materials(p, "preparation", bond_stiffness)
+        mat, wmat = S.addMaterial(grain), S.addMaterial(wall)
         a = self.a
         S.addClumps(a["disk_x"], a["disk_y"], a["disk_r"], a["disk_clump"].astype(float), mat)
         S.setGrains(a["clump_grain"].astype(float))
-        x0, x1, y0, y1 = self.box() if stage == "preparation" else self.test_box(p)
+        x0, x1, y0, y1 = self.box()
         walls = rf.box(S, x0, y0, x1, y1, wmat)
         S.setWallLateral(walls[LEFT], True)
         S.setWallLateral(walls[RIGHT], True)
         if self.n_bonds:
             S.addBonds(a["bond_a"], a["bond_b"])
             S.setBondState(a["bond_fn"], a["bond_fs"], a["bond_moment"], a["bond_intact"], a["bond_damage"])
+        if stage == "test":
+            grain, wall = self.materials(p, "test", bond_stiffness)
+            S.setMaterial(mat, grain, keepContactForces=True)
+            S.setMaterial(wmat, wall, keepContactForces=True)
+            S.setBondProperties(-1, -1, grain.bondTensile, grain.bondShear)
         return S, walls
 
     # ---- file
@@ -283,47 +305,98 @@ def _equilibrate(S, threshold, min_steps, max_steps, chunk=500):
     return done
 
 
-def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None):
-    """Build the specimen (deterministic per parameters, scale and seed). monitor(S, servo, steps),
-    if given, is called after every 500-step chunk of the final equilibrium (diagnostics)."""
+def _quiet(*args, **kw):
+    return None
+
+
+def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None, status=None):
+    """Build the specimen (deterministic per parameters, scale and seed; docs/oedometer.md).
+    progress(msg): a line at each milestone; status(stage, fraction or None, note): called every
+    few thousand steps (a progress line, runio.StatusLine); monitor(S, servo, steps): called after
+    every chunk of the final relaxation (diagnostics). bond_stiffness: the preparation's bond
+    stiffness in the parameter file's unit (default preparation.bond_stiffness)."""
     if not (scale > 0 and math.isfinite(scale)):
         raise ValueError(f"scale = {scale!r}: must be > 0 (1 = the study's 0.5 m x 0.474 m box)")
-    say = progress or (lambda msg: None)
+    say, status = progress or _quiet, status or _quiet
     rng = np.random.default_rng(seed)
-    g = p["grains"]
+    g, prep = p["grains"], p["preparation"]
     width, height = p["box"]["width"] * math.sqrt(scale), p["box"]["height"] * math.sqrt(scale)
     n = max(1, int(round(g["count"] * scale)))
     R = exo_radii(p, n, rng)
-    say(f"placing {n} exo-disks at {g['undersize']:.2f} of their size")
-    xy = place_without_overlap(R * g["undersize"], width, height, rng)
+    xy, alpha = place_exo_disks(R, width, height, rng, g["undersize"])
+    say(f"{n} exo-disks placed at {alpha:.2f} of their size in the {width:.3f} x {height:.3f} m box")
+    exo = _expand_exo_disks(p, xy, R, alpha, width, height, status)
+    spec = _hex_grains(p, exo, R, rng, width, height)
+    spec.header.update({"seed": int(seed), "scale": float(scale), "parameters": p, "code_version": _version(),
+                        "preparation_bond_stiffness": float(bond_stiffness or prep["bond_stiffness"])})
+    say(f"{n} grains, {spec.n_clumps} clumps, {spec.n_disks} sub-disks; e on the envelopes "
+        f"{spec.envelope_void_ratio():.3f} after the replacement")
 
-    # 1. Exo-disks: expand to full size and cycle to equilibrium (generation properties).
+    # Bonds within grains, then the packing compacted until it is near jamming (no bond may break).
+    S, walls = spec.scene(p, stage="preparation", bond_stiffness=bond_stiffness)
+    nb = S.bondGrains(0.01)
+    servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
+                              rightWall=walls[RIGHT], targetStress=0.0, maxVelocity=prep["wall_speed"],
+                              band=p["loading"]["servo_band"], deadband=0.5 * p["loading"]["stress_tolerance"])
+    S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)  # walls driven by hand
+    S.densityScaling = prep["density_scaling"]
+    S.dt = 0.5 * S.criticalDt()
+    steps = _vertical_compaction(S, servo, walls, spec, prep, int(prep["max_steps"]), status)
+    z = _grain_coordination(S)
+    say(f"compacted: {steps} steps, {z:.2f} contacts per grain, e on the envelopes "
+        f"{_void_ratio(_box_of(S, walls), spec.envelope_area()):.3f}")
+    relaxed = _relax(S, int(prep["relax_steps"]), status, monitor, servo)
+    steps += relaxed
+    if S.nBrokenBonds:
+        raise PreparationError(f"{S.nBrokenBonds} bonds broke during preparation (the study had none): "
+                               f"raise preparation.bond_strength")
+    spec = from_scene(S, walls, spec.header, spec.a["grain_radius"])
+    spec.header.update({"n_grains": n, "n_clumps": spec.n_clumps, "n_disks": spec.n_disks, "n_bonds": nb,
+                        "preparation_steps": steps, "relax_steps": relaxed,
+                        "preparation_unbalanced": S.unbalancedForce(), "void_ratio": spec.void_ratio(),
+                        "envelope_void_ratio": spec.envelope_void_ratio(), "grain_coordination": z,
+                        "density_scaling": S.densityScaling,
+                        "preparation_stress": [servo.verticalStress(S), servo.lateralStress(S)]})
+    say(f"prepared: e = {spec.void_ratio():.3f} on the sub-disks, {spec.envelope_void_ratio():.3f} on the envelopes, "
+        f"{nb} bonds, {steps} steps; at rest the walls carry {servo.verticalStress(S) / 1e3:.1f} kPa (vertical), "
+        f"{servo.lateralStress(S) / 1e3:.1f} kPa (lateral); the test's seating brings it to its seating stress "
+        f"with the test's contacts")
+    return spec
+
+
+def _expand_exo_disks(p, xy, R, alpha, width, height, status):
+    """Radius expansion of the exo-disks in the box (generation properties, walls fixed): from
+    alpha to full size in 10 increments, each cycled towards equilibrium, then cycled again."""
     q = p["generation"]
     S = rf.Scene()
     m = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["normal_stiffness"], ks=q["shear_stiffness"], mu=q["friction"]))
     wm = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["shear_stiffness"], mu=q["friction"]))
-    S.addDisks(xy[:, 0], xy[:, 1], R * g["undersize"], m)
+    S.addDisks(xy[:, 0], xy[:, 1], R * alpha, m)
     rf.box(S, 0.0, 0.0, width, height, wm)
     S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)
     S.dt = 0.5 * S.criticalDt()
     thr = p["loading"]["unbalanced_force"]
-    for k, f in enumerate(np.linspace(g["undersize"], 1.0, 11)[1:]):
-        for d in range(n):
+    factors = np.linspace(alpha, 1.0, 11)[1:]
+    for k, f in enumerate(factors):
+        for d in range(len(R)):
             S.setFreeDiskRadius(d, float(R[d] * f))
         _equilibrate(S, thr, 500, 20000)
-        say(f"expanding exo-disks: {f:.2f}")
+        status("growing exo-disks", (k + 1) / (len(factors) + 1), f"radius {f:.2f} R, unbalanced {S.unbalancedForce():.3g}")
     _equilibrate(S, thr, 2000, 200000)
-    exo = S.diskPositions()
+    return S.diskPositions()
 
-    # 2. Sub-disks in hexagonal close packing, grouped into clumps of about clump_size.
+
+def _hex_grains(p, exo, R, rng, width, height):
+    """The specimen's arrays: each exo-disk replaced by the hexagonal sub-disks inside it (random
+    orientation per grain), grouped into clumps; walls at the box; no bond yet."""
+    g = p["grains"]
     size = g["clump_size"] + g["clump_size_tolerance"]
     xs, ys, rs, clump, clump_grain = [], [], [], [], []
-    for i in range(n):
+    for i in range(len(R)):
         c, r = hex_subdisks(R[i], g["subdisk_ratio"], rng.uniform(0, 2 * math.pi))
         lab = group_clumps(c, r, size, rng)
-        order = np.argsort(lab, kind="stable")
         base = len(clump_grain)
-        for j in order:
+        for j in np.argsort(lab, kind="stable"):
             xs.append(exo[i, 0] + c[j, 0])
             ys.append(exo[i, 1] + c[j, 1])
             rs.append(r)
@@ -331,165 +404,70 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
         clump_grain += [i] * (lab.max() + 1)
     arrays = {"disk_x": np.array(xs), "disk_y": np.array(ys), "disk_r": np.array(rs),
               "disk_clump": np.array(clump, dtype=np.int64), "clump_grain": np.array(clump_grain, dtype=np.int64),
-              "wall_point": np.array([[0.0, 0.0], [width, 0.0], [0.0, 0.0], [0.0, height]])}
+              "wall_point": np.array([[0.0, 0.0], [width, 0.0], [0.0, 0.0], [0.0, height]]),
+              "grain_radius": np.asarray(R, dtype=float)}
     for k in ("bond_a", "bond_b"):
         arrays[k] = np.zeros(0, dtype=np.int64)
     for k in ("bond_fn", "bond_fs", "bond_moment", "bond_intact", "bond_damage"):
         arrays[k] = np.zeros(0)
-    header = {"seed": int(seed), "scale": float(scale), "parameters": p, "code_version": _version(),
-              "preparation_bond_stiffness": float(bond_stiffness or p["preparation"]["bond_stiffness"])}
-    spec = Specimen(arrays, header)
-    say(f"{n} grains, {spec.n_clumps} clumps, {spec.n_disks} sub-disks; bonding")
-
-    # 3. Bonds within grains, then equilibrium at the preparation stress (no bond may break).
-    S, walls = spec.scene(p, stage="preparation", bond_stiffness=bond_stiffness)
-    nb = S.bondGrains(0.01)
-    # Walls onto the packing: the servo then starts in contact (approaching over an empty gap
-    # would only cost steps).
-    x, y, r = spec.a["disk_x"], spec.a["disk_y"], spec.a["disk_r"]
-    S.setWallPoint(walls[TOP], 0.0, float(np.max(y + r)))
-    S.setWallPoint(walls[BOTTOM], 0.0, float(np.min(y - r)))
-    S.setWallPoint(walls[LEFT], float(np.min(x - r)), 0.0)
-    S.setWallPoint(walls[RIGHT], float(np.max(x + r)), 0.0)
-    prep = p["preparation"]
-    servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
-                              rightWall=walls[RIGHT], targetStress=prep["stress"],
-                              maxVelocity=prep["wall_speed"], band=p["loading"]["servo_band"],
-                              deadband=0.5 * p["loading"]["stress_tolerance"])
-    # Isotropic: the lateral walls servo too. The hexagonal grains are smaller than the exo-disks
-    # they replace, so the packing is loose sideways as well; with the lateral walls fixed, the
-    # vertical load runs down a few columns that buckle for millions of steps (lateral stress near 0).
-    servo.lateral = True
-    S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)  # walls driven by hand
-    S.dt = 0.5 * S.criticalDt()
-    pre = _homogeneous_compaction(S, servo, walls, (1.0 - p["loading"]["servo_band"]) * prep["stress"],
-                                  prep["wall_speed"], int(prep["max_steps"]), say, jammed=prep["jammed_unbalanced"])
-    steps, converged = equilibrate_after_jamming(S, servo, prep, p["loading"], thr, max(int(prep["max_steps"]) - pre, 1000),
-                                                 say, monitor)
-    steps += pre
-    # At the step cap the walls may be held while the packing creeps (docs/oedometer.md): the
-    # stress is then a little off target, which the test's seating stage corrects (a warning);
-    # off by half the target, something is wrong (an error).
-    if abs(_worst_stress(S, servo, prep["stress"]) - prep["stress"]) > 0.5 * prep["stress"]:
-        raise PreparationError(f"the preparation stress was not reached in {steps} steps: vertical "
-                               f"{servo.verticalStress(S):.0f} Pa, lateral {servo.lateralStress(S):.0f} Pa against "
-                               f"{prep['stress']:.0f} Pa")
-    if not converged:
-        say(f"warning: preparation stopped at the step cap ({steps} steps) with stresses "
-            f"{servo.verticalStress(S) / 1e3:.2f} (vertical), {servo.lateralStress(S) / 1e3:.2f} (lateral) kPa and "
-            f"unbalanced force {S.unbalancedForce():.3g} "
-            f"(threshold {thr}); recorded in the specimen header")
-    if S.nBrokenBonds:
-        raise PreparationError(f"{S.nBrokenBonds} bonds broke during preparation (the study had none): "
-                               f"raise preparation.bond_strength")
-    spec = from_scene(S, walls, header)
-    spec.header.update({"n_grains": n, "n_clumps": spec.n_clumps, "n_disks": spec.n_disks, "n_bonds": nb,
-                        "preparation_steps": steps, "preparation_converged": converged,
-                        "preparation_unbalanced": S.unbalancedForce(), "void_ratio": spec.void_ratio(),
-                        "preparation_stress": [servo.verticalStress(S), servo.lateralStress(S)]})
-    say(f"prepared: e = {spec.void_ratio():.3f}, {nb} bonds, {steps} steps at {prep['stress'] / 1e3:.0f} kPa")
-    return spec
+    return Specimen(arrays, {})
 
 
-def equilibrate_after_jamming(S, servo, prep, loading, threshold, max_steps, say, monitor=None):
-    """Bring the jammed packing down to the preparation stress and to rest there (servo, then
-    hold: equilibrium.servo_then_hold). Returns (steps, converged).
+def _vertical_compaction(S, servo, walls, spec, prep, max_steps, status, increment=0.0005, every=100):
+    """Close the gaps the replacement left (each hexagonal grain fills 0.76 of its exo-disk) by
+    compacting the box vertically, the lateral walls fixed, until the grains are near jamming.
+    Returns the steps taken.
 
-    The walls come down at a speed proportional to the stress they still carry
-    (unloading_speed): the wall overlaps that hold the load are in proportion to it, so a
-    constant speed slow enough for the last kPa (preparation.unloading_speed; faster, the
-    packing springs open) spends most of the unloading far above the target. Study scale, seed
-    1, from 2.0 MPa: at a constant 0.01 m/s the stress fell linearly, 65 kPa per 2e4 steps
-    (about 6e5 steps to 5 kPa); proportional, 5 kPa within 1e5 steps."""
-    servo.maxVelocity = unloading_speed(servo, S, prep)
-    S.engines = _with_servo(rf.defaultEngines(damping=loading["damping"], timeStepper=0.5), servo)
-    t0 = time.perf_counter()
-
-    def report(steps, held):
-        servo.maxVelocity = unloading_speed(servo, S, prep)
-        if monitor:
-            monitor(S, servo, steps)
-        if steps % 20000 == 0:
-            say(f"equilibrating at {prep['stress'] / 1e3:.0f} kPa: vertical {servo.verticalStress(S) / 1e3:.2f} kPa, "
-                f"lateral {servo.lateralStress(S) / 1e3:.2f} kPa, width {servo.width(S):.4f} m, "
-                f"unbalanced {S.unbalancedForce():.3g}, walls {'held' if held else 'servo'} "
-                f"(speed {servo.maxVelocity:.3g} m/s), {steps} steps, {time.perf_counter() - t0:.0f} s")
-    return equilibrium.servo_then_hold(
-        S.run, lambda: _worst_stress(S, servo, prep["stress"]), S.unbalancedForce,
-        lambda h: setattr(servo, "active", not h), prep["stress"], loading["stress_tolerance"], threshold,
-        max_steps, chunk=500, on_chunk=report)
-
-
-def unloading_speed(servo, S, prep):
-    """The walls' speed limit while they come down to the preparation stress: unloading_speed at
-    the target, in proportion to the stress above it, at most the compaction's wall_speed. The
-    pair of walls nearer the target sets it (both pairs share one limit)."""
-    nearer = min(servo.verticalStress(S), servo.lateralStress(S))
-    return min(prep["wall_speed"], prep["unloading_speed"] * max(1.0, nearer / prep["stress"]))
-
-
-def _worst_stress(S, servo, target):
-    """The wall stress (vertical or lateral) furthest from the target."""
-    return max((servo.verticalStress(S), servo.lateralStress(S)), key=lambda x: abs(x - target))
-
-
-def _homogeneous_compaction(S, servo, walls, pressure, speed, max_steps, say, jammed, increment=0.005, relax=30000,
-                            min_increment=0.0005, coordination=4.0):
-    """Compact the grain gas left by the hexagonal replacement until the packing is jammed: at
-    rest, with the walls fixed, it still carries `pressure` (Love-Weber between grains,
-    internal_pressure) and its unbalanced-force ratio is below `jammed`. Returns the steps taken.
-
-    A wall servo alone jams only the grains next to the walls (at full scale each soft wall then
-    rested on a single grain and read the target stress). So the box closes in increments of
-    `increment` (linear strain) at a constant isotropic strain rate (top and bottom walls at
-    `speed`), every grain starting each increment with the walls' affine velocity field (no
-    spin, so the field strains no bond), and the gaps close everywhere at once. A pressure
-    reached while compacting is partly viscous: frictionless grains flow at any density below
-    jamming (at scale 0.3 the packing carried 2-4 kPa while compacting at 3-6 mm/s and kept
-    under 0.3 kPa at rest, with about one contact per grain). So the jamming test is made only
-    once the pressure reaches the target and the grains have `coordination` disk contacts each
-    with other grains on average (6 would make frictionless non-circular grains isostatic;
-    rattlers lower it: at scale 0.3, counting contacts between grains only, the packing had 2
-    at a false 5 kPa at rest and jammed at 4.3-5.4): the walls stop, the grains are brought to
-    rest and the packing relaxes for `relax` steps. If it then carries less than `pressure`,
-    compaction goes on with the increment halved (down to `min_increment`); if it carries it but
-    is still moving (unbalanced force >= `jammed`), at the same increment (at full scale, halving
-    there too left 0.05 % steps that each spent 3e4 steps at rest). Pressure alone is not
-    enough: at scale 0.3 the packing read 82 kPa at rest with unbalanced 0.41 at e = 0.41 and
-    flowed on for 10^6 steps at 5 kPa; it was jammed (unbalanced 0.015, walls and interior
-    agreeing) only at e = 0.356, 403 kPa. What is left of the relaxation, the servo-then-hold
-    at the target finishes."""
-    steps = 0  # the servo only measures here: it would stop each wall at the first grain it touches
+    A wall servo alone moves only the grains next to the walls: the replaced packing is a gas,
+    and the walls read the target through the first column of grains that reaches across. So the
+    top and bottom walls close at `wall_speed`, every grain given the walls' affine velocity
+    field every `every` steps (a rigid translation per grain: no spin, no bond strained), and
+    the gaps close everywhere at once. The compaction stops once the grains have `coordination`
+    disk contacts each, on average, with other grains and walls (checked every `increment` of
+    vertical strain). Frictionless grains do not come to rest short of jamming, which for these
+    non-circular grains needs about 6 contacts each (measured: the packing creeps at 5 kPa with
+    3-4, the unbalanced force ratio 0.3-0.5 after 10^5 steps); with about 4.5 and the test's
+    friction they are held (the test's seating)."""
+    steps = 0
+    want = prep["coordination"]
+    h0 = servo.height(S)
+    h_end = spec.solid_area() / (0.68 * servo.width(S))  # about where such grains reach it: for the ETA only
     try:
         while steps < max_steps:
-            h = S.wallPoint(walls[TOP])[1] - S.wallPoint(walls[BOTTOM])[1]
-            w = S.wallPoint(walls[RIGHT])[0] - S.wallPoint(walls[LEFT])[0]
-            n = min(max(1, int(round(0.5 * increment * h / speed / S.dt))), max_steps - steps)
-            _set_wall_velocities(S, walls, speed, speed * w / h)  # the same strain rate sideways
-            _affine_grain_velocities(S, walls)
-            S.run(n)
+            h = servo.height(S)
+            n = min(max(1, int(round(0.5 * increment * h / prep["wall_speed"] / S.dt))), max_steps - steps)
+            _set_wall_velocities(S, walls, prep["wall_speed"], 0.0)
+            for k in range(0, n, every):
+                _affine_grain_velocities(S, walls)
+                S.run(min(every, n - k))
             steps += n
-            p_moving, z = internal_pressure(S, walls), _grain_coordination(S)
-            if p_moving < pressure or z < coordination or steps >= max_steps:
-                say(f"homogeneous compaction: packing pressure {p_moving:.0f} Pa while compacting, {z:.2f} contacts "
-                    f"per grain, box {w:.4f} x {h:.4f} m, {steps} steps")
-                continue
-            _set_wall_velocities(S, walls, 0.0, 0.0)
-            _affine_grain_velocities(S, walls)  # all at rest
-            n = min(relax, max_steps - steps)
-            S.run(n)
-            steps += n
-            p_rest, unbalanced = internal_pressure(S, walls), S.unbalancedForce()
-            say(f"homogeneous compaction: packing pressure {p_moving:.0f} Pa while compacting, {p_rest:.0f} Pa after "
-                f"{n} steps at rest (walls {servo.verticalStress(S):.0f}, {servo.lateralStress(S):.0f} Pa), unbalanced "
-                f"{unbalanced:.3g}, box {w:.4f} x {h:.4f} m, {steps} steps")
-            if p_rest >= pressure and unbalanced < jammed:
+            z = _grain_coordination(S)
+            status("compacting", min(max((h0 - h) / max(h0 - h_end, 1e-12), 0.0), 0.99),
+                   f"{z:.2f} contacts per grain (want {want:g}), walls {servo.verticalStress(S) / 1e3:.1f} kPa, {steps} steps")
+            if z >= want:
                 break
-            if p_rest < pressure:  # overshot into a packing that cannot yet carry it: finer steps
-                increment = max(0.5 * increment, min_increment)
     finally:
         _set_wall_velocities(S, walls, 0.0, 0.0)
+        _affine_grain_velocities(S, walls)  # all at rest
     return steps
+
+
+def _relax(S, steps, status, monitor, servo, chunk=1000):
+    """The walls held and the grains left to come to rest for `steps` steps."""
+    done = 0
+    while done < steps:
+        S.run(min(chunk, steps - done))
+        done += min(chunk, steps - done)
+        if monitor:
+            monitor(S, servo, done)
+        status("at rest", done / max(steps, 1), f"walls {servo.verticalStress(S) / 1e3:.1f} kPa, unbalanced "
+               f"{S.unbalancedForce():.3g}")
+    return done
+
+
+def _box_of(S, walls):
+    return (S.wallPoint(walls[LEFT])[0], S.wallPoint(walls[RIGHT])[0], S.wallPoint(walls[BOTTOM])[1],
+            S.wallPoint(walls[TOP])[1])
 
 
 def _grain_coordination(S):
@@ -570,8 +548,9 @@ def _with_servo(engines, servo):
     return engines[:-1] + [servo, engines[-1]]
 
 
-def from_scene(S, walls, header):
-    """A specimen from a scene's current state (positions, clumps, grains, bonds and their forces)."""
+def from_scene(S, walls, header, grain_radius):
+    """A specimen from a scene's current state (positions, clumps, grains, bonds and their forces);
+    grain_radius: the exo-disk radius of each grain."""
     xy = S.diskPositions()
     body = S.diskBodies()
     b = S.bonds()
@@ -579,7 +558,7 @@ def from_scene(S, walls, header):
     arrays = {"disk_x": xy[:, 0], "disk_y": xy[:, 1], "disk_r": S.diskRadii(), "disk_clump": body,
               "clump_grain": S.bodyGrains(), "bond_a": b["a"], "bond_b": b["b"], "bond_fn": b["fn"],
               "bond_fs": b["fs"], "bond_moment": b["moment"], "bond_intact": b["intact"].astype(float),
-              "bond_damage": b["damage"], "wall_point": wp}
+              "bond_damage": b["damage"], "wall_point": wp, "grain_radius": np.asarray(grain_radius, dtype=float)}
     return Specimen(arrays, dict(header))
 
 

@@ -9,7 +9,7 @@ from . import specimen
 
 # The per-test sections the builder does not read (only test.radius_multiplier, which converts
 # the bond stiffness unit, is kept): a sweep over test properties then shares one specimen.
-TEST_ONLY = ("test", "bond_stiffness_by_test")
+TEST_ONLY = ("test", "bond_stiffness_by_test", "calibrated", "reading")
 
 
 def build_parameters(p):
@@ -32,16 +32,26 @@ def specimen_path(p, scale, seed, cache_dir, bond_stiffness=None):
     return os.path.join(cache_dir, f"specimen_scale{scale:g}_seed{seed}{kb}_{key}.npz")
 
 
-def specimen_for(p, scale, seed, cache_dir, log, bond_stiffness=None):
+def preparation_bond_stiffness(p, test=None, shared=False):
+    """The bond stiffness a test's specimen is prepared with: the test's own (bond_stiffness_by_test,
+    as the study prepared each test) unless shared or the test has none, then
+    preparation.bond_stiffness. None means the parameter file's preparation value."""
+    if shared or test is None or test not in p["bond_stiffness_by_test"]:
+        return None
+    return p["bond_stiffness_by_test"][test]
+
+
+def specimen_for(p, scale, seed, cache_dir, log, bond_stiffness=None, status=None):
     """The specimen for these parameters, scale and seed (bond_stiffness: the preparation's bond
-    stiffness in N/m, default preparation.bond_stiffness): from the cache, else built and cached."""
+    stiffness in the parameter file's unit, default preparation.bond_stiffness): from the cache,
+    else built and cached. status: a progress line for the build (runio.StatusLine)."""
     path = specimen_path(p, scale, seed, cache_dir, bond_stiffness)
     if os.path.exists(path):
         log(f"specimen: reusing {path}")
         return specimen.load(path), path
     t = time.perf_counter()
     spec = specimen.build(build_parameters(p), scale=scale, seed=seed, progress=lambda m: log(f"specimen: {m}"),
-                          bond_stiffness=bond_stiffness)
+                          bond_stiffness=bond_stiffness, status=status)
     spec.save(path)
     log(f"specimen: built in {time.perf_counter() - t:.0f} s, saved to {path}")
     return spec, path

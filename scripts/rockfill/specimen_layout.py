@@ -23,7 +23,8 @@ def _check_types(path, a):
             _bad(path, name, "holds NaN or infinite values")
     if a["wall_point"].shape != (4, 2):
         _bad(path, "wall_point", f"shape {a['wall_point'].shape}: expected (4, 2)")
-    for group, first in ((PER_DISK, "disk_x"), (PER_BOND, "bond_a"), (("clump_grain",), "clump_grain")):
+    for group, first in ((PER_DISK, "disk_x"), (PER_BOND, "bond_a"), (("clump_grain",), "clump_grain"),
+                         (("grain_radius",), "grain_radius")):
         n = a[first].shape
         for name in group:
             if a[name].ndim != 1 or a[name].shape != n:
@@ -43,6 +44,9 @@ def _check_ranges(path, a):
         _bad(path, "disk_clump", "a clump has no disk")
     if a["clump_grain"].min() < 0:
         _bad(path, "clump_grain", "grain numbers must be >= 0")
+    g = int(a["clump_grain"].max()) + 1
+    if len(a["grain_radius"]) != g or np.any(a["grain_radius"] <= 0):
+        _bad(path, "grain_radius", f"must hold one radius > 0 per grain ({g} grains)")
     for name in ("bond_a", "bond_b"):
         if len(a[name]) and (a[name].min() < 0 or a[name].max() >= n):
             _bad(path, name, f"disk numbers must be in [0, {n})")

@@ -23,7 +23,7 @@ import rockfill as rf
 from . import oedometer, params, runio, studytable
 from .atomic import atomic_write_text
 from .params import InputFileError
-from .specimen_cache import specimen_for, specimen_path
+from .specimen_cache import preparation_bond_stiffness, specimen_for, specimen_path
 from .studytable import is_note
 
 DEFAULTS = {"test": "DU50.1", "seed": 1, "scale": 0.05}
@@ -190,6 +190,11 @@ def _stamp(task):
     atomic_write_text(os.path.join(task["rundir"], "manifest.json"), json.dumps(m, indent=2, sort_keys=True) + "\n")
 
 
+def _preparation_kb(task):
+    """A row's specimen is prepared with its test's bond stiffness (specimen_cache)."""
+    return preparation_bond_stiffness(task["p"], task["protocol"]["name"])
+
+
 def _run(task):
     rundir = task["rundir"]
     shutil.rmtree(rundir, ignore_errors=True)
@@ -197,7 +202,8 @@ def _run(task):
     with open(os.path.join(rundir, "run.log"), "w") as logf, contextlib.redirect_stderr(logf):
         def log(m):
             print(m, file=logf, flush=True)
-        spec, spath = specimen_for(task["p"], task["scale"], task["seed"], task["specimens"], log)
+        spec, spath = specimen_for(task["p"], task["scale"], task["seed"], task["specimens"], log,
+                                   bond_stiffness=_preparation_kb(task))
         oedometer.run(spec, task["p"], task["protocol"], rundir, effects=task["effects"],
                       max_stage_steps=task["max_stage_steps"], progress=False, specimen_path=spath, seed=task["seed"],
                       log=log)
@@ -220,7 +226,8 @@ def build_specimen(task):
     """Build (or find) the cached specimen of a row (in a worker); an error message or None."""
     try:
         rf.setNumThreads(task["threads"])
-        specimen_for(task["p"], task["scale"], task["seed"], task["specimens"], lambda m: None)
+        specimen_for(task["p"], task["scale"], task["seed"], task["specimens"], lambda m: None,
+                     bond_stiffness=_preparation_kb(task))
         return None
     except Exception as e:  # noqa: BLE001 - reported on the rows that need this specimen
         return f"specimen (scale {task['scale']:g}, seed {task['seed']}): {type(e).__name__}: {e}"
@@ -410,13 +417,13 @@ def _prebuild(ex, tasks, results, groups):
     its rows. Returns the tasks still to run."""
     by_path = {}
     for t in tasks:
-        by_path.setdefault(specimen_path(t["p"], t["scale"], t["seed"], t["specimens"]), []).append(t)
+        by_path.setdefault(specimen_path(t["p"], t["scale"], t["seed"], t["specimens"], _preparation_kb(t)), []).append(t)
     missing = [ts[0] for path, ts in by_path.items() if not os.path.exists(path)]
     broken = set()
     for t, err, exc in ex.map_unordered(build_specimen, missing):
         err = err or (exc and f"specimen: {_worker_error(exc)}")
         if err:
-            path = specimen_path(t["p"], t["scale"], t["seed"], t["specimens"])
+            path = specimen_path(t["p"], t["scale"], t["seed"], t["specimens"], _preparation_kb(t))
             broken.add(path)
             for u in by_path[path]:
                 _record(results, groups[u["key"]], _result(u, status="failed", error=err))

@@ -120,8 +120,8 @@ def bond_stiffness_of_test(p, test, rh=None):
 
 
 def bond_strength_force(spec, p, unbreakable=False):
-    """Bond strength as a force (N): test.bond_strength (Pa) x A_ref (m^2, per 1 m)."""
-    return UNBREAKABLE if unbreakable else float(p["test"]["bond_strength"]) * spec.bond_area_ref(p)
+    """Bond strength as a force (N): test.bond_strength in the law's Pa x A_ref (m^2, per 1 m)."""
+    return UNBREAKABLE if unbreakable else spec.bond_strength(p, p["test"]["bond_strength"]) * spec.bond_area_ref(p)
 
 
 def intact_bond_indices(spec):
@@ -142,15 +142,17 @@ def contact_series_stiffness(p):
     return 0.5 * kn, 0.5 * ks
 
 
-def yade_bond_stiffness(p, kb, plus_contact=False):
-    """(kn, ks) of a bond interaction in YADE for a bond stiffness kb (N/m): kb, or with
-    ``plus_contact`` kb + the contact's series stiffness (the compression stiffness of a bonded
-    pair in our engine, where the linear contact acts in parallel with the bond; in tension
-    YADE's pair is then that much stiffer than ours)."""
+def yade_bond_stiffness(spec, p, kb, plus_contact=False):
+    """(kn, ks) of a bond interaction in YADE (N/m) for a bond stiffness kb in the parameter
+    file's unit: the force stiffness of a bond of reference area, or with ``plus_contact`` that +
+    the contact's series stiffness (the compression stiffness of a bonded pair in our engine,
+    where the linear contact acts in parallel with the bond; in tension YADE's pair is then that
+    much stiffer than ours)."""
+    k = spec.bond_stiffness(p, kb) * spec.bond_area_ref(p)
     if not plus_contact:
-        return float(kb), float(kb)
+        return k, k
     cn, cs = contact_series_stiffness(p)
-    return float(kb) + cn, float(kb) + cs
+    return k + cn, k + cs
 
 
 def specimen_to_case(spec, p, test, unbreakable=False, bond_stiffness=None, dt=None, dt_safety=0.5,
@@ -178,7 +180,7 @@ def specimen_to_case(spec, p, test, unbreakable=False, bond_stiffness=None, dt=N
     strength = bond_strength_force(spec, p, unbreakable)
     if dt is None:
         dt = dt_safety * critical_dt(spec, p, bond_stiffness=kb)
-    bkn, bks = yade_bond_stiffness(p, kb, bond_plus_contact)
+    bkn, bks = yade_bond_stiffness(spec, p, kb, bond_plus_contact)
     return {
         "format": yade_case.FORMAT,
         "disks": {"x": [float(v) for v in a["disk_x"]], "y": [float(v) for v in a["disk_y"]],
@@ -298,7 +300,7 @@ class YadeOedometer:
 
     def set_bond_stiffness(self, kb):
         self.scan(None)
-        kn, ks = yade_bond_stiffness(self.p, kb, self.plus_contact)
+        kn, ks = yade_bond_stiffness(self.spec, self.p, kb, self.plus_contact)
         yade_case.set_bond_stiffness(self.sc, kn, ks, keep_force=True)
         self.kb = kb
 

@@ -1,0 +1,72 @@
+#!/usr/bin/python3
+"""Calibrate the test's bond strength on the study's reported breakage (docs/oedometer.md).
+
+    /usr/bin/python3 scripts/calibrate.py --scale 1 --seeds 1,2,3 [--target 0.05] [--lo 300] [--hi 3000]
+        [--iterations 5] [--jobs 2] [--out out/calibration] [--write]
+
+Runs DU50.1 on each seed's specimen at trial strengths (bisection in log strength, in the
+parameter file's unit) until the mean share of bonds broken when the test first reaches 1 MPa is
+the target; writes OUT/calibration.json (every trial, its runs' numbers, the pick) and, with
+--write, stores the pick in data/study.json (test.bond_strength and its `calibrated` entry, with
+this command). Runs already finished in OUT are reused.
+"""
+import argparse
+import os
+import shlex
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
+
+from rockfill import calibration, params  # noqa: E402
+from rockfill.params import InputFileError  # noqa: E402
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="\n".join(__doc__.split("\n")[2:]))
+    ap.add_argument("--scale", type=float, default=1.0)
+    ap.add_argument("--seeds", default="1,2,3")
+    ap.add_argument("--test", default="DU50.1")
+    ap.add_argument("--target", type=float, default=0.05, help="mean broken share at 1 MPa (default 0.05)")
+    ap.add_argument("--tolerance", type=float, default=0.005, help="stop when within this of the target")
+    ap.add_argument("--lo", type=float, default=300.0, help="bracket: a strength that breaks more than the target")
+    ap.add_argument("--hi", type=float, default=3000.0, help="bracket: a strength that breaks less")
+    ap.add_argument("--iterations", type=int, default=5)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--out", default="out/calibration")
+    ap.add_argument("--params", default=None, help="study parameter file (default data/study.json)")
+    ap.add_argument("--write", action="store_true", help="store the result in the parameter file")
+    a = ap.parse_args(argv)
+    try:
+        seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
+    except ValueError:
+        ap.error(f"--seeds {a.seeds!r}: expected integers separated by commas, e.g. 1,2,3")
+    for name, v, ok in (("--scale", a.scale, a.scale > 0), ("--target", a.target, 0 < a.target < 1),
+                        ("--tolerance", a.tolerance, a.tolerance > 0), ("--lo", a.lo, 0 < a.lo < a.hi),
+                        ("--iterations", a.iterations, a.iterations >= 0), ("--jobs", a.jobs, a.jobs >= 1)):
+        if not ok:
+            ap.error(f"{name} = {v}: out of range (scale > 0, 0 < target < 1, tolerance > 0, 0 < lo < hi, "
+                     f"iterations >= 0, jobs >= 1)")
+    if not seeds:
+        ap.error("--seeds: no seed given")
+    path = a.params or os.path.join(params.DATA, "study.json")
+    extra = ["--params", path] if a.params else []
+    command = "/usr/bin/python3 scripts/calibrate.py " + " ".join(shlex.quote(x) for x in argv)
+    try:
+        p = params.load_study(path)
+        res = calibration.calibrate(a.out, seeds, a.scale, a.test, a.target, a.lo, a.hi, a.iterations, a.tolerance,
+                                    a.jobs, extra, print, command)
+        if a.write:
+            calibration.write_into(path, res, p["bond_strength_units"])
+    except (InputFileError, ValueError, RuntimeError) as e:
+        print(f"calibrate: error: {e}", file=sys.stderr)
+        return 2
+    b = res["best"]
+    print(f"calibrated test.bond_strength = {res['value']:.4g} {p['bond_strength_units']}: mean broken at 1 MPa "
+          f"{100 * b['mean_broken']:.2f} % (target {100 * a.target:g} %); {len(res['evaluations'])} trials, "
+          f"{res['seconds']:.0f} s; {a.out}/calibration.json" + (f"; written to {path}" if a.write else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
