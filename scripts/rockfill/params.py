@@ -160,7 +160,8 @@ def _check_bond_units(p, path):
     the law's stress per displacement and stress). Mixing them is what made a bond's breaking
     stretch sigma_c / k_n 28 mm, ten sub-disk radii (docs/study-parameters.md)."""
     ks, fs = p.get("bond_stiffness_units", _MISSING), p.get("bond_strength_units", _MISSING)
-    for name, v, allowed in (("bond_stiffness_units", ks, BOND_UNITS), ("bond_strength_units", fs, BOND_UNITS.values())):
+    for name, v, allowed in (("bond_stiffness_units", ks, tuple(BOND_UNITS)), ("bond_strength_units", fs,
+                                                                                tuple(BOND_UNITS.values()))):
         if v is _MISSING:
             _bad(path, name, f"missing: the unit of the bond {name.split('_')[1]} values ({', '.join(map(repr, allowed))})")
         if v not in allowed:
