@@ -112,9 +112,9 @@ class StatusLine:
         self.stage, self.stage_t0, self.last, self.width = None, 0.0, -1e300, 0
 
     def eta(self, fraction, now):
-        if fraction is None or not 0.0 < fraction < 1.0:
-            return ""
         spent = now - self.stage_t0
+        if fraction is None or not 0.0 < fraction < 1.0 or spent <= 0.0:  # at a stage's start: no rate yet
+            return ""
         return f", ETA {spent / fraction - spent:.0f} s"
 
     def __call__(self, stage, fraction=None, note=""):
