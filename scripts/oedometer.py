@@ -63,9 +63,12 @@ def main(argv):
             ap.error(f"output folder {out} already holds a run; pass --overwrite or choose another --out")
         if a.threads:
             rf.setNumThreads(a.threads)
-        oedometer.check_quasi_static(p, a.scale, protocol)  # before a specimen is built or a file written
-        if a.specimen:
-            spec, spath = specimen.load(a.specimen), a.specimen
+        # The rate guard before a specimen is built or a file written, at the scale of the
+        # specimen run (a given specimen file's own, which --scale does not change).
+        spec = specimen.load(a.specimen) if a.specimen else None
+        oedometer.check_quasi_static(p, spec.header.get("scale", a.scale) if spec else a.scale, protocol)
+        if spec:
+            spath = a.specimen
         else:
             kb = preparation_bond_stiffness(p, protocol["name"], a.shared_specimen)
             status = runio.StatusLine("specimen") if not a.quiet else None
