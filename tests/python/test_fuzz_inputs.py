@@ -120,24 +120,30 @@ def finite(v, lo=-math.inf, lo_open=False, hi=math.inf):
 
 # ---------------------------------------------------------------- study parameters
 STUDY = params.load_study()
+STUDY_LITERAL = params.load_study(os.path.join(params.DATA, "study-literal.json"))
 
 
 def valid_study(p):
     """The contract of a study file, checked on what the loader accepted."""
     for k in params._POSITIVE | params._NONNEGATIVE:
         assert finite(params._lookup(p, k), lo=0.0, lo_open=k in params._POSITIVE), k
-    g = p["grains"]
+    for k in ("preparation.density_scaling", "loading.density_scaling"):
+        assert finite(params._lookup(p, k), lo=1.0, hi=params.MAX_DENSITY_SCALING), k
+    g, prep = p["grains"], p["preparation"]
     assert isinstance(g["count"], int) and not isinstance(g["count"], bool) and g["count"] >= 1
-    ms = p["preparation"]["max_steps"]
-    assert isinstance(ms, int) and not isinstance(ms, bool) and ms >= 1000
+    for k, least in (("max_steps", 1000), ("relax_steps", 0)):
+        assert isinstance(prep[k], int) and not isinstance(prep[k], bool) and prep[k] >= least, k
+    assert prep["coordination"] <= 12
     assert g["radius_min"] <= g["radius_max"] and g["undersize"] <= 1 and g["subdisk_ratio"] <= 0.5
     assert p["loading"]["damping"] <= 1 and p["loading"]["servo_band"] <= 10
-    assert g["radius_distribution"] in ("log-uniform", "uniform") and p["bond_stiffness_units"] in ("N/m", "Pa/m")
+    assert g["radius_distribution"] in ("log-uniform", "uniform")
+    # Bond units in one convention: per bond (N/m with N) or per area (Pa/m with Pa).
+    assert (p["bond_stiffness_units"], p["bond_strength_units"]) in (("N/m", "N"), ("Pa/m", "Pa"))
     assert all(finite(v, lo=0.0, lo_open=True) for v in p.get("bond_stiffness_by_test", {}).values())
 
 
 @FUZZ
-@given(mutations([STUDY]))
+@given(mutations([STUDY, STUDY_LITERAL]))
 def test_validate_study(m):
     check_mutated(m, params.validate_study, valid_study, "validate_study")
 
@@ -228,12 +234,14 @@ def test_json_file_missing_or_a_folder(folder):
 
 # ---------------------------------------------------------------- specimen files
 def tiny_specimen():
-    """A valid specimen made by hand: three disks in two clumps of one grain, one bond."""
+    """A valid specimen made by hand: three disks in two clumps of one grain (exo-disk radius
+    0.03 m), one bond."""
     a = {"disk_x": np.array([0.01, 0.03, 0.05]), "disk_y": np.array([0.01, 0.01, 0.01]),
          "disk_r": np.array([0.01, 0.01, 0.01]), "disk_clump": np.array([0, 0, 1]), "clump_grain": np.array([0, 0]),
          "bond_a": np.array([1]), "bond_b": np.array([2]), "bond_fn": np.array([0.0]), "bond_fs": np.array([0.0]),
          "bond_moment": np.array([0.0]), "bond_intact": np.array([1.0]), "bond_damage": np.array([0.0]),
-         "wall_point": np.array([[0.0, 0.0], [0.06, 0.0], [0.0, 0.0], [0.0, 0.02]])}
+         "wall_point": np.array([[0.0, 0.0], [0.06, 0.0], [0.0, 0.0], [0.0, 0.02]]),
+         "grain_radius": np.array([0.03])}
     return specimen.Specimen(a, {"seed": 1, "scale": 0.01})
 
 
@@ -249,7 +257,9 @@ BREAKS = {
     "text": lambda a, k, i: a.__setitem__(k, np.array(["x"] * a[k].size)),
 }
 VALUE_BREAKS = [("disk_r", -0.01), ("disk_r", 0.0), ("disk_clump", 5), ("disk_clump", -1), ("bond_a", 3),
-                ("bond_b", -2), ("bond_intact", 0.5), ("bond_damage", 1.5), ("clump_grain", -1)]
+                ("bond_b", -2), ("bond_intact", 0.5), ("bond_damage", 1.5), ("clump_grain", -1),
+                ("grain_radius", 0.0), ("grain_radius", -0.03)]
+ONE_D = [k for k in specimen.ARRAYS if k != "wall_point"]  # "2d" makes these two-dimensional
 
 
 def save(spec, folder, name="s.npz"):
@@ -270,8 +280,7 @@ def test_specimen_arrays_broken(folder, data):
     a = spec.a
     if data.draw(st.booleans()):
         kind = data.draw(st.sampled_from(sorted(BREAKS)))
-        name = data.draw(st.sampled_from(_float_array(a) if kind == "nan" else specimen.ARRAYS[:-1]
-                                         if kind == "2d" else specimen.ARRAYS))
+        name = data.draw(st.sampled_from(_float_array(a) if kind == "nan" else ONE_D if kind == "2d" else specimen.ARRAYS))
         BREAKS[kind](a, name, data.draw(st.integers(0, 10)))
     else:
         name, value = data.draw(st.sampled_from(VALUE_BREAKS))

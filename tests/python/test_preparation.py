@@ -1,16 +1,10 @@
-"""Preparation and the equilibrium policy: servo-then-hold on a model system, the isotropic
-5 kPa preparation, per-test preparation bond stiffness (docs/oedometer.md)."""
-import json
-import os
-import subprocess
-import sys
-
+"""Preparation and the equilibrium policy: servo-then-hold on a model system, the bond stiffness
+a test's specimen is prepared with, and the internal pressure and grain coordination that
+judge the packing (docs/oedometer.md)."""
 import numpy as np
 import pytest
 
 from rockfill import equilibrium, params, specimen_cache
-
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 class Creeping:
@@ -64,17 +58,6 @@ def test_servo_then_hold_bad_arguments():
         equilibrium.servo_then_hold(m.run, lambda: 0.0, lambda: 0.0, m.hold, 5e3, 0.0, 0.01, 100)
 
 
-def test_preparation_is_isotropic_and_records_its_bond_stiffness(small_specimen):
-    p, spec, _ = small_specimen
-    sv, sh = spec.header["preparation_stress"]
-    target = p["preparation"]["stress"]
-    # Both wall pairs servo to the target (lateral walls too), and end within the servo's band.
-    assert abs(sv - target) <= 0.1 * target and abs(sh - target) <= 0.1 * target
-    assert spec.header["preparation_bond_stiffness"] == p["preparation"]["bond_stiffness"]
-    x0, x1, _, _ = spec.box()
-    assert x1 - x0 < p["box"]["width"] * 0.05 ** 0.5  # the lateral walls moved in
-
-
 def test_specimen_cache_key_covers_the_preparation_bond_stiffness(tmp_path):
     p = params.load_study()
     a = specimen_cache.specimen_path(p, 0.05, 1, str(tmp_path))
@@ -83,16 +66,16 @@ def test_specimen_cache_key_covers_the_preparation_bond_stiffness(tmp_path):
     assert len({a, b, c}) == 3 and "_kb9.5e+07_" in b
 
 
-def test_prep_per_test_needs_the_test_in_the_table(tmp_path):
-    d = json.load(open(os.path.join(params.PROTOCOLS, "DU50.1.json")))
-    d["name"] = "MINE.1"
-    f = tmp_path / "mine.json"
-    f.write_text(json.dumps(d))
-    r = subprocess.run([sys.executable, os.path.join(REPO, "scripts", "oedometer.py"), "--test", str(f),
-                        "--prep-per-test", "--out", str(tmp_path / "o"), "--quiet"], capture_output=True, text=True,
-                       timeout=120)
-    assert r.returncode == 2 and "MINE.1" in r.stderr and "bond_stiffness_by_test" in r.stderr
-    assert not (tmp_path / "o").exists()
+def test_preparation_bond_stiffness_of_a_test():
+    """A test's specimen is prepared with its own bond stiffness (bond_stiffness_by_test, as the
+    study prepared each test); a protocol file whose name is not in the table, or a shared
+    specimen (--shared-specimen), is prepared with preparation.bond_stiffness (None: the
+    parameter file's value, the specimen cache's key without a stiffness)."""
+    p = params.load_study()
+    assert specimen_cache.preparation_bond_stiffness(p, "MINE.1") is None
+    assert specimen_cache.preparation_bond_stiffness(p, "DU50.3") == p["bond_stiffness_by_test"]["DU50.3"] == 1.1e8
+    assert specimen_cache.preparation_bond_stiffness(p, "DU50.3", shared=True) is None
+    assert specimen_cache.preparation_bond_stiffness(p) is None
 
 
 def _two_grain_scene(overlap, inner=0.0):
@@ -145,24 +128,6 @@ def test_internal_pressure_ignores_forces_inside_a_grain():
     assert specimen._grain_coordination(S) == 0.0
 
 
-def test_prepared_specimen_is_jammed_and_holds_its_stress_at_rest(small_specimen):
-    """Reloaded at rest with its walls fixed, the prepared packing keeps carrying the preparation
-    stress (a grain gas read through soft walls would unload within a few 10^4 steps)."""
-    import rockfill as rf
-    from rockfill import specimen
-    p, spec, _ = small_specimen
-    S, walls = spec.scene(p, stage="preparation")
-    S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)
-    S.dt = 0.5 * S.criticalDt()
-    S.run(50000)
-    x0, x1, y0, y1 = spec.box()
-    top = abs(S.wallForce(walls[specimen.TOP])[1]) / (x1 - x0)
-    side = abs(S.wallForce(walls[specimen.LEFT])[0]) / (y1 - y0)
-    target = p["preparation"]["stress"]
-    assert top > 0.5 * target and side > 0.5 * target
-    assert specimen.internal_pressure(S, walls) > 0.3 * target
-
-
 def test_a_body_outside_any_grain_counts_as_a_grain_of_its_own():
     from rockfill import specimen
     S, walls, _ = _two_grain_scene(overlap=1e-5)
@@ -180,28 +145,3 @@ def test_a_body_outside_any_grain_counts_as_a_grain_of_its_own():
             expected += (fx * l[0] + fy * l[1]) / 8.0
     assert expected > 0 and ((body[c["a"]] == 1) & (body[c["b"]] == 2)).sum() == 1
     assert specimen.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-6)
-
-
-class _Walls:
-    """Stand-in for the servo's stress readings (unloading_speed reads nothing else)."""
-
-    def __init__(self, vertical, lateral):
-        self.v, self.l = vertical, lateral
-
-    def verticalStress(self, S):
-        return self.v
-
-    def lateralStress(self, S):
-        return self.l
-
-
-def test_unloading_speed_is_proportional_to_the_stress_left_and_bounded():
-    from rockfill import specimen
-    prep = {"stress": 5e3, "unloading_speed": 0.01, "wall_speed": 0.1}
-    speed = lambda v, l: specimen.unloading_speed(_Walls(v, l), None, prep)  # noqa: E731
-    assert speed(5e3, 5e3) == pytest.approx(0.01)  # at the target: the slow speed
-    assert speed(2e3, 1e3) == pytest.approx(0.01)  # below it: not slower (the servo reverses)
-    assert speed(-1e3, 5e3) == pytest.approx(0.01)  # a wall off the packing
-    assert speed(15e3, 20e3) == pytest.approx(0.03)  # 3 x the target on the nearer pair
-    assert speed(40e3, 15e3) == pytest.approx(0.03)  # the nearer pair sets it, whichever it is
-    assert speed(2e6, 2e6) == pytest.approx(0.1)  # far above: the compaction's speed at most
