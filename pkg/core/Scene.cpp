@@ -167,22 +167,6 @@ void Scene::setFreeDiskRadius(int d, double r) {
     structureDirty = true;
 }
 
-void Scene::scaleBodies(double factor) {
-    requireRange("body scale factor", factor, 1e-3, 1e3);
-    for (std::size_t d = 0; d < disks.size(); ++d) {
-        disks.relx[d] *= factor;
-        disks.rely[d] *= factor;
-        disks.r[d] *= factor;
-    }
-    for (std::size_t b = 0; b < bodies.size(); ++b) {
-        bodies.mass[b] *= factor * factor;
-        bodies.inertia[b] *= factor * factor * factor * factor;
-        bodies.boundRadius[b] *= factor;
-        updateMemberPositions(b);
-    }
-    structureDirty = true;
-}
-
 double Scene::unbalancedForce() const {
     double body = 0.0, contact = 0.0;
     long nb = 0, nc = 0;

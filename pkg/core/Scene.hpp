@@ -45,10 +45,6 @@ public:
     // Radius of a free disk (a body of one disk): its mass and inertia follow (radius expansion
     // during specimen generation). Refused for clump members.
     void setFreeDiskRadius(int disk, double radius);
-    // Every body scaled by `factor` about its centroid: member offsets and radii x factor, mass
-    // x factor^2, inertia x factor^4 (density kept), orientation and velocities kept (the
-    // radius expansion of whole grains during specimen generation).
-    void scaleBodies(double factor);
     // YADE's unbalancedForce: mean |resultant force| on free bodies over mean |contact force|.
     double unbalancedForce() const;
     double coordinationNumber() const;  // 2 x touching disk-disk contacts between bodies / bodies

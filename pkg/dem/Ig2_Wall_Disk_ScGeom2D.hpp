@@ -6,9 +6,11 @@
 namespace rockfill {
 
 struct Ig2_Wall_Disk_ScGeom2D {
-    static inline bool go(Vec2 wallPoint, Vec2 wallNormal, Vec2 c, double r, ScGeom2D& g) {
+    // Returns false when the disk does not overlap the wall, or, with gap > 0, when it is further
+    // from it than that gap (as Ig2_Disk_Disk_ScGeom2D::go).
+    static inline bool go(Vec2 wallPoint, Vec2 wallNormal, Vec2 c, double r, ScGeom2D& g, double gap = 0.0) {
         const double dist = dot(c - wallPoint, wallNormal);
-        if (dist >= r) return false;
+        if (dist >= r + gap) return false;
         g.penetration = r - dist;
         g.normal = wallNormal;
         g.contactPoint = c - wallNormal * (r - 0.5 * g.penetration);

@@ -95,7 +95,10 @@ void InteractionLoop::contactForces(Scene& s) {
     for (long c = 0; c < nc; ++c) {
         DiskContact& k = C[c];
         ScGeom2D g;
-        if (!Ig2_Disk_Disk_ScGeom2D::go(Vec2(D.x[k.a], D.y[k.a]), D.r[k.a], Vec2(D.x[k.b], D.y[k.b]), D.r[k.b], g)) {
+        // A pair whose reference overlap is negative (its stiffness lowered with its force kept)
+        // touches until the gap reaches -un0, where its force has come down to zero.
+        if (!Ig2_Disk_Disk_ScGeom2D::go(Vec2(D.x[k.a], D.y[k.a]), D.r[k.a], Vec2(D.x[k.b], D.y[k.b]), D.r[k.b], g,
+                                        std::max(0.0, -k.un0))) {
             k.touching = 0;
             k.fn = k.fs = k.rolling = 0.0;  // contact lost: its history goes with it
             k.un0 = 0.0;
@@ -129,7 +132,8 @@ void InteractionLoop::contactForces(Scene& s) {
         WallContact& k = W[c];
         const Wall& wall = s.walls[k.wall];
         ScGeom2D g;
-        if (!Ig2_Wall_Disk_ScGeom2D::go(wall.point, wall.normal, Vec2(D.x[k.disk], D.y[k.disk]), D.r[k.disk], g)) {
+        if (!Ig2_Wall_Disk_ScGeom2D::go(wall.point, wall.normal, Vec2(D.x[k.disk], D.y[k.disk]), D.r[k.disk], g,
+                                        std::max(0.0, -k.un0))) {
             k.touching = 0;
             k.fn = k.fs = k.rolling = 0.0;
             k.un0 = 0.0;

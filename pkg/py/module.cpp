@@ -657,7 +657,6 @@ BOOST_PYTHON_MODULE(_rockfill) {
         .def("wallLateral", +[](Scene& s, int w) { s.checkWall(w); return s.walls[w].lateral; })
         .def("setGrains", setGrains)
         .def("setFreeDiskRadius", &Scene::setFreeDiskRadius)
-        .def("scaleBodies", &Scene::scaleBodies)
         .def("unbalancedForce", &Scene::unbalancedForce)
         .def("coordinationNumber", &Scene::coordinationNumber)
         .def("_setBondState", +[](Scene& s, py::object fn, py::object fs, py::object m, py::object intact, py::object dmg) {

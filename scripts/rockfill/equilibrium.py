@@ -11,8 +11,10 @@ The same policy drives our engine and the stock-YADE reference (engine-neutral c
 
 
 def servo_then_hold(run, stress, unbalanced, hold, target, tolerance, threshold, max_steps, chunk=1000,
-                    on_chunk=None, resume=None):
-    """Run chunks of `chunk` steps until equilibrium at `target` or `max_steps`.
+                    on_chunk=None, resume=None, at_rest=True):
+    """Run chunks of `chunk` steps until equilibrium at `target` or `max_steps`; with
+    at_rest=False, until the stress is within the tolerance (the target reached at the loading
+    rate, the walls not held for the packing to come to rest).
 
     run(n): advance n steps; stress(): current wall stress; unbalanced(): force ratio;
     hold(flag): True stops the walls, False hands them back to the servo.
@@ -35,7 +37,7 @@ def servo_then_hold(run, stress, unbalanced, hold, target, tolerance, threshold,
             if on_chunk and not pending:
                 on_chunk(steps, held)
             pending = False
-            if within and held and unbalanced() < threshold:
+            if within and (not at_rest or (held and unbalanced() < threshold)):
                 return steps, True
             if within != held:
                 held = within

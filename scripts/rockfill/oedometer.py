@@ -115,7 +115,7 @@ class Oedometer:
         def call(**hooks):  # on_chunk, resume: the checkpoints' (checkpoint.py)
             return equilibrium.servo_then_hold(S.run, self.sigma_v, S.unbalancedForce, self.hold, target,
                                                L["stress_tolerance"], L["unbalanced_force"], self.max_stage_steps,
-                                               **hooks)
+                                               at_rest=L["stage_end"] == "equilibrium", **hooks)
         return self.checkpoints.call(call) if self.checkpoints else call()
 
     def hold(self, flag):
@@ -233,7 +233,7 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
                                    "envelope_void_ratio": spec.envelope_void_ratio(),
                                    "preparation_density_scaling": spec.header.get("density_scaling"),
                                    "preparation_converged": spec.header.get("preparation_converged")},
-                      "bonds": bond_summary(spec, p),
+                      "bonds": bond_summary(spec, p, protocol["name"]),
                       "density_scaling": {"test": p["loading"]["density_scaling"],
                                           "inertial_number_at_seating": inertial_number(p, spec.header.get("scale", 1.0),
                                                                                         protocol["initial"]["stress"]),
@@ -307,10 +307,11 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
     return rows
 
 
-def bond_summary(spec, p):
+def bond_summary(spec, p, test):
     """The bond law's values of this run in the law's units, from the parameter file's (one
-    convention: docs/study-parameters.md), with the stretch that breaks a bond in pure tension."""
-    kn = spec.bond_stiffness(p, p["bond_stiffness_by_test"].get("DU50.2", p["preparation"]["bond_stiffness"]))
+    convention: docs/study-parameters.md), with the stretch that breaks a bond of the test's
+    stiffness in pure tension."""
+    kn = spec.bond_stiffness(p, p["bond_stiffness_by_test"].get(test, p["preparation"]["bond_stiffness"]))
     sc = spec.bond_strength(p, p["test"]["bond_strength"])
     return {"stiffness_units": p["bond_stiffness_units"], "strength_units": p["bond_strength_units"],
             "area_ref_m2": spec.bond_area_ref(p), "test_strength_Pa": sc,

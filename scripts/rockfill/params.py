@@ -77,7 +77,7 @@ _POSITIVE = {
     "box.height", "box.width", "grains.radius_min", "grains.radius_max", "grains.undersize", "grains.subdisk_ratio",
     "grains.clump_size", "density", "generation.normal_stiffness", "generation.wall_stiffness",
     "preparation.normal_stiffness", "preparation.wall_stiffness", "preparation.bond_stiffness",
-    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.wall_speed",
+    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.wall_speed", "preparation.compaction_stress",
     "test.normal_stiffness",
     "test.wall_stiffness", "test.bond_strength", "test.radius_multiplier", "loading.wall_speed",
     "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band", "loading.max_inertial_number"}
@@ -140,6 +140,9 @@ def validate_study(p, path="study parameters"):
     if flat["preparation.coordination"] > 12:
         _bad(path, "preparation.coordination", f"{flat['preparation.coordination']}: must be in [0, 12] contacts per grain")
 
+    if p["loading"].get("stage_end") not in ("stress", "equilibrium"):
+        _bad(path, "loading.stage_end", f"{_short(p['loading'].get('stage_end'))}: allowed 'stress' (a stage ends when the "
+             f"walls carry its target, at the loading rate) or 'equilibrium' (and the packing is at rest)")
     c = p["grains"].get("count")
     if isinstance(c, bool) or not isinstance(c, int) or c < 1:
         _bad(path, "grains.count", f"{_short(c)}: must be an integer >= 1")

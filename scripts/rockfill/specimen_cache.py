@@ -24,6 +24,8 @@ def specimen_path(p, scale, seed, cache_dir, bond_stiffness=None):
     """The cache file for these parameters, scale, seed (and preparation bond stiffness, N/m, when
     not the parameter file's). The key covers the builder's own source too, so a changed builder
     never reuses an old file."""
+    if bond_stiffness == p["preparation"]["bond_stiffness"]:
+        bond_stiffness = None  # the same preparation: one file (DU50.2's table value is the preparation's)
     with open(specimen.__file__, "rb") as f:
         builder = hashlib.sha256(f.read()).hexdigest()
     inputs = [build_parameters(p), scale, seed, builder] + ([] if bond_stiffness is None else [bond_stiffness])

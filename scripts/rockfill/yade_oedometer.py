@@ -455,7 +455,8 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
                 yade_case.check_contacts(oed.sc)
                 state["checked"] = True
         return equilibrium.servo_then_hold(run, oed.sigma_v, oed.unbalanced, oed.hold, target, tol, ubf,
-                                           max_stage_steps, chunk=check_every)
+                                           max_stage_steps, chunk=check_every,
+                                           at_rest=p["loading"]["stage_end"] == "equilibrium")
 
     def row(stage, phase, target, steps, ok, t_stage):
         h, e = oed.height(), oed.void_ratio()

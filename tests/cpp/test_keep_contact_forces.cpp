@@ -110,19 +110,25 @@ TEST(KeepContactForces, StifferSwitchUnloadsToZeroBeforeSeparation) {
     EXPECT_LT(rel(t.fn(), kp2 * u), 1e-12);
 }
 
-// (2b) Softer (k2 < k1, un0 < 0): the force at geometric separation is k2 |un0|, then 0, and
-//      un0 resets.
-TEST(KeepContactForces, SofterSwitchDropsItsRemainingForceAtSeparation) {
+// (2b) Softer (k2 < k1, un0 < 0): the pair keeps touching across a gap down to -un0, where its
+//      force has come down to zero; beyond it the contact is lost and un0 resets. (Dropped at
+//      geometric separation instead, a contact switched at a high stress would let go of
+//      kilonewtons at once.)
+TEST(KeepContactForces, SofterSwitchUnloadsToZeroAcrossTheGap) {
     const double k1 = 5e8, k2 = 2e8, u = 1e-5, kp2 = series(DiskOnWall::kWall, k2);
     DiskOnWall t(k1, u);
     const double un0 = switchKeepingForce(t, k1, k2, u);
     ASSERT_LT(un0, 0.0);
     t.overlap(0.5 * u);
     EXPECT_LT(rel(t.fn(), kp2 * (0.5 * u - un0)), 1e-9);
-    t.overlap(1e-12);  // about to separate: the remaining force k2 |un0|
-    EXPECT_LT(rel(t.fn(), kp2 * -un0), 1e-6);
-    EXPECT_EQ(t.contact().touching, 1);
-    t.overlap(-1e-12);  // separated: the force drops, un0 resets
+    for (const double f : {1e-12, -0.5 * -un0, -0.99 * -un0}) {  // at contact, then across the gap
+        const double at = f;
+        t.overlap(at);
+        EXPECT_LT(rel(t.fn(), kp2 * (at - un0)), 1e-6) << at;
+        EXPECT_EQ(t.contact().touching, 1) << at;
+        EXPECT_EQ(t.contact().un0, un0);
+    }
+    t.overlap(un0 - 1e-9);  // beyond the reference overlap: lost, un0 resets
     EXPECT_EQ(t.fn(), 0.0);
     EXPECT_EQ(t.contact().touching, 0);
     EXPECT_EQ(t.contact().un0, 0.0);

@@ -264,18 +264,3 @@ def test_servo_step_gain_property_and_range():
             rf.OedometerServo(stepGain=bad)
     assert s.stepGain == 0.0  # a refused value changes nothing
 
-
-def test_scale_bodies_binding():
-    S = rf.Scene()
-    m = S.addMaterial(rf.FrictMat(density=2000.0, kn=1e6, ks=1e6, mu=0.5))
-    S.addDisk(0.0, 0.0, 0.01, m)
-    b, _ = S.appendClumped([(0.1, 0.0), (0.12, 0.0)], [0.01, 0.01], m)
-    mass, pos = S.bodyMasses(), S.bodyPositions()
-    S.scaleBodies(1.5)
-    np.testing.assert_allclose(S.bodyMasses(), 2.25 * mass, rtol=1e-14)
-    np.testing.assert_allclose(S.bodyPositions(), pos, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(S.diskRadii(), [0.015, 0.015, 0.015], rtol=1e-14)
-    np.testing.assert_allclose(S.diskPositions()[1:], [(0.095, 0.0), (0.125, 0.0)], atol=1e-15)
-    for bad in (0.0, -2.0, 1e4, float("nan")):
-        with pytest.raises(ValueError, match="body scale factor"):
-            S.scaleBodies(bad)
