@@ -126,13 +126,15 @@ void checkOverlap(const Scene& s, double maxOverlap) {
     for (const auto& k : s.contacts) {
         if (!k.touching) continue;
         const double dist = std::hypot(D.x[k.b] - D.x[k.a], D.y[k.b] - D.y[k.a]);
-        const double f = (D.r[k.a] + D.r[k.b] - dist) / std::min(D.r[k.a], D.r[k.b]);
+        // The elastic overlap un - un0: a contact whose stiffness rose with its force kept
+        // (Scene::setMaterial) sits deeper by un0 at the same force.
+        const double f = (D.r[k.a] + D.r[k.b] - dist - k.un0) / std::min(D.r[k.a], D.r[k.b]);
         if (f > worst) worst = f, wa = k.a, wb = k.b, wwall = -1;
     }
     for (const auto& k : s.wallContacts) {
         if (!k.touching) continue;
         const Wall& w = s.walls[k.wall];
-        const double f = (D.r[k.disk] - dot(Vec2(D.x[k.disk], D.y[k.disk]) - w.point, w.normal)) / D.r[k.disk];
+        const double f = (D.r[k.disk] - dot(Vec2(D.x[k.disk], D.y[k.disk]) - w.point, w.normal) - k.un0) / D.r[k.disk];
         if (f > worst) worst = f, wa = k.disk, wb = -1, wwall = k.wall;
     }
     if (worst <= maxOverlap) return;

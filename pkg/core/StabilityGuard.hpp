@@ -3,7 +3,7 @@
 //   1. non-finite: NaN or inf in any body position, orientation, velocity or force, or in a wall;
 //   2. time step: dt > dtFactor x the critical step of the current pairs (docs/engine.md);
 //   3. speed: a body moving more than maxStepFraction of its smallest disk radius in one step;
-//   4. overlap: a touching pair overlapping by more than maxOverlap of the smaller radius;
+//   4. overlap: a touching pair whose elastic overlap (un - un0) exceeds maxOverlap of the smaller radius;
 //   5. energy: kinetic + elastic energy above energyGrowth x (its value at the previous check +
 //      the work of walls and gravity since + a floor), i.e. energy made from nothing.
 // A failed check throws StabilityError (Error.hpp) naming the step, the criterion and the bodies involved.

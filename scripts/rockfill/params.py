@@ -77,7 +77,7 @@ _POSITIVE = {
     "box.height", "box.width", "grains.radius_min", "grains.radius_max", "grains.undersize", "grains.subdisk_ratio",
     "grains.clump_size", "density", "generation.normal_stiffness", "generation.wall_stiffness",
     "preparation.normal_stiffness", "preparation.wall_stiffness", "preparation.bond_stiffness",
-    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.wall_speed", "preparation.compaction_stress",
+    "preparation.bond_strength", "preparation.radius_multiplier", "preparation.wall_speed",
     "test.normal_stiffness",
     "test.wall_stiffness", "test.bond_strength", "test.radius_multiplier", "loading.wall_speed",
     "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band", "loading.max_inertial_number"}

@@ -422,10 +422,7 @@ def _vertical_compaction(S, servo, walls, spec, prep, max_steps, status, increme
     and the walls read the target through the first column of grains that reaches across. So the
     top and bottom walls close at `wall_speed`, every grain given the walls' affine velocity
     field every `every` steps (a rigid translation per grain: no spin, no bond strained), and
-    the gaps close everywhere at once. The walls slow down as their stress grows beyond
-    `compaction_stress` (speed x sqrt(compaction_stress / wall stress)): the stress of a
-    compaction is mostly inertial, and at full speed to the end it reached 2.7 MPa at the soft
-    walls at study scale (grains 0.6 radius into a wall at scale 0.1). The compaction stops once the grains have `coordination`
+    the gaps close everywhere at once. The compaction stops once the grains have `coordination`
     disk contacts each, on average, with other grains and walls (checked every `increment` of
     vertical strain). Frictionless grains do not come to rest short of jamming, which for these
     non-circular grains needs about 6 contacts each (measured: the packing creeps at 5 kPa with
@@ -438,7 +435,7 @@ def _vertical_compaction(S, servo, walls, spec, prep, max_steps, status, increme
     try:
         while steps < max_steps:
             h = servo.height(S)
-            v = prep["wall_speed"] * min(1.0, math.sqrt(prep["compaction_stress"] / max(servo.verticalStress(S), 1e-9)))
+            v = prep["wall_speed"]
             n = min(max(1, int(round(0.5 * increment * h / v / S.dt))), max_steps - steps)
             _set_wall_velocities(S, walls, v, 0.0)
             for k in range(0, n, every):
