@@ -1,9 +1,11 @@
-"""Calibration of the test's bond strength on the study's reported breakage (docs/oedometer.md,
-calibration): the strength at which the mean share of bonds broken when a DU50.1 first reaches
-1 MPa is the target, found by bisection in log(strength) over DEM runs of several packings.
+"""Calibration by bisection in log(value) over DEM runs of several packings (docs/oedometer.md,
+calibration): the test's bond strength at which the mean share of bonds broken when a DU50.1
+first reaches 1 MPa is the target; or an effect's strength at which the mean collapse of
+DU50.2 on flooding is the lab's.
 
-The broken share falls monotonically with the strength over the mean of the packings; one
-packing's can jump (a grain that splits), so each strength is judged on the mean."""
+The broken share falls monotonically with the strength over the mean of the packings, and the
+collapse rises with an effect's strength; one packing's can jump (a grain that splits), so each
+value is judged on the mean."""
 import json
 import math
 import os
@@ -31,26 +33,48 @@ def evaluate(strength, runs, seeds, scale, test, jobs, extra, log):
     return {"strength": strength, "mean_broken": mean, "runs": rows}
 
 
-def bisect(lo, hi, target, evaluate_at, iterations, tolerance):
-    """Bisection in log(strength) for the mean broken share `target` (broken falls as strength
-    rises). Returns (best evaluation, all evaluations)."""
+def evaluate_effect(value, name, runs, seeds, scale, test, jobs, extra, log):
+    """Runs `test` for every seed with the effect parameter `name` at `value` (on from the start)
+    into RUNS/<name><value>; returns {"strength", "runs", "mean_collapse"} (collapse on flooding,
+    strain)."""
+    folder = os.path.join(runs, f"{name}{value:.6g}")
+    made, failed = reproduction.make_runs(folder, [test], seeds, scale, jobs=jobs,
+                                          extra=["--effect", f"{name}={value!r}", *extra], log=log)
+    if failed:
+        raise RuntimeError(f"calibration: {len(failed)} run(s) at {name} = {value:g} failed (see above)")
+    found = reproduction.load_runs(folder, tests=[test], seeds=seeds)[test]
+    rows = [dict(seed=r.seed, **reproduction.run_numbers(r.curve, 474.0)) for r in found]
+    if any(r.get("collapse") is None for r in rows):
+        raise ValueError(f"calibration: test {test} has no flooding (wetting then hold) to measure a collapse on")
+    mean = sum(r["collapse"] for r in rows) / len(rows)
+    each = ", ".join(f"{r['collapse']:.3g}" for r in rows)
+    log(f"calibration: {name} {value:.4g}: collapse on flooding {each} (mean {mean:.3g})")
+    return {"strength": value, "mean_collapse": mean, "runs": rows}
+
+
+def bisect(lo, hi, target, evaluate_at, iterations, tolerance, key="mean_broken", increasing=False):
+    """Bisection in log(strength) for evaluate_at(strength)[key] = target, that value falling as
+    the strength rises (the broken share against the bond strength), or rising with
+    increasing=True (a collapse against an effect's strength). Returns (best evaluation, all)."""
     done = [evaluate_at(lo), evaluate_at(hi)]
-    if not (done[0]["mean_broken"] >= target >= done[1]["mean_broken"]):
-        raise ValueError(f"the target {100 * target:g} % is not between the broken shares at the bracket's ends "
-                         f"({100 * done[0]['mean_broken']:.2f} % at {lo:g}, {100 * done[1]['mean_broken']:.2f} % at "
-                         f"{hi:g}); widen --lo/--hi")
+    sign = -1.0 if increasing else 1.0  # the search runs on sign * value, which falls with strength
+    if not (sign * done[0][key] >= sign * target >= sign * done[1][key]):
+        share = key == "mean_broken"  # shares shown in %
+        show = (lambda v: f"{100 * v:.2f} %") if share else (lambda v: f"{v:.4g}")
+        raise ValueError(f"the target {f'{100 * target:g} %' if share else f'{target:g}'} is not between the values at "
+                         f"the bracket's ends ({show(done[0][key])} at {lo:g}, {show(done[1][key])} at {hi:g}); widen --lo/--hi")
     for _ in range(iterations):
-        best = min(done, key=lambda d: abs(d["mean_broken"] - target))
-        if abs(best["mean_broken"] - target) <= tolerance:
+        best = min(done, key=lambda d: abs(d[key] - target))
+        if abs(best[key] - target) <= tolerance:
             break
         mid = math.sqrt(lo * hi)
         d = evaluate_at(mid)
         done.append(d)
-        if d["mean_broken"] > target:
+        if sign * d[key] > sign * target:
             lo = mid
         else:
             hi = mid
-    return min(done, key=lambda d: abs(d["mean_broken"] - target)), done
+    return min(done, key=lambda d: abs(d[key] - target)), done
 
 
 def calibrate(runs, seeds, scale, test="DU50.1", target=0.05, lo=300.0, hi=3000.0, iterations=5, tolerance=0.005,
@@ -64,6 +88,21 @@ def calibrate(runs, seeds, scale, test="DU50.1", target=0.05, lo=300.0, hi=3000.
            "best": best, "command": command, "seconds": time.perf_counter() - t0,
            "date": time.strftime("%Y-%m-%d", time.gmtime())}
     atomic_write_text(os.path.join(runs, "calibration.json"), json.dumps(out, indent=2) + "\n")
+    return out
+
+
+def calibrate_effect(runs, seeds, scale, name, test="DU50.2", target=5.4e-4, lo=0.05, hi=0.9, iterations=5,
+                     tolerance=1e-4, jobs=1, extra=(), log=print, command=""):
+    """The effect parameter `name` at which the mean collapse of `test` on flooding is `target`
+    (the lab's 0.257 mm of 474 mm); writes RUNS/effect_<name>.json and returns its content (the
+    effects are candidates, off by default: nothing is stored in the parameter file)."""
+    t0 = time.perf_counter()
+    best, done = bisect(lo, hi, target, lambda v: evaluate_effect(v, name, runs, seeds, scale, test, jobs, extra, log),
+                        iterations, tolerance, key="mean_collapse", increasing=True)
+    out = {"parameter": name, "value": best["strength"], "target_collapse": target, "tolerance": tolerance,
+           "test": test, "scale": scale, "seeds": list(seeds), "evaluations": done, "best": best, "command": command,
+           "seconds": time.perf_counter() - t0, "date": time.strftime("%Y-%m-%d", time.gmtime())}
+    atomic_write_text(os.path.join(runs, f"effect_{name}.json"), json.dumps(out, indent=2) + "\n")
     return out
 
 

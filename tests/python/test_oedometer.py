@@ -120,9 +120,9 @@ def test_servo_reaches_targets_and_lateral_walls_stay(small_specimen, tmp_path):
     # Compression on loading, partial recovery on unloading.
     assert rows[2]["eps_v"] > rows[1]["eps_v"] > 0
     assert rows[3]["eps_v"] < rows[2]["eps_v"]
-    # The lateral walls start where the specimen puts them for the test and do not move.
+    # The lateral walls stay where the preparation left them (the study's width) and do not move.
     oed = oedometer.Oedometer(spec, p)
-    x0, x1, _, _ = spec.test_box(p)
+    x0, x1, _, _ = spec.box()
     assert oed.S.wallPoint(oed.walls[0])[0] == x0 and oed.S.wallPoint(oed.walls[1])[0] == x1
     oed.S.setRelativeHumidity(0.5)
     assert oed.equilibrate(100e3)[1]
@@ -195,17 +195,30 @@ def test_outputs_exist_and_reread(small_specimen, tmp_path):
     assert fc["fn"].max() > 0
 
 
-def test_rate_independence(small_specimen, tmp_path):
-    """Loading at half the wall speed moves the loading curve by less than 5 % of its strain
-    (the study checked rate effects the same way)."""
-    p, spec, _ = small_specimen
-    pr = short_protocol(stages=[{"phase": "loading", "stress": 100e3}, {"phase": "loading", "stress": 200e3}])
-    fast = oedometer.run(spec, p, pr, str(tmp_path / "fast"), progress=False, snapshot_stages=[], log=lambda m: None)
+def _strain_at(p, spec, protocol, folder, **loading):
     q = copy.deepcopy(p)
-    q["loading"]["wall_speed"] *= 0.5
-    slow = oedometer.run(spec, q, pr, str(tmp_path / "slow"), progress=False, snapshot_stages=[], log=lambda m: None)
-    for a, b in zip(fast[1:], slow[1:]):
-        assert abs(a["eps_v"] - b["eps_v"]) < 0.05 * a["eps_v"], (a["eps_v"], b["eps_v"])
+    q["loading"].update(loading)
+    rows = oedometer.run(spec, q, protocol, folder, progress=False, snapshot_stages=[], log=lambda m: None)
+    return np.array([r["eps_v"] for r in rows[1:]])
+
+
+def test_rate_independence(tmp_path):
+    """Halving the wall speed, or the density scaling, moves the curve by less than half the
+    spread of the packing itself (four specimens of one size and four seeds): the study checked
+    its loading rate the same way (docs/oedometer.md)."""
+    p = params.load_study()
+    pr = short_protocol(stages=[{"phase": "loading", "stress": 100e3}, {"phase": "loading", "stress": 200e3},
+                                {"phase": "unloading", "stress": 100e3}])
+    specs = [specimen.build(p, scale=0.05, seed=s) for s in (11, 12, 13, 14)]
+    seeds = np.array([_strain_at(p, sp, pr, str(tmp_path / f"s{k}")) for k, sp in enumerate(specs)])
+    spread = seeds.max(axis=0) - seeds.min(axis=0)
+    assert np.all(spread > 0)
+    base = seeds[0]
+    v = p["loading"]["wall_speed"]
+    slow = _strain_at(p, specs[0], pr, str(tmp_path / "slow"), wall_speed=0.5 * v)
+    scaled = _strain_at(p, specs[0], pr, str(tmp_path / "scaled"), density_scaling=2.0 * p["loading"]["density_scaling"])
+    for name, other in (("half the wall speed", slow), ("the density scaling doubled", scaled)):
+        assert np.all(np.abs(other - base) < 0.5 * spread), (name, base, other, spread)
 
 
 # ---------------------------------------------------------------- bad input

@@ -145,3 +145,45 @@ def test_a_body_outside_any_grain_counts_as_a_grain_of_its_own():
             expected += (fx * l[0] + fy * l[1]) / 8.0
     assert expected > 0 and ((body[c["a"]] == 1) & (body[c["b"]] == 2)).sum() == 1
     assert specimen.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-6)
+
+
+# ---------------------------------------------------------------- the study's preparation
+def test_preparation_keeps_the_lateral_walls_and_compacts_vertically(small_specimen):
+    """The lateral walls stay at the box's width; only the top and bottom walls closed; the
+    grains reached the coordination the compaction aims at; no bond broke."""
+    p, spec, _ = small_specimen
+    x0, x1, y0, y1 = spec.box()
+    assert (x0, x1) == (0.0, pytest.approx(p["box"]["width"] * 0.05 ** 0.5, rel=1e-12))
+    assert y1 - y0 < p["box"]["height"] * 0.05 ** 0.5  # compacted vertically
+    assert spec.header["grain_coordination"] >= p["preparation"]["coordination"]
+    assert np.all(spec.a["bond_intact"] == 1)
+    assert spec.header["density_scaling"] == p["preparation"]["density_scaling"]
+
+
+def test_void_ratios_on_sub_disks_and_envelopes_are_one_box(small_specimen):
+    """The 19 sub-disks of radius 0.2 R fill 0.76 of their envelope, so (e + 1) * 0.76 =
+    e_envelope + 1 in the same box."""
+    _, spec, _ = small_specimen
+    assert (spec.void_ratio() + 1.0) * 0.76 == pytest.approx(spec.envelope_void_ratio() + 1.0, rel=1e-12)
+    assert spec.header["envelope_void_ratio"] == pytest.approx(spec.envelope_void_ratio())
+
+
+def test_test_scene_keeps_the_preparations_contact_forces(small_specimen):
+    """Built from the preparation's scene with its materials switched keeping the forces: the
+    contact and wall forces after one step are the preparation's, although the contact
+    stiffness falls 2.5-fold and the walls' rises 40-fold."""
+    import rockfill as rf
+    p, spec, _ = small_specimen
+    forces = {}
+    for stage in ("preparation", "test"):
+        S, walls = spec.scene(p, stage=stage)
+        S.engines = rf.defaultEngines(damping=0.7)
+        S.dt = 1e-3 * S.criticalDt()  # one tiny step: forces from the stored geometry
+        S.step()
+        c = S.contacts()
+        forces[stage] = (c["fn"][c["fn"] > 0], S.wallForces())
+    fn_p, w_p = forces["preparation"]
+    fn_t, w_t = forces["test"]
+    assert len(fn_p) == len(fn_t) > 10
+    np.testing.assert_allclose(fn_t, fn_p, rtol=1e-6)
+    np.testing.assert_allclose(w_t, w_p, rtol=1e-6, atol=1e-9 * np.abs(w_p).max())
