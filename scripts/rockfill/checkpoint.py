@@ -4,7 +4,7 @@ The engine saves the scene's whole state (Scene.saveCheckpoint: a versioned, che
 file, replaced atomically); this module stores the runner's own state with it, as the file's
 application data (JSON): where the run is (the stage, the equilibrium call within the stage and
 the servo-then-hold state of that call), what it has produced (curve, grain-size and
-strong-network rows), h0, e0, bonds0, and what identifies the run, so that a resume with other
+strong-network rows), h0, e0 (both void ratios), bonds0, and what identifies the run, so that a resume with other
 settings is refused. Checkpoints are taken between chunks of servo_then_hold, every N steps or M
 seconds, and only of a state that passes the stability checks: the file under the final name
 is always the last good state.
@@ -117,6 +117,7 @@ class RunCheckpoints:
         self.rows[:], self.grains[:], self.strong[:] = st["rows"], st["grains"], st["strong"]
         self.packing[:] = st.get("packing", [])  # absent from checkpoints written before packing.csv
         self.oed.h0, self.oed.e0, self.oed.bonds0 = st["h0"], st["e0"], st["bonds0"]
+        self.oed.e0_envelope = st["e0_envelope"]
         self._resume = st["position"]
         self._last_iter, self._last_time = self.S.iter, time.monotonic()
         at = "the end of the run" if self._resume == FINISHED else f"stage {self._resume['stage']}"
@@ -197,6 +198,7 @@ class RunCheckpoints:
                         "hold_start": self.hold_start}
         state = {"format": FORMAT, "identity": self.identity, "position": position, "rows": self.rows,
                  "grains": self.grains, "strong": self.strong, "packing": self.packing, "h0": self.oed.h0, "e0": self.oed.e0,
+                 "e0_envelope": self.oed.e0_envelope,
                  "bonds0": self.oed.bonds0, "threads": rf.numThreads()}
         self.S.saveCheckpoint(self.path, json.dumps(state, default=_plain).encode("utf-8"))
         self.seconds += time.perf_counter() - t

@@ -42,7 +42,8 @@ CURVES = {
 
 def write_run(folder, test, seed, stages, e0, eps, broken, sigma=None, env=None, status="finished"):
     os.makedirs(folder, exist_ok=True)
-    cols = list(oedometer.CURVE_COLUMNS) + (["e_envelope", "e_envelope_over_e0"] if env is not None else [])
+    envelope = ("e_envelope", "e_envelope_over_e0")  # a run without them: a curve written before they were added
+    cols = [c for c in oedometer.CURVE_COLUMNS if env is not None or c not in envelope]
     lines = [",".join(cols)]
     for i, ((phase, target), ev, bf) in enumerate(zip(stages, eps, broken)):
         e = (1 + e0) * (1 - ev) - 1  # e from the height: (W H - A_s) / A_s
