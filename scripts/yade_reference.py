@@ -27,7 +27,7 @@ def main(argv):
     ap = argparse.ArgumentParser(prog="yade_reference.py", description=__doc__.split("\n")[0],
                                  epilog="\n".join(__doc__.split("\n")[1:]),
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--specimen", required=True, help="a saved specimen file (rockfill-specimen/1)")
+    ap.add_argument("--specimen", required=True, help="a saved specimen file (rockfill-specimen/2)")
     ap.add_argument("--test", default="DU50.1",
                     help=f"test name ({', '.join(params.protocol_names())}) or a protocol file")
     ap.add_argument("--out", required=True, help="output folder")

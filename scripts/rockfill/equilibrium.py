@@ -7,7 +7,15 @@ stop and the packing settles with the walls fixed. If settling takes the stress 
 tolerance, the servo takes over again. A stage is in equilibrium when, with the walls held,
 the stress is within tolerance and the unbalanced-force ratio below its threshold.
 
-The same policy drives our engine and the stock-YADE reference (engine-neutral callbacks)."""
+The same policy drives our engine and the stock-YADE reference (engine-neutral callbacks).
+
+SERVO_STEP_GAIN is the oedometer servo's step limit, shared by both too: a wall never moves in
+one step more than SERVO_STEP_GAIN x |target - wall stress| x wall length / (sum of kn of the
+wall's touching contacts), the step that would cancel that share of the error if only the
+wall's own contacts deformed (our OedometerServo.stepGain, set from it by
+rockfill.oedometer; the stock-YADE reference's servo, rockfill.yade_oedometer)."""
+
+SERVO_STEP_GAIN = 0.5
 
 
 def servo_then_hold(run, stress, unbalanced, hold, target, tolerance, threshold, max_steps, chunk=1000,

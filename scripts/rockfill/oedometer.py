@@ -77,7 +77,8 @@ class Oedometer:
         L = p["loading"]
         self.servo = rf.OedometerServo(topWall=walls[TOP], bottomWall=walls[BOTTOM], leftWall=walls[LEFT],
                                        rightWall=walls[RIGHT], targetStress=0.0, maxVelocity=L["wall_speed"],
-                                       band=L["servo_band"], deadband=0.5 * L["stress_tolerance"])
+                                       band=L["servo_band"], deadband=0.5 * L["stress_tolerance"],
+                                       stepGain=equilibrium.SERVO_STEP_GAIN)
         eng = rf.defaultEngines(damping=L["damping"], timeStepper=0.5)
         S.engines = eng[:-1] + [self.servo, eng[-1], rf.StabilityGuard()]  # guard: docs/checkpoint.md
         S.densityScaling = L["density_scaling"]

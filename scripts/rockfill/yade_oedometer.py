@@ -16,7 +16,7 @@ Mapping (all choices are recorded in the manifest under "yade"):
   becomes a free disk: same mass and inertia). Contacts: the test's properties,
   ``test.normal_stiffness`` / ``test.shear_stiffness`` per body (series rule, so 1e10 N/m for
   two bodies), friction ``test.friction``; walls ``test.wall_stiffness`` and
-  ``test.wall_friction``. Walls at the specimen's box: left, right, bottom, top.
+  ``test.wall_friction``. Walls left, right, bottom, top, at ``Specimen.test_box`` (below).
 - Bonds: every specimen bond with ``bond_intact == 1``, one CohFrictPhys interaction per pair
   with kn = ks = the test's bond stiffness in N/m (``bond_stiffness_by_test[test]``, the
   force stiffness of a bond), strengths (forces) = ``test.bond_strength`` x A_ref with
@@ -32,19 +32,30 @@ Mapping (all choices are recorded in the manifest under "yade"):
   between.
 - dt = 0.5 x our engine's critical time step of the same specimen (rockfill S.criticalDt()).
   Damping = loading.damping (YADE's local non-viscous damping), no gravity.
+- Walls at ``Specimen.test_box``: each moved out so that its total contact force with the
+  test's wall stiffness is what it was with the preparation's. Our engine instead switches the
+  materials keeping every contact's force (Scene.setMaterial(keepContactForces=True)); YADE
+  has no such switch, so its disk-disk contacts start with the test stiffness on the stored
+  overlaps: their forces drop by the stiffness ratio at t = 0 (0.4 with the study's values: 1e10
+  against 2.5e10 N/m in series; docs/yade-reference.md).
 - Servo: a PyRunner after the InteractionLoop every ``servo_period`` steps (default 1, like
   our engine's servo; every 10 steps the servo overshoots and never settles at the 5 kPa
   seating stress: one period moves a wall by 10 v dt, which against a 1e10 N/m contact is
-  more than the servo band) sets the top and bottom wall velocities v = wall_speed x clamp((target - sigma_wall)/(servo_band x
-  max(target, 1 Pa)), -1, 1), and 0 where |target - sigma_wall| <= deadband x target with
-  deadband = 0.5 x loading.stress_tolerance (our OedometerServo::action with the deadband our
-  runner sets); sigma_wall = that wall's contact
-  force (O.forces.f, y) / width. Lateral walls stay fixed.
-- Servo, then hold (rockfill.equilibrium.servo_then_hold, as in our runner): once sigma_v is
-  within stress_tolerance x target the walls stop (the servo sets 0) and the packing settles;
-  a stage ends when, with the walls held, sigma_v is within the tolerance and
-  utils.unbalancedForce() < loading.unbalanced_force, checked every ``check_every`` steps,
-  or at ``max_stage_steps`` (converged = 0).
+  more than the servo band) sets the top and bottom wall velocities with our
+  OedometerServo::action's law: v = wall_speed x clamp((target - sigma_wall)/(servo_band x
+  max(target, 1 Pa)), -1, 1), 0 where |target - sigma_wall| <= deadband x target with
+  deadband = 0.5 x loading.stress_tolerance (the deadband our runner sets), and |v| at most
+  step_gain x |target - sigma_wall| x width / (K_wall x dt), K_wall the sum of kn of the
+  wall's touching interactions (real, penetrationDepth > 0), step_gain =
+  rockfill.equilibrium.SERVO_STEP_GAIN (our runner's OedometerServo.stepGain). The limit is
+  per step of wall motion: with servo_period K the speed set is held for K steps.
+  sigma_wall = that wall's contact force (O.forces.f, y) / width. Lateral walls stay fixed.
+- Stage end (loading.stage_end, as our runner, through rockfill.equilibrium.servo_then_hold,
+  checked every ``check_every`` steps): 'stress', the stage ends as soon as sigma_v is within
+  stress_tolerance x target; 'equilibrium', servo, then hold: once sigma_v is within the
+  tolerance the walls stop (the servo sets 0) and the packing settles, and the stage ends when,
+  with the walls held, sigma_v is within the tolerance and utils.unbalancedForce() <
+  loading.unbalanced_force. Either way at ``max_stage_steps`` a stage ends with converged = 0.
 - Broken bonds: yade_case.scan_bonds at every check (interaction gone -> "tension",
   cohesionBroken -> "shear").
 - Coordination: 2 x touching (penetrationDepth > 0) disk-disk interactions / bodies (clumps
@@ -206,6 +217,7 @@ class YadeOedometer:
         L = p["loading"]
         self.vmax, self.band = float(L["wall_speed"]), float(L["servo_band"])
         self.deadband = 0.5 * float(L["stress_tolerance"])   # as our runner's OedometerServo.deadband
+        self.step_gain = float(equilibrium.SERVO_STEP_GAIN)    # as our runner's OedometerServo.stepGain
         self.kb = bond_stiffness_of_test(p, test, rh)
         self.plus_contact = bool(bond_plus_contact)
         self.case = specimen_to_case(spec, p, test, unbreakable=unbreakable, bond_stiffness=self.kb, dt=dt,
@@ -225,12 +237,32 @@ class YadeOedometer:
         self.break_stage = []          # stage of each entry of sc.breaks
 
     # ---- servo (PyRunner between the InteractionLoop and the NewtonIntegrator)
-    def _speed(self, stress):
+    def wall_stiffness(self, w):
+        """Sum of kn (N/m) of the wall's touching interactions (real, penetrationDepth > 0): the
+        stiffness our OedometerServo's step limit divides by."""
+        k = 0.0
+        for i in O.interactions.withBody(self.walls[w]):
+            if i.isReal and i.geom.penetrationDepth > 0.0:
+                k += i.phys.kn
+        return k
+
+    def _speed(self, stress, w=None):
+        """The wall's speed (m/s, towards the specimen): our OedometerServo::action. The band law,
+        then, for wall ``w`` (TOP or BOTTOM; None: no limit), at most step_gain x |error| x
+        width / (wall_stiffness(w) x dt), the limit per step of wall motion: with a servo
+        period K the speed is held for K steps, each limited alike (as every step of ours)."""
         err = self.target - stress
         if abs(err) <= self.deadband * self.target:     # close enough: let it settle
             return 0.0
         u = err / (self.band * max(self.target, 1.0))
-        return self.vmax * max(-1.0, min(1.0, u))
+        v = self.vmax * max(-1.0, min(1.0, u))
+        if w is None or self.step_gain <= 0.0:
+            return v
+        k = self.wall_stiffness(w)
+        if k <= 0.0:
+            return v
+        limit = self.step_gain * abs(err) * self.width / (k * O.dt)
+        return max(-limit, min(limit, v))
 
     def hold(self, flag):
         """Walls held (True) or servoed (False): rockfill.equilibrium's servo-then-hold."""
@@ -242,8 +274,8 @@ class YadeOedometer:
         if self.held:
             O.bodies[top].state.vel = O.bodies[bot].state.vel = (0.0, 0.0, 0.0)
             return
-        O.bodies[top].state.vel = (0.0, -self._speed(self.top_stress()), 0.0)
-        O.bodies[bot].state.vel = (0.0, self._speed(self.bottom_stress()), 0.0)
+        O.bodies[top].state.vel = (0.0, -self._speed(self.top_stress(), TOP), 0.0)
+        O.bodies[bot].state.vel = (0.0, self._speed(self.bottom_stress(), BOTTOM), 0.0)
 
     def stop_walls(self):
         for w in self.walls:
@@ -403,6 +435,9 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
     os.makedirs(outdir, exist_ok=True)
     L = p["loading"]
     tol, ubf = float(L["stress_tolerance"]), float(L["unbalanced_force"])
+    stage_end = L["stage_end"]
+    if stage_end not in ("stress", "equilibrium"):
+        raise rparams.InputFileError(f"loading.stage_end = {stage_end!r}: allowed 'stress', 'equilibrium'")
     init = protocol["initial"]
     rh = float(init["relative_humidity"])
     stages = protocol["stages"]
@@ -416,7 +451,8 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
     bonds = oed.case["bonds"]
     yinfo = {"yade_version": _yade_version(), "dt": dt, "dt_rule": "0.5 x rockfill criticalDt of the specimen "
              "(test properties, stiffest bond stiffness of the protocol)",
-             "servo_period": int(servo_period), "servo_deadband": oed.deadband, "check_every": check_every,
+             "servo_period": int(servo_period), "servo_deadband": oed.deadband, "servo_band": oed.band,
+             "servo_step_gain": oed.step_gain, "stage_end": stage_end, "check_every": check_every,
              "max_stage_steps": max_stage_steps,
              "unbreakable": bool(unbreakable), "bond_stiffness_N_per_m": kb0,
              "bond_plus_contact": bool(bond_plus_contact), "bond_kn_N_per_m": bonds["kn"], "bond_ks_N_per_m": bonds["ks"],
@@ -456,7 +492,7 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
                 state["checked"] = True
         return equilibrium.servo_then_hold(run, oed.sigma_v, oed.unbalanced, oed.hold, target, tol, ubf,
                                            max_stage_steps, chunk=check_every,
-                                           at_rest=p["loading"]["stage_end"] == "equilibrium")
+                                           at_rest=stage_end == "equilibrium")
 
     def row(stage, phase, target, steps, ok, t_stage):
         h, e = oed.height(), oed.void_ratio()

@@ -52,6 +52,22 @@ def test_servo_then_hold_resumes_the_servo_when_the_packing_creeps_away():
     assert not m.held
 
 
+def test_servo_then_hold_at_rest_false_ends_when_the_target_is_reached():
+    """loading.stage_end = 'stress' (at_rest=False): the stage ends at the first check with the
+    stress within tolerance, the walls never held and the unbalanced force not looked at, even
+    for a packing that would creep away if held."""
+    m = Creeping(5e3, floor=0.0, relax=0.02)
+    steps, ok = equilibrium.servo_then_hold(m.run, lambda: m.sigma, lambda: 1.0, m.hold, m.target, 0.01, 0.01,
+                                            200_000, chunk=100, at_rest=False)
+    assert ok and not any(m.log) and not m.held
+    assert abs(m.sigma - 5e3) <= 0.01 * 5e3
+    # the first chunk within the tolerance: the one before was not
+    assert steps == 100 * len(m.log) and len(m.log) > 1
+    # at_rest=True on the same model never converges (held, it creeps out of tolerance)
+    m2 = Creeping(5e3, floor=0.0, relax=0.02)
+    assert policy(m2, max_steps=20_000) == (20_000, False)
+
+
 def test_servo_then_hold_bad_arguments():
     m = Creeping(5e3, 5e3)
     with pytest.raises(ValueError, match="tolerance"):

@@ -53,3 +53,86 @@ def test_loading_curve_matches_stock_yade(yade, tiny_specimen, tmp_path):
     assert np.max(np.abs(e_ours[1:] - e_yade[1:])) < 0.002
     assert np.all(np.diff(e_ours[1:]) < 0) and np.all(np.diff(e_yade[1:]) < 0)
     assert ours[-1]["broken_bonds"] == 0 and int(theirs["broken_bonds"].iloc[-1]) == 0
+
+
+def test_servo_step_gain_has_one_definition(tiny_specimen):
+    """Our runner sets OedometerServo.stepGain from rockfill.equilibrium.SERVO_STEP_GAIN, the
+    constant the YADE reference's servo uses (checked inside YADE below)."""
+    p, spec, _ = tiny_specimen
+    from rockfill import equilibrium
+    assert equilibrium.SERVO_STEP_GAIN == 0.5
+    assert oedometer.Oedometer(spec, p).servo.stepGain == equilibrium.SERVO_STEP_GAIN
+
+
+YADE_SERVO_CHECK = r'''
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from rockfill import equilibrium, params, specimen, yade_oedometer as yo
+from rockfill.yade_case import O
+p = params.load_study()
+spec = specimen.load(sys.argv[2])
+out = {}
+# the step limit: the band law, then at most gain x |err| x width / (sum kn of the wall's contacts x dt)
+oed = yo.YadeOedometer(spec, p, "DU50.1")
+O.run(1, True)
+k = {}
+for w in (yo.TOP, yo.BOTTOM):
+    wid = oed.walls[w]
+    k[w] = sum(i.phys.kn for i in O.interactions
+               if i.isReal and wid in (i.id1, i.id2) and i.geom.penetrationDepth > 0.0)
+oed.target = 5e3
+out["gain"] = oed.step_gain
+out["wall_stiffness"] = [oed.wall_stiffness(yo.TOP), oed.wall_stiffness(yo.BOTTOM)]
+out["independent_stiffness"] = [k[yo.TOP], k[yo.BOTTOM]]
+out["limit"] = [0.5 * 200.0 * oed.width / (k[w] * O.dt) for w in (yo.TOP, yo.BOTTOM)]
+out["speed_below"] = [oed._speed(5e3 - 200.0, w) for w in (yo.TOP, yo.BOTTOM)]
+out["speed_above"] = [oed._speed(5e3 + 200.0, w) for w in (yo.TOP, yo.BOTTOM)]
+out["speed_unlimited"] = oed._speed(5e3 - 200.0)
+out["speed_deadband"] = oed._speed(5e3 - 10.0, yo.TOP)
+oed.step_gain = 0.0
+out["speed_gain0"] = oed._speed(5e3 - 200.0, yo.TOP)
+out["vmax"] = oed.vmax
+# loading.stage_end reaches servo_then_hold as its at_rest flag (the stepping itself is stubbed)
+calls = []
+def stub(run, stress, unbalanced, hold, target, tol, ubf, max_steps, chunk=1000, at_rest=True, **kw):
+    calls.append(bool(at_rest))
+    run(1)
+    return 1, True
+equilibrium.servo_then_hold = stub
+pr = params.validate_protocol({"format": "rockfill-protocol/1", "name": "short",
+                               "initial": {"relative_humidity": 0.5, "stress": 5e3},
+                               "stages": [{"phase": "loading", "stress": 100e3}]})
+for mode in ("stress", "equilibrium"):
+    del calls[:]
+    q = json.loads(json.dumps(p))
+    q["loading"]["stage_end"] = mode
+    yo.run_reference(spec, q, pr, sys.argv[3] + "/" + mode, test="DU50.1", log=None)
+    with open(sys.argv[3] + "/" + mode + "/manifest.json") as f:
+        m = json.load(f)
+    out[mode] = {"at_rest": list(calls), "manifest": m["yade"]["stage_end"], "gain": m["yade"]["servo_step_gain"]}
+with open(sys.argv[3] + "/out.json", "w") as f:
+    json.dump(out, f)
+'''
+
+
+def test_yade_servo_step_limit_and_stage_end(yade, tiny_specimen, tmp_path):
+    """The YADE reference's servo limits a wall's step like our OedometerServo (stepGain x |error|
+    x width / (sum of kn of the wall's touching interactions)), with the same gain; and
+    loading.stage_end reaches servo_then_hold (at_rest) at every stage."""
+    _, _, path = tiny_specimen
+    script = tmp_path / "check.py"
+    script.write_text(YADE_SERVO_CHECK)
+    r = subprocess.run([yade, "-n", "-j1", "-x", str(script), os.path.join(REPO, "scripts"), path, str(tmp_path)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    out = json.loads((tmp_path / "out.json").read_text())
+    assert out["gain"] == 0.5
+    assert out["wall_stiffness"] == out["independent_stiffness"] and min(out["wall_stiffness"]) > 0
+    vmax = out["vmax"]
+    for lim, below, above in zip(out["limit"], out["speed_below"], out["speed_above"]):
+        assert lim < vmax  # the limit binds: the band law alone would give vmax
+        assert below == pytest.approx(lim, rel=1e-12) and above == pytest.approx(-lim, rel=1e-12)
+    assert out["speed_unlimited"] == vmax and out["speed_gain0"] == vmax
+    assert out["speed_deadband"] == 0.0
+    assert out["stress"] == {"at_rest": [False, False], "manifest": "stress", "gain": 0.5}
+    assert out["equilibrium"] == {"at_rest": [True, True], "manifest": "equilibrium", "gain": 0.5}
