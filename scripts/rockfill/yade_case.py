@@ -97,7 +97,7 @@ FORMAT = "rockfill-case/1"
 REL_TOL = 1e-9
 
 __all__ = ["build_scene", "run_case_yade", "time_steps", "check_contacts", "columns",
-           "scene_stats", "series", "scan_bonds"]
+           "scene_stats", "series", "scan_bonds", "set_bond_stiffness", "set_bond_strength"]
 
 
 def columns(case):
@@ -635,4 +635,27 @@ def set_bond_stiffness(sc, kn, ks, keep_force=True):
     e["kn"], e["ks"] = kn, ks
     if ("bond", None) in sc.expect:
         sc.expect[("bond", None)] = (kn, ks, sc.expect[("bond", None)][2])
+    return edited
+
+
+def set_bond_strength(sc, normal_strength, shear_strength):
+    """Give every intact bond interaction the strengths (forces, N) ``normal_strength`` and
+    ``shear_strength`` (normalAdhesion, shearAdhesion), e.g. the preparation's during the
+    seating, then the test's. Bonds broken in shear keep their adhesions of 0. The expected
+    values of check_contacts follow. Returns the number of interactions edited."""
+    sn, ss = float(normal_strength), float(shear_strength)
+    if not sn > 0 or not ss > 0:
+        raise ValueError("set_bond_strength: normal_strength = %r, shear_strength = %r: must be > 0" % (sn, ss))
+    scan_bonds(sc)
+    edited = 0
+    for b in sc.bond_live:
+        if sc.bond_state[b] != "intact":
+            continue
+        a, c = sc.bond_ids[b]
+        I = O.interactions[a, c]
+        ph = I.phys
+        ph.normalAdhesion = sn
+        ph.shearAdhesion = ss
+        edited += 1
+    sc.bond_expect["normalAdhesion"], sc.bond_expect["shearAdhesion"] = sn, ss
     return edited

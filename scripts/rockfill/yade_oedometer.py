@@ -21,7 +21,9 @@ Mapping (all choices are recorded in the manifest under "yade"):
   with kn = ks = the test's bond stiffness in N/m (``bond_stiffness_by_test[test]``, the
   force stiffness of a bond), strengths (forces) = ``test.bond_strength`` x A_ref with
   A_ref = 2 x radius_multiplier x mean sub-disk radius (x 1 m), ``moment: true`` (YADE's
-  moments, which never break in 2023.02a). ``unbreakable`` sets both strengths to 1e30.
+  moments, which never break in 2023.02a). During the seating the strengths are the
+  preparation's (``preparation.bond_strength`` x A_ref), as in our runner, then the test's.
+  ``unbreakable`` sets both strengths to 1e30 throughout.
   The bonds start unloaded (the specimen's stored bond forces are not carried over: YADE's
   normal force is kn (penetration - unp), unp = penetration at t = 0).
 - A change of relative humidity (wetting, drying) gives every live bond interaction the bond
@@ -133,6 +135,12 @@ def bond_stiffness_of_test(p, test, rh=None):
 def bond_strength_force(spec, p, unbreakable=False):
     """Bond strength as a force (N): test.bond_strength in the law's Pa x A_ref (m^2, per 1 m)."""
     return UNBREAKABLE if unbreakable else spec.bond_strength(p, p["test"]["bond_strength"]) * spec.bond_area_ref(p)
+
+
+def seating_bond_strength_force(spec, p, unbreakable=False):
+    """Bond strength (N) during the seating: the preparation's (preparation.bond_strength), as our
+    runner's seating, the end of the study's preparation (docs/oedometer.md)."""
+    return UNBREAKABLE if unbreakable else spec.bond_strength(p, p["preparation"]["bond_strength"]) * spec.bond_area_ref(p)
 
 
 def intact_bond_indices(spec):
@@ -449,6 +457,7 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
     oed = YadeOedometer(spec, p, test, unbreakable=unbreakable, servo_period=servo_period, dt=dt, rh=rh,
                         bond_plus_contact=bond_plus_contact)
     bonds = oed.case["bonds"]
+    seat_strength = seating_bond_strength_force(spec, p, unbreakable)
     yinfo = {"yade_version": _yade_version(), "dt": dt, "dt_rule": "0.5 x rockfill criticalDt of the specimen "
              "(test properties, stiffest bond stiffness of the protocol)",
              "servo_period": int(servo_period), "servo_deadband": oed.deadband, "servo_band": oed.band,
@@ -457,6 +466,7 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
              "unbreakable": bool(unbreakable), "bond_stiffness_N_per_m": kb0,
              "bond_plus_contact": bool(bond_plus_contact), "bond_kn_N_per_m": bonds["kn"], "bond_ks_N_per_m": bonds["ks"],
              "bond_normal_strength_N": bonds["normal_strength"], "bond_shear_strength_N": bonds["shear_strength"],
+             "bond_strength_seating_N": seat_strength,
              "bond_area_ref_m2": spec.bond_area_ref(p), "bond_moment": True,
              "bond_stiffness_by_rh": rh_stiffness_table(p), "bonds": len(bonds["pairs"]),
              "bodies": oed.n_bodies, "clumps": oed.sc.n_clumps,
@@ -523,7 +533,9 @@ def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=
         f"{oed.n_bodies} bodies, {oed.bonds0} bonds, dt {dt:.4g} s, servo every {servo_period} steps")
     ts = time.perf_counter()
     target = float(init["stress"])
+    yade_case.set_bond_strength(oed.sc, seat_strength, seat_strength)  # the preparation's, then the test's
     steps, ok = equilibrate(target, 0)
+    yade_case.set_bond_strength(oed.sc, bonds["normal_strength"], bonds["shear_strength"])
     row(0, "seating", target, steps, ok, ts)
     for i, st in enumerate(stages, start=1):
         ts = time.perf_counter()

@@ -93,9 +93,11 @@ oed.step_gain = 0.0
 out["speed_gain0"] = oed._speed(5e3 - 200.0, yo.TOP)
 out["vmax"] = oed.vmax
 # loading.stage_end reaches servo_then_hold as its at_rest flag (the stepping itself is stubbed)
-calls = []
+calls, adhesion = [], []
 def stub(run, stress, unbalanced, hold, target, tol, ubf, max_steps, chunk=1000, at_rest=True, **kw):
     calls.append(bool(at_rest))
+    adhesion.append(sorted({i.phys.normalAdhesion for i in O.interactions
+                            if i.isReal and getattr(i.phys, "cohesionDisablesFriction", False)}))
     run(1)
     return 1, True
 equilibrium.servo_then_hold = stub
@@ -110,6 +112,9 @@ for mode in ("stress", "equilibrium"):
     with open(sys.argv[3] + "/" + mode + "/manifest.json") as f:
         m = json.load(f)
     out[mode] = {"at_rest": list(calls), "manifest": m["yade"]["stage_end"], "gain": m["yade"]["servo_step_gain"]}
+out["adhesion"] = adhesion
+out["strength"] = {"seating": yo.seating_bond_strength_force(spec, p), "test": yo.bond_strength_force(spec, p),
+                   "manifest_seating": m["yade"]["bond_strength_seating_N"]}
 with open(sys.argv[3] + "/out.json", "w") as f:
     json.dump(out, f)
 '''
@@ -118,7 +123,8 @@ with open(sys.argv[3] + "/out.json", "w") as f:
 def test_yade_servo_step_limit_and_stage_end(yade, tiny_specimen, tmp_path):
     """The YADE reference's servo limits a wall's step like our OedometerServo (stepGain x |error|
     x width / (sum of kn of the wall's touching interactions)), with the same gain; and
-    loading.stage_end reaches servo_then_hold (at_rest) at every stage."""
+    loading.stage_end reaches servo_then_hold (at_rest) at every stage; the bonds have the
+    preparation's strength in the seating, the test's after."""
     _, _, path = tiny_specimen
     script = tmp_path / "check.py"
     script.write_text(YADE_SERVO_CHECK)
@@ -136,3 +142,7 @@ def test_yade_servo_step_limit_and_stage_end(yade, tiny_specimen, tmp_path):
     assert out["speed_deadband"] == 0.0
     assert out["stress"] == {"at_rest": [False, False], "manifest": "stress", "gain": 0.5}
     assert out["equilibrium"] == {"at_rest": [True, True], "manifest": "equilibrium", "gain": 0.5}
+    # the seating with the preparation's bond strength (as our runner), the stages with the test's
+    st = out["strength"]
+    assert st["seating"] == st["manifest_seating"] and st["seating"] > 100 * st["test"]
+    assert out["adhesion"] == [[st["seating"]], [st["test"]]] * 2  # for each stage_end
