@@ -23,7 +23,7 @@ import time
 
 import rockfill as rf
 
-FORMAT = "rockfill-run-checkpoint/1"
+FORMAT = "rockfill-run-checkpoint/2"  # 2: the envelope e0
 FILENAME = "checkpoint.rfck"
 FINISHED = "finished"
 

@@ -21,9 +21,22 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 @pytest.fixture(scope="module")
 def tiny_specimen(tmp_path_factory):
-    """Scale 0.02 (6 grains, ~110 sub-disks): small enough for stock YADE in the suite."""
+    """Scale 0.02 (6 grains, ~110 sub-disks): small enough for stock YADE in the suite. Prepared
+    with the test's contact and wall stiffness, so that the switch to the test's materials
+    changes no contact force in either engine (ours keeps the forces, YADE's walls move out by
+    Specimen.test_box and its disk contacts take the new stiffness: with Table 2's stiffnesses
+    the two would start from different states, docs/yade-reference.md)."""
     p = params.load_study()
-    spec = specimen.build(p, scale=0.02, seed=1)
+    p = params.override(p, [f"preparation.normal_stiffness={p['test']['normal_stiffness']}",
+                            f"preparation.wall_stiffness={p['test']['wall_stiffness']}"])
+    built = specimen.build(p, scale=0.02, seed=1)
+    # The preparation ends compacted, its bonds loaded; YADE's bonds start unloaded. Both engines
+    # start from our seating at 5 kPa, where the bond forces are small.
+    oed = oedometer.Oedometer(built, p, log=lambda m: None)
+    oed.S.setRelativeHumidity(0.5)
+    oed.set_bond_strength("preparation")
+    assert oed.equilibrate(5e3)[1]
+    spec = specimen.from_scene(oed.S, oed.walls, built.header, built.a["grain_radius"])
     path = str(tmp_path_factory.mktemp("tiny") / "tiny.npz")
     spec.save(path)
     return p, spec, path
