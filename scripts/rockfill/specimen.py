@@ -1,8 +1,8 @@
 """The study's specimen (docs/oedometer.md): exo-disks grown in the box (radius expansion),
-hexagonal sub-disk packing, clumps of about 10 mm, bonds within grains, homogeneous vertical
-compaction and a settling at 5 kPa with the preparation properties, the lateral walls fixed at
-the box's width throughout. Saved to and loaded from a versioned, checksummed file
-(docs/specimen-format.md).
+hexagonal sub-disk packing, clumps of about 10 mm, bonds within grains, and a homogeneous
+vertical compaction with the preparation properties, the lateral walls fixed at the box's
+width throughout (the 5 kPa seating is the test's first stage). Saved to and loaded from a
+versioned, checksummed file (docs/specimen-format.md).
 
     spec = specimen.build(params.load_study(), scale=0.05, seed=1)
     spec.save("out/specimen.npz");  spec = specimen.load("out/specimen.npz")
@@ -158,10 +158,10 @@ class Specimen:
         return w[LEFT, 0], w[RIGHT, 0], w[BOTTOM, 1], w[TOP, 1]
 
     def test_box(self, p):
-        """The box with the test properties: each wall moved out so that its total contact force
-        stays what it was with the preparation's wall stiffness. The test walls are 400 times
-        stiffer; left where they are, the preparation's wall overlaps would push the grains
-        away from the walls at once and unload the specimen."""
+        """The box for an engine that cannot keep contact forces through a stiffness switch (the
+        stock-YADE reference): each wall moved out so that its total contact force stays what it
+        was with the preparation's wall stiffness (the test walls are 40 times stiffer). Our
+        engine keeps the walls where they are and the forces (scene())."""
         def series(a, b):
             return a * b / (a + b) if a + b > 0 else 0.0
         k_prep = series(p["preparation"]["wall_stiffness"], p["preparation"]["normal_stiffness"])
@@ -226,7 +226,7 @@ class Specimen:
 
         The test scene is the preparation's with its materials then switched to the test's,
         keeping every contact's force (Scene.setMaterial(keepContactForces=True)): the contact
-        stiffness drops from 5e10 to 2e10 N/m and the walls' rises 400-fold, and overlaps carried
+        stiffness drops from 5e10 to 2e10 N/m and the walls' rises 40-fold, and overlaps carried
         over as they are would change every contact force at once (the lateral walls, fixed,
         would lose their load)."""
         if stage not in ("preparation", "test"):
