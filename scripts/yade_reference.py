@@ -1,6 +1,6 @@
 """Stock-YADE reference run of the oedometer on a saved specimen (docs/run-outputs.md).
 
-    yade-double -n -j1 -x scripts/yade_reference.py --specimen SPEC.npz --test DU50.1 --out DIR
+    yade-double -n -j1 -x scripts/yade_reference.py --specimen specimen.npz --test DU50.1 --out DIR
                 [--overwrite] [--max-stage-steps N] [--unbreakable] [--set name=value ...]
                 [--params study.json] [--servo-period K] [--check-every K] [--bond-plus-contact]
                 [--quiet]

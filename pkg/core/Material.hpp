@@ -17,7 +17,7 @@ inline const char* materialTypeName(MaterialType t) {
     return "?";
 }
 
-// Parallel-bond properties (Potyondy & Cundall 2004), SPEC 3.2.
+// Parallel-bond properties (Potyondy & Cundall 2004) (docs/parallel-bond.md).
 struct BondParams {
     double kn = 1e8;                // normal stiffness, stress per displacement [Pa/m]
     double ks = 1e8;                // shear stiffness [Pa/m]

@@ -1,4 +1,4 @@
-// The candidate unmodelled effects (SPEC 6), all off by default (a zero strength is off).
+// The candidate unmodelled effects (docs/effects/), all off by default (a zero strength is off).
 // Small pure kernels; the scene applies them. Equations, units and sources: docs/effects.md.
 #pragma once
 #include <cmath>

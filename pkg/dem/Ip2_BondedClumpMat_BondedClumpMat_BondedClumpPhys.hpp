@@ -1,6 +1,6 @@
 // Physics functor for two BondedClumpMat disks: the frictional contact physics (as FrictMat)
 // plus, when the pair is bonded, the parallel-bond geometry and properties:
-//   R = lambda min(rA, rB), A = 2 R t, I = (2/3) R^3 t   (t = 1 m, SPEC 3.2)
+//   R = lambda min(rA, rB), A = 2 R t, I = (2/3) R^3 t   (t = 1 m; docs/parallel-bond.md)
 // Two materials combine as: stiffness the arithmetic mean, strengths and lambda the minimum.
 #pragma once
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Constitutive law of the parallel bond (SPEC 3.2), incremental from zero at creation:
+// Constitutive law of the parallel bond (docs/parallel-bond.md), incremental from zero at creation:
 //   dFn = kn A dun,   dFs = -ks A dus,   dM = -kn I dtheta
 //   sigma_max = -Fn/A + |M| R / I   (tension positive),   tau_max = |Fs| / A
 // Breaks in tension when sigma_max >= sigma_eff, else in shear when tau_max >= tau_eff. It acts

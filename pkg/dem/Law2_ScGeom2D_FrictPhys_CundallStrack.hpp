@@ -1,4 +1,4 @@
-// Constitutive law: linear frictional contact (SPEC 3.1, Cundall & Strack 1979).
+// Constitutive law: linear frictional contact (docs/linear-contact.md, Cundall & Strack 1979).
 //   Fn = kn (un - un0) while > 0, else 0 (no tension); Fs <- Fs - ks dus; |Fs| <= mu Fn.
 // un is the geometric overlap (the pair touches iff un > 0); un0 the pair's reference overlap,
 // 0 unless a stiffness switch that keeps the forces set it (Scene::setMaterial,

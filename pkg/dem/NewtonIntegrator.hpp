@@ -1,5 +1,5 @@
 // Leapfrog integration of rigid bodies (free disks and clumps: x, y, theta) with Cundall's
-// local non-viscous damping per degree of freedom: F <- F - alpha |F| sign(v) (SPEC 3.3).
+// local non-viscous damping per degree of freedom: F <- F - alpha |F| sign(v) (docs/engine.md).
 // Walls move with their prescribed velocities. Members of clumps follow their body.
 #pragma once
 #include "../core/Engine.hpp"

@@ -29,7 +29,7 @@ struct ParallelBond {
     std::uint8_t brokeNow = NotBroken;  // set in the step it breaks, for the event log
 };
 
-// One breakage event (SPEC 3.2): handed back as an event array.
+// One breakage event (docs/parallel-bond.md): handed back as an event array.
 struct BondBreakEvent {
     long iter;
     double time, labTime;

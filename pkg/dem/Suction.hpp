@@ -1,4 +1,4 @@
-// Suction (SPEC 5): total suction from relative humidity by Kelvin's law, and the bond
+// Suction (docs/suction.md): total suction from relative humidity by Kelvin's law, and the bond
 // stiffness as a function of suction (the study's three points, or a parametric form).
 #pragma once
 #include <vector>

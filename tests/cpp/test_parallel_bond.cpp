@@ -1,4 +1,4 @@
-// The parallel bond against analytic results (SPEC 3.2): breakage in tension at sigma_c A and in
+// The parallel bond against analytic results (docs/parallel-bond.md): breakage in tension at sigma_c A and in
 // shear at tau_c A, bending stiffness kn I, the moment term in the peak stress, survival just
 // below the strengths, bonding only within grains, and fragments.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-"""Statistics of the sim-to-real gap diagnosis (SPEC section 8; docs/diagnosis-statistics.md):
+"""Statistics of the sim-to-real gap diagnosis (docs/diagnosis-statistics.md):
 pure numpy/scipy/sklearn, no DEM. Modules:
 
 - stats: boundary-corrected likelihood-ratio test, Holm and Benjamini-Hochberg corrections;

@@ -1,4 +1,4 @@
-"""The sim-to-real gap diagnosis (SPEC section 8; docs/diagnosis.md), on lab tables:
+"""The sim-to-real gap diagnosis (docs/diagnosis.md), on lab tables:
 
 1. noise: replicate runs (several specimen seeds) at the nominal calibration, and the lab's s.d.;
 2. emulators of the model over the calibration and each candidate's strength, checked on
