@@ -17,16 +17,21 @@ from .atomic import atomic_write_text
 FACTS = ("broken_top", "broken_unloading", "eps_top", "irrecoverable_share", "yield_kPa")
 
 
+def _run_trial(folder, what, seeds, scale, test, jobs, extra, log):
+    """Runs `test` for every seed into FOLDER (finished runs kept) and returns each run's summary
+    numbers with its seed; raises if a run failed. what: the trial, for the error message."""
+    made, failed = reproduction.make_runs(folder, [test], seeds, scale, jobs=jobs, extra=extra, log=log)
+    if failed:
+        raise RuntimeError(f"calibration: {len(failed)} run(s) at {what} failed (see above)")
+    found = reproduction.load_runs(folder, tests=[test], seeds=seeds)[test]
+    return [dict(seed=r.seed, **reproduction.run_numbers(r.curve, 474.0)) for r in found]
+
+
 def evaluate(strength, runs, seeds, scale, test, jobs, extra, log):
     """Runs `test` for every seed at this strength (parameter-file units) into RUNS/F<strength>;
     returns {"strength", "runs": [run_numbers...], "mean_broken"} or raises if a run failed."""
-    folder = os.path.join(runs, f"F{strength:.6g}")
-    args = ["--set", f"test.bond_strength={strength!r}", *extra]
-    made, failed = reproduction.make_runs(folder, [test], seeds, scale, jobs=jobs, extra=args, log=log)
-    if failed:
-        raise RuntimeError(f"calibration: {len(failed)} run(s) at strength {strength:g} failed (see above)")
-    found = reproduction.load_runs(folder, tests=[test], seeds=seeds)[test]
-    rows = [dict(seed=r.seed, **reproduction.run_numbers(r.curve, 474.0)) for r in found]
+    rows = _run_trial(os.path.join(runs, f"F{strength:.6g}"), f"strength {strength:g}", seeds, scale, test, jobs,
+                      ["--set", f"test.bond_strength={strength!r}", *extra], log)
     mean = sum(r["broken_top"] for r in rows) / len(rows)
     shares = ", ".join(f"{100 * r['broken_top']:.2f}" for r in rows)
     log(f"calibration: strength {strength:.4g}: broken at the top stress {shares} % (mean {100 * mean:.2f} %)")
@@ -37,13 +42,8 @@ def evaluate_effect(value, name, runs, seeds, scale, test, jobs, extra, log):
     """Runs `test` for every seed with the effect parameter `name` at `value` (on from the start)
     into RUNS/<name><value>; returns {"strength", "runs", "mean_collapse"} (collapse on flooding,
     strain)."""
-    folder = os.path.join(runs, f"{name}{value:.6g}")
-    made, failed = reproduction.make_runs(folder, [test], seeds, scale, jobs=jobs,
-                                          extra=["--effect", f"{name}={value!r}", *extra], log=log)
-    if failed:
-        raise RuntimeError(f"calibration: {len(failed)} run(s) at {name} = {value:g} failed (see above)")
-    found = reproduction.load_runs(folder, tests=[test], seeds=seeds)[test]
-    rows = [dict(seed=r.seed, **reproduction.run_numbers(r.curve, 474.0)) for r in found]
+    rows = _run_trial(os.path.join(runs, f"{name}{value:.6g}"), f"{name} = {value:g}", seeds, scale, test, jobs,
+                      ["--effect", f"{name}={value!r}", *extra], log)
     if any(r.get("collapse") is None for r in rows):
         raise ValueError(f"calibration: test {test} has no flooding (wetting then hold) to measure a collapse on")
     mean = sum(r["collapse"] for r in rows) / len(rows)
