@@ -23,7 +23,7 @@ def runs(out):
     py = sys.executable
     for test in ("DU50.1", "DU50.2", "DU50.3"):
         yield test, [py, os.path.join(HERE, "oedometer.py"), "--test", test, "--scale", "0.1", "--seed", "1",
-                     "--threads", "1", "--quiet", "--overwrite", "--out", os.path.join(out, test)]
+                     "--threads", "1", "--quiet", "--overwrite", "--out", os.path.join(out, "oedometer_" + test)]
     twin = os.path.join(out, "twin", "e1.csv")
     yield "twin", [py, os.path.join(HERE, "make_twin.py"), "--stand-in", "--test", "DU50.2", "--effect",
                    "weakeningLoss=0.4", "--seed", "101", "--out", twin, "--quiet"]
