@@ -28,8 +28,18 @@ if(ROCKFILL_BUILD_PYTHON)
   find_package(Boost 1.74 REQUIRED COMPONENTS python${Python3_VERSION_MAJOR}${Python3_VERSION_MINOR})
   Python3_add_library(_rockfill MODULE pkg/py/module.cpp)
   target_link_libraries(_rockfill PRIVATE rockfill_core Boost::python${Python3_VERSION_MAJOR}${Python3_VERSION_MINOR})
-  # The module lands inside the Python package, so `scripts/` on sys.path is all a script needs.
-  set_target_properties(_rockfill PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/scripts/rockfill)
+  # Built into the build tree; the checkout's package finds it there (rockfill/__init__.py), and
+  # `cmake --install` puts the package and the module into Debian's dist-packages.
+  set_target_properties(_rockfill PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/rockfill)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import sysconfig; print(sysconfig.get_path('platlib'))"
+                  OUTPUT_VARIABLE ROCKFILL_DEFAULT_PYTHON_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
+  set(ROCKFILL_PYTHON_DIR ${ROCKFILL_DEFAULT_PYTHON_DIR} CACHE PATH "Where cmake --install puts the rockfill package")
+  install(DIRECTORY scripts/rockfill DESTINATION ${ROCKFILL_PYTHON_DIR}
+          PATTERN __pycache__ EXCLUDE PATTERN "*.so" EXCLUDE PATTERN "_installed.py" EXCLUDE)
+  install(TARGETS _rockfill LIBRARY DESTINATION ${ROCKFILL_PYTHON_DIR}/rockfill)
+  # The installed copy reads its data, scripts and version from the checkout it came from.
+  install(CODE "file(WRITE \"\$ENV{DESTDIR}${ROCKFILL_PYTHON_DIR}/rockfill/_installed.py\"
+    \"# Written by cmake --install: the checkout this copy was installed from.\\nCHECKOUT = '${CMAKE_SOURCE_DIR}'\\n\")")
 endif()
 
 if(ROCKFILL_BUILD_TESTS)

@@ -21,10 +21,11 @@ import os
 import shlex
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
-from rockfill import EFFECT_PARAMETERS, calibration, params  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
+from rockfill import EFFECT_PARAMETERS
+from rockfill.study import calibration
+from rockfill.inputs import params
+from rockfill.inputs.params import InputFileError
 
 
 def main(argv):

@@ -7,14 +7,23 @@ Every file must stand in both folders. Files must match byte for byte once each 
 is replaced by a placeholder, except what records when and where a run happened: in JSON the keys
 created_utc, code_version and any key ending in _seconds or seconds are skipped, and in CSV every
 cell must read the same to the last digit printed. Log files (*.log) are not compared. Exit 0 when
-the folders match, 1 when they differ (each difference listed), 2 on bad input.
+the folders match, 1 when they differ (each difference listed), 2 on bad input. A specimen cache
+file is named by a hash of its builder's source (NAME_<12 hex>.npz), so the hash is replaced by a
+placeholder in names and contents, and a specimen file's arrays are compared exactly with its
+header read as JSON: a change of the code that leaves the specimen alone then compares equal.
 """
 import argparse
 import json
 import os
+import re
 import sys
 
 SKIPPED_KEYS = ("created_utc", "code_version")
+CACHE_KEY = re.compile(rb"_[0-9a-f]{12}\.npz")
+
+
+def without_cache_key(name):
+    return CACHE_KEY.sub(b"_<key>.npz", os.fsencode(name)).decode()
 
 
 def skipped(key):
@@ -27,7 +36,7 @@ def files_under(root):
         for n in names:
             if not n.endswith(".log"):
                 found.add(os.path.relpath(os.path.join(d, n), root))
-    return found
+    return {without_cache_key(f): f for f in found}
 
 
 def json_differences(a, b, where=""):
@@ -48,6 +57,24 @@ def json_differences(a, b, where=""):
     return [] if a == b else [f"{where}: {a!r} before, {b!r} after"]
 
 
+def npz_differences(a, b):
+    """A specimen file: its arrays compared exactly, its JSON header as JSON (so that the code
+    version it records is skipped like a manifest's)."""
+    import io
+    import numpy as np
+    za, zb = np.load(io.BytesIO(a)), np.load(io.BytesIO(b))
+    if sorted(za.files) != sorted(zb.files):
+        return [f"arrays {sorted(za.files)} before, {sorted(zb.files)} after"]
+    out = []
+    for k in sorted(za.files):
+        x, y = za[k], zb[k]
+        if k == "header":
+            out += json_differences(json.loads(x.tobytes()), json.loads(y.tobytes()), "header")
+        elif x.dtype != y.dtype or x.shape != y.shape or x.tobytes() != y.tobytes():
+            out.append(f"array {k} differs")
+    return out
+
+
 def text_differences(a, b):
     la, lb = a.splitlines(), b.splitlines()
     for i, (x, y) in enumerate(zip(la, lb)):
@@ -56,12 +83,14 @@ def text_differences(a, b):
     return [] if len(la) == len(lb) else [f"{len(la)} lines before, {len(lb)} after"]
 
 
-def compare_file(rel, before, after):
-    pa, pb = os.path.join(before, rel), os.path.join(after, rel)
-    ra, rb = open(pa, "rb").read(), open(pb, "rb").read()
-    ra, rb = ra.replace(os.fsencode(before), b"<folder>"), rb.replace(os.fsencode(after), b"<folder>")
+def compare_file(rel, before, after, name_a, name_b):
+    ra, rb = open(os.path.join(before, name_a), "rb").read(), open(os.path.join(after, name_b), "rb").read()
+    ra, rb = (CACHE_KEY.sub(b"_<key>.npz", r.replace(os.fsencode(root), b"<folder>"))
+              for r, root in ((ra, before), (rb, after)))
     if ra == rb:
         return []
+    if rel.endswith(".npz"):
+        return npz_differences(ra, rb)
     if rel.endswith(".json"):
         try:
             return json_differences(json.loads(ra), json.loads(rb))
@@ -76,9 +105,9 @@ def compare_file(rel, before, after):
 def compare(before, after):
     """The differences between two folders, as (file, message) pairs; empty when they match."""
     fa, fb = files_under(before), files_under(after)
-    out = [(f, "only in before") for f in sorted(fa - fb)] + [(f, "only in after") for f in sorted(fb - fa)]
-    for rel in sorted(fa & fb):
-        out += [(rel, d) for d in compare_file(rel, before, after)]
+    out = [(f, "only in before") for f in sorted(fa.keys() - fb)] + [(f, "only in after") for f in sorted(fb.keys() - fa)]
+    for rel in sorted(fa.keys() & fb):
+        out += [(rel, d) for d in compare_file(rel, before, after, fa[rel], fb[rel])]
     return out
 
 
@@ -95,7 +124,7 @@ def main(argv):
     diffs = compare(before, after)
     for rel, msg in diffs:
         print(f"{rel}: {msg}")
-    n = len(files_under(before) | files_under(after))
+    n = len(files_under(before).keys() | files_under(after).keys())
     print(f"{n} files compared: " + ("identical" if not diffs else f"{len({r for r, _ in diffs})} differ"))
     return 1 if diffs else 0
 

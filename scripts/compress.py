@@ -11,12 +11,12 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-import rockfill as rf  # noqa: E402
-from rockfill import caserun, cases, runio  # noqa: E402
+import rockfill as rf
+from rockfill.engines import rockfill_case_runner, case_format
+from rockfill.common import atomic, manifest, progress
 
 
 def main(argv):
@@ -37,13 +37,13 @@ def main(argv):
         p.error(f"output folder {a.out} already holds a run; pass --overwrite or choose another --out")
     rf.setNumThreads(a.threads)
 
-    case = cases.confined_compression(n=a.n, seed=a.seed, strain=a.strain, steps=a.steps, record_every=a.steps // 200)
-    S, _, _ = caserun.build_scene(case)
+    case = case_format.confined_compression(n=a.n, seed=a.seed, strain=a.strain, steps=a.steps, record_every=a.steps // 200)
+    S, _, _ = rockfill_case_runner.build_scene(case)
     left, right, bottom, top = range(4)
     height0 = S.wallPoint(top)[1] - S.wallPoint(bottom)[1]
     width = S.wallPoint(right)[0] - S.wallPoint(left)[0]
     rows = []
-    bar = runio.Progress(a.steps, "compress", force=True)
+    bar = progress.Progress(a.steps, "compress", force=True)
     every = case["record_every"]
     while S.iter < a.steps:
         S.run(min(every, a.steps - S.iter))
@@ -56,7 +56,7 @@ def main(argv):
     data = np.array(rows)
     header = "step,time_s,strain,stress_Pa,contacts"
     csv = header + "\n" + "\n".join(",".join(f"{v:.10g}" for v in r) for r in data) + "\n"
-    runio.atomic_write_text(os.path.join(a.out, "curve.csv"), csv)
+    atomic.atomic_write_text(os.path.join(a.out, "curve.csv"), csv)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -67,8 +67,8 @@ def main(argv):
     ax.set_title(f"Confined compression, {a.n} disks, seed {a.seed}")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    runio.atomic_savefig(fig, os.path.join(a.out, "compress.png"), dpi=120)
-    runio.write_manifest(a.out, {"n": a.n, "strain": a.strain, "steps": a.steps, "threads": a.threads}, a.seed)
+    atomic.atomic_savefig(fig, os.path.join(a.out, "compress.png"), dpi=120)
+    manifest.write_manifest(a.out, {"n": a.n, "strain": a.strain, "steps": a.steps, "threads": a.threads}, a.seed)
     print(f"compress: {a.n} disks, final stress {data[-1, 3] / 1e3:.1f} kPa at strain {data[-1, 2]:.4f}; "
           f"wrote {a.out}/curve.csv, {a.out}/compress.png, {a.out}/manifest.json")
     return 0

@@ -18,12 +18,15 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
-from rockfill import labdata, params  # noqa: E402
-from rockfill.diagnosis import candidates, emulation, facts, observations, pipeline, report, runs, synthetic  # noqa: E402
-from rockfill.diagnosis.noise import LIKELIHOODS, MIN_REPLICATES  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
+from rockfill.inputs import labdata, params
+from rockfill.diagnosis.model import candidates, designs, runs, stand_in
+from rockfill.diagnosis.analysis import facts
+from rockfill.diagnosis.data import observations
+from rockfill.diagnosis import pipeline
+from rockfill.diagnosis.report import writer
+from rockfill.diagnosis.statistics.noise import LIKELIHOODS, MIN_REPLICATES
+from rockfill.inputs.params import InputFileError
 
 
 def add_model_options(ap):
@@ -98,7 +101,7 @@ def parse_args(argv):
 
 def evaluator_for(a, log):
     if a.stand_in:
-        return synthetic.synthetic_evaluator
+        return stand_in.synthetic_evaluator
     return runs.DEMEvaluator(a.cache, scale=a.scale, max_stage_steps=a.max_stage_steps, specimens=a.specimens,
                              workers=a.workers, scheduler=a.scheduler,
                              settings=candidates.parse_settings(a.effect_setting), progress=not a.quiet, log=log)
@@ -106,7 +109,7 @@ def evaluator_for(a, log):
 
 def space_for(a):
     p = params.load_study()
-    space = emulation.Space(candidates.parse_calibrations(a.calibrate, p), candidates.parse_candidates(a.candidate))
+    space = designs.Space(candidates.parse_calibrations(a.calibrate, p), candidates.parse_candidates(a.candidate))
     nominal = {}
     for item in a.nominal or []:
         name, _, v = item.partition("=")
@@ -118,7 +121,7 @@ def space_for(a):
 
 
 def options_for(a):
-    sizes = emulation.DesignSizes(base_train=a.train_base, candidate_train=a.train_candidate, holdout=a.holdout,
+    sizes = designs.DesignSizes(base_train=a.train_base, candidate_train=a.train_candidate, holdout=a.holdout,
                                   replicates=a.replicates, seed=a.design_seed, paired=a.paired)
     return pipeline.Options(alpha=a.alpha, power=a.power, sizes=sizes, likelihood=a.likelihood)
 
@@ -128,7 +131,7 @@ def run_tables(a, space, evaluator, log):
     dataset = observations.load_dataset(a.tables, bands)
     out = a.out or os.path.join("out", "diagnosis", "_".join(dataset.names))
     result = pipeline.diagnose(dataset, space, evaluator, options_for(a), log=log, progress=not a.quiet)
-    doc = report.write_report(result, dataset, out)
+    doc = writer.write_report(result, dataset, out)
     log(f"diagnosis: {doc['status']}; report: {out}/report.md (also report.html, report.json, figures/)")
     if doc["status"] == "done":
         w = doc["which"]
@@ -148,7 +151,7 @@ def run_facts(a, space, evaluator, log):
     doc["inputs"] = {"facts": a.facts, "calibration": [c.describe() for c in space.calibration],
                      "candidates": [c.describe_range() for c in space.candidates], "scale": a.scale,
                      "stand_in": a.stand_in, "max_stage_steps": a.max_stage_steps}
-    report.write_facts_report(doc, out)
+    writer.write_facts_report(doc, out)
     log(f"diagnosis (facts): {doc['status']}; report: {out}/report.md")
     for line in doc.get("conclusions", []):
         log(f"  {line}")
@@ -168,5 +171,5 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    from rockfill.yadeentry import run_main
+    from rockfill.engines.yade_entry import run_main
     run_main(main)

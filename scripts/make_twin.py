@@ -7,7 +7,7 @@
 
 Runs the test on a specimen seed (--seed, one the diagnosis does not use: its packing is the
 seed-to-seed noise), adds lab noise N(0, sigma_e) to each reading of eps_v, and writes OUT.csv
-with its sidecar OUT.json (rockfill-lab/1: rockfill.labdata.load_lab reads it) and the truth,
+with its sidecar OUT.json (rockfill-lab/1: rockfill.inputs.labdata.load_lab reads it) and the truth,
 OUT.truth.json (effect, strength, seeds, noise levels), which the diagnosis never reads.
 --replicates N also runs N other seeds and records their spread in the truth file.
 """
@@ -15,10 +15,9 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
-from rockfill.diagnosis import candidates, runs, synthetic, twin  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
+from rockfill.diagnosis.model import candidates, runs, stand_in, twin
+from rockfill.inputs.params import InputFileError
 
 
 def parse_args(argv):
@@ -68,7 +67,7 @@ def main(argv):
         calibration = _assignments(a.set, "--set")
         for name in calibration:
             candidates.parse_calibration(f"{name}=0:1")  # a test parameter the runner can set
-        ev = synthetic.synthetic_evaluator if a.stand_in else runs.DEMEvaluator(
+        ev = stand_in.synthetic_evaluator if a.stand_in else runs.DEMEvaluator(
             a.cache, scale=a.scale, max_stage_steps=a.max_stage_steps, workers=a.workers, scheduler=a.scheduler,
             progress=not a.quiet, log=log)
         (name, value), = effect.items() if effect else ((None, 0.0),)
@@ -86,5 +85,5 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    from rockfill.yadeentry import run_main
+    from rockfill.engines.yade_entry import run_main
     run_main(main)

@@ -14,12 +14,14 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
-import rockfill as rf  # noqa: E402
-from rockfill import checkpoint, oedometer, params, runio, specimen  # noqa: E402
-from rockfill.params import InputFileError, parse_effects  # noqa: E402
-from rockfill.specimen_cache import preparation_bond_stiffness, specimen_for  # noqa: E402
+import rockfill as rf
+from rockfill.protocol import checkpoint, oedometer
+from rockfill.inputs import params
+from rockfill.common import progress
+from rockfill.specimen import builder
+from rockfill.inputs.params import InputFileError, parse_effects
+from rockfill.specimen.cache import preparation_bond_stiffness, specimen_for
 
 
 def main(argv):
@@ -65,13 +67,13 @@ def main(argv):
             rf.setNumThreads(a.threads)
         # The rate guard before a specimen is built or a file written, at the scale of the
         # specimen run (a given specimen file's own, which --scale does not change).
-        spec = specimen.load(a.specimen) if a.specimen else None
+        spec = builder.load(a.specimen) if a.specimen else None
         oedometer.check_quasi_static(p, spec.header.get("scale", a.scale) if spec else a.scale, protocol)
         if spec:
             spath = a.specimen
         else:
             kb = preparation_bond_stiffness(p, protocol["name"], a.shared_specimen)
-            status = runio.StatusLine("specimen") if not a.quiet else None
+            status = progress.StatusLine("specimen") if not a.quiet else None
             try:
                 spec, spath = specimen_for(p, a.scale, a.seed, os.path.join("out", "specimens"), log, bond_stiffness=kb,
                                            status=status)
@@ -109,5 +111,5 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    from rockfill.yadeentry import run_main
+    from rockfill.engines.yade_entry import run_main
     run_main(main)

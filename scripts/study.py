@@ -14,10 +14,10 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
-from rockfill import params, study  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
+from rockfill.inputs import params
+from rockfill.study import runner
+from rockfill.inputs.params import InputFileError
 
 
 def parse_args(argv):
@@ -29,7 +29,7 @@ def parse_args(argv):
     ap.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="run on this dask.distributed scheduler")
     ap.add_argument("--params", default=None, help="study parameter file (default data/study.json)")
     ap.add_argument("--specimens", default=None, help="specimen cache folder (default out/specimens)")
-    ap.add_argument("--max-stage-steps", type=int, default=study.MAX_STAGE_STEPS)
+    ap.add_argument("--max-stage-steps", type=int, default=runner.MAX_STAGE_STEPS)
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args(argv)
     if a.workers is not None and a.workers < 1:
@@ -44,7 +44,7 @@ def main(argv):
     a = parse_args(argv)
     log = (lambda m: None) if a.quiet else (lambda m: print(m, flush=True))
     try:
-        rep = study.run_study(a.source, a.out, base=params.load_study(a.params), workers=a.workers,
+        rep = runner.run_study(a.source, a.out, base=params.load_study(a.params), workers=a.workers,
                               scheduler=a.scheduler, max_stage_steps=a.max_stage_steps, specimens=a.specimens,
                               progress=not a.quiet, log=log)
     except InputFileError as e:

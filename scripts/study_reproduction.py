@@ -15,10 +15,9 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
-from rockfill import reproduction  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
+from rockfill.study import reproduction
+from rockfill.inputs.params import InputFileError
 
 
 def _list(text, kind, what):

@@ -14,10 +14,10 @@ threads from OMP_NUM_THREADS (yade's --threads, yade-batch's --job-threads).
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
-from rockfill import params, study  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
+from rockfill.inputs import params
+from rockfill.study import runner
+from rockfill.inputs.params import InputFileError
 
 
 def yade_row():
@@ -38,8 +38,8 @@ def main(argv):
         path, line, values = yade_row()
         env = os.environ.get
         out = env("ROCKFILL_STUDY_OUT") or os.path.join("out", "study", os.path.splitext(os.path.basename(path))[0])
-        res = study.run_line(path, line, out, base=params.load_study(env("ROCKFILL_STUDY_PARAMS")),
-                             max_stage_steps=int(env("ROCKFILL_STUDY_MAX_STAGE_STEPS", study.MAX_STAGE_STEPS)),
+        res = runner.run_line(path, line, out, base=params.load_study(env("ROCKFILL_STUDY_PARAMS")),
+                             max_stage_steps=int(env("ROCKFILL_STUDY_MAX_STAGE_STEPS", runner.MAX_STAGE_STEPS)),
                              specimens=env("ROCKFILL_STUDY_SPECIMENS"), threads=int(env("OMP_NUM_THREADS", "1")),
                              host_values=values)
     except (InputFileError, ValueError) as e:
@@ -51,5 +51,5 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    from rockfill.yadeentry import run_main
+    from rockfill.engines.yade_entry import run_main
     run_main(main)

@@ -18,12 +18,12 @@ import json
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0] if sys.argv and sys.argv[0].endswith(".py") else __file__)))
 
-import diagnose as cli  # noqa: E402
-from rockfill.atomic import atomic_write_text  # noqa: E402
-from rockfill.diagnosis import report, validation  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
+import diagnose as cli
+from rockfill.common.atomic import atomic_write_text
+from rockfill.diagnosis.report import writer
+from rockfill.diagnosis.analysis import validation
+from rockfill.inputs.params import InputFileError
 
 
 def parse_args(argv):
@@ -71,7 +71,7 @@ def main(argv):
             twins = validation.make_twins(evaluator, folder, a.test, hidden, _seeds(a.seeds), _seeds(a.null_seeds),
                                           calibration, a.sigma_e, log)
             summary = validation.validate_twins(evaluator, space, options, twins, log)
-            atomic_write_text(os.path.join(a.out, "twins.json"), json.dumps(report.jsonable(summary), indent=1) + "\n")
+            atomic_write_text(os.path.join(a.out, "twins.json"), json.dumps(writer.jsonable(summary), indent=1) + "\n")
             atomic_write_text(os.path.join(a.out, "twins.md"), validation.markdown(summary) + "\n")
             log(validation.markdown(summary))
             return 0
@@ -81,8 +81,8 @@ def main(argv):
                                          a.sigma_e, log)
             paths.append(made[0][0])
         res = validation.validate_heldout(evaluator, space, options, paths, "DU50.2", log)
-        atomic_write_text(os.path.join(a.out, "heldout.json"), json.dumps(report.jsonable(res), indent=1) + "\n")
-        log(json.dumps(report.jsonable(res), indent=1))
+        atomic_write_text(os.path.join(a.out, "heldout.json"), json.dumps(writer.jsonable(res), indent=1) + "\n")
+        log(json.dumps(writer.jsonable(res), indent=1))
         return 0 if res["status"] == "done" else 3
     except InputFileError as e:
         print(f"validate_diagnosis: error: {e}", file=sys.stderr)
@@ -90,5 +90,5 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    from rockfill.yadeentry import run_main
+    from rockfill.engines.yade_entry import run_main
     run_main(main)

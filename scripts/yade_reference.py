@@ -16,11 +16,11 @@ import os
 import sys
 
 # yade-double runs scripts with exec (__file__ is the launcher); sys.argv[0] is this script.
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
 
-from rockfill import params, specimen  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
-from rockfill.yadeentry import run_main  # noqa: E402
+from rockfill.inputs import params
+from rockfill.specimen import builder
+from rockfill.inputs.params import InputFileError
+from rockfill.engines.yade_entry import run_main
 
 
 def main(argv):
@@ -55,8 +55,8 @@ def main(argv):
     try:
         p = params.override(params.load_study(a.params), a.set)
         protocol = params.load_protocol(a.test)
-        spec = specimen.load(a.specimen)
-        from rockfill import yade_oedometer
+        spec = builder.load(a.specimen)
+        from rockfill.engines import yade_oedometer
         rows = yade_oedometer.run_reference(spec, p, protocol, a.out, unbreakable=a.unbreakable,
                                             max_stage_steps=int(a.max_stage_steps), servo_period=a.servo_period,
                                             check_every=a.check_every, overwrite=a.overwrite,

@@ -14,21 +14,13 @@ import os
 import sys
 
 # yade-double runs scripts with exec (__file__ is the launcher); sys.argv[0] is this script.
-sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
 
-from rockfill import cases, yade_case  # noqa: E402
-from rockfill.atomic import atomic_write_text  # noqa: E402
-from rockfill.yadeentry import run_main  # noqa: E402
+from rockfill.engines import case_format, yade_case_runner
+from rockfill.common import csv_table
+from rockfill.engines.yade_entry import run_main
 
 
 INT_COLUMNS = ("step", "intact_bonds")
-
-
-def write_csv_atomic(result, cols, path):
-    lines = [",".join(cols)]
-    for k in range(len(result[cols[0]])):
-        lines.append(",".join("%d" % result[c][k] if c in INT_COLUMNS else repr(float(result[c][k])) for c in cols))
-    atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 def main(argv):
@@ -39,12 +31,12 @@ def main(argv):
     ap.add_argument("--bond-check-every", type=int, default=None, metavar="K",
                     help="scan the bonds every K steps too (default: at recorded rows only)")
     args = ap.parse_args(argv)
-    case = cases.load_case(args.case)
+    case = case_format.load_case(args.case)
     info = {}
-    result = yade_case.run_case_yade(case, steps=args.steps, info=info,
+    result = yade_case_runner.run_case_yade(case, steps=args.steps, info=info,
                                      bond_check_every=args.bond_check_every)
-    cols = yade_case.columns(case)
-    write_csv_atomic(result, cols, args.out)
+    cols = yade_case_runner.columns(case)
+    csv_table.write_columns(args.out, result, cols, digits=None, int_columns=INT_COLUMNS)
     last = {c: result[c][-1] for c in cols}
     wf = " ".join("wall%d=(%.4g,%.4g)" % (i, last["wall%d_fx" % i], last["wall%d_fy" % i])
                   for i in range(len(case.get("walls", []))))

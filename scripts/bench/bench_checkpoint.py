@@ -14,11 +14,12 @@ import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-import rockfill as rf  # noqa: E402
-from rockfill import oedometer, params, specimen  # noqa: E402
-from rockfill.specimen_cache import specimen_for  # noqa: E402
+import rockfill as rf
+from rockfill.protocol import oedometer
+from rockfill.inputs import params
+from rockfill.specimen import builder
+from rockfill.specimen.cache import specimen_for
 
 
 def per_step(S, n):
@@ -37,7 +38,7 @@ def main(argv):
     a = ap.parse_args(argv)
     rf.setNumThreads(a.threads)
     p = params.load_study()
-    spec = specimen.load(a.specimen) if a.specimen else specimen_for(p, a.scale, a.seed, "out/specimens", print)[0]
+    spec = builder.load(a.specimen) if a.specimen else specimen_for(p, a.scale, a.seed, "out/specimens", print)[0]
     oed = oedometer.Oedometer(spec, p)
     S = oed.S
     oed.servo.targetStress = 50e3

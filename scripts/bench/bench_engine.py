@@ -24,18 +24,17 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
 
-import rockfill as rf  # noqa: E402
-from rockfill import caserun, cases, runio  # noqa: E402
+import rockfill as rf
+from rockfill.engines import rockfill_case_runner, case_format
+from rockfill.common import atomic, manifest
 
-import prepare  # noqa: E402
+import prepare
 
 
 def time_ours(case, steps, threads, warmup=200, repeats=3):
     rf.setNumThreads(threads)
-    S, _, _ = caserun.build_scene(case)
+    S, _, _ = rockfill_case_runner.build_scene(case)
     S.run(warmup)
     best = float("inf")
     for _ in range(repeats):
@@ -50,7 +49,7 @@ def bonded_case(case, grain_cell=0.03, tolerance=0.05, bond_kn=5e8):
     """The dense case with grains (clumps whose centroids share a cell of `grain_cell` m) and
     a bond between every touching pair of disks of different clumps of one grain; bonds are
     unbreakable (the benchmark times the law, not breakage) and carry moments in both engines."""
-    S, disk_of_input, _ = caserun.build_scene(case, bonded_material=True)
+    S, disk_of_input, _ = rockfill_case_runner.build_scene(case, bonded_material=True)
     cell = np.floor(S.bodyPositions() / grain_cell).astype(np.int64)
     S.setGrains((cell[:, 1] * (int(cell[:, 0].max()) + 1) + cell[:, 0]).astype(float))
     S.bondGrains(tolerance)
@@ -86,12 +85,12 @@ def main(argv):
     p.add_argument("--no-scaling", action="store_true")
     a = p.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
-    res = {"machine": {"nproc": os.cpu_count(), "uname": " ".join(os.uname())}, "code_version": runio.code_version()}
+    res = {"machine": {"nproc": os.cpu_count(), "uname": " ".join(os.uname())}, "code_version": manifest.code_version()}
 
     print(f"preparing a dense specimen of {a.clumps} clumps ...", flush=True)
     case = prepare.dense_case(n_clumps=a.clumps, seed=a.seed, bench_steps=a.steps)
     case_path = os.path.join(a.out, "specimen_case.json")
-    cases.save_case(case, case_path)
+    case_format.save_case(case, case_path)
 
     ours1 = time_ours(case, a.steps, 1)
     ours2 = time_ours(case, a.steps, 2)
@@ -111,7 +110,7 @@ def main(argv):
     print("bonded specimen: grains and bonds ...", flush=True)
     bcase = bonded_case(case)
     bcase_path = os.path.join(a.out, "bonded_case.json")
-    cases.save_case(bcase, bcase_path)
+    case_format.save_case(bcase, bcase_path)
     b1 = time_ours(bcase, a.steps, 1)
     b2 = time_ours(bcase, a.steps, 2)
     b1["bonds"] = len(bcase["bonds"]["pairs"])
@@ -139,7 +138,7 @@ def main(argv):
         s = res["scaling"]
         res["cost_ratio_100k_over_1k"] = s[-1]["ns_per_disk_step"] / s[0]["ns_per_disk_step"]
         print(f"cost per disk-step, 100k / 1k: {res['cost_ratio_100k_over_1k']:.2f}")
-    runio.atomic_write_text(os.path.join(a.out, "bench.json"), json.dumps(res, indent=2) + "\n")
+    atomic.atomic_write_text(os.path.join(a.out, "bench.json"), json.dumps(res, indent=2) + "\n")
     print(f"wrote {a.out}/bench.json")
     return 0
 

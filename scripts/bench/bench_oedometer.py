@@ -33,11 +33,13 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
 
-import rockfill as rf  # noqa: E402
-from rockfill import oedometer, params, runio, specimen  # noqa: E402
-from rockfill.specimen_cache import preparation_bond_stiffness, specimen_for  # noqa: E402
+import rockfill as rf
+from rockfill.protocol import oedometer
+from rockfill.inputs import params
+from rockfill.common import atomic, manifest
+from rockfill.specimen import builder
+from rockfill.specimen.cache import preparation_bond_stiffness, specimen_for
 
 TARGET_ONE_S = 300.0     # preparation + DU50.1 under 5 minutes (study scale)
 TARGET_ALL_S = 900.0     # DU50.1, DU50.2, DU50.3, each with its own preparation, under 15 minutes
@@ -134,7 +136,7 @@ def main(argv):
     p = params.load_study()
     protocol = params.load_protocol(a.test)
     rf.setNumThreads(a.threads)
-    spec = specimen.load(a.specimen) if a.specimen else None
+    spec = builder.load(a.specimen) if a.specimen else None
     scale = float(spec.header.get("scale", a.scale)) if spec else a.scale
     for name in [protocol["name"]] + (list(STUDY_TESTS) if a.all_tests else []):
         oedometer.check_quasi_static(p, scale, params.load_protocol(name))  # the rate guard, before any work
@@ -142,7 +144,7 @@ def main(argv):
     bench_path = os.path.join(a.out, "bench.json")
     t_start = time.perf_counter()
     res = {"format": "rockfill-bench-oedometer/1", "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-           "argv": sys.argv, "code_version": runio.code_version(), "machine": machine(),
+           "argv": sys.argv, "code_version": manifest.code_version(), "machine": machine(),
            "threads": {"rockfill": a.threads, "yade": 1}, "scale": scale, "seed": a.seed, "test": protocol["name"],
            "max_stage_steps": a.max_stage_steps,
            "targets": {"preparation_plus_test_s": TARGET_ONE_S, "three_tests_s": TARGET_ALL_S,
@@ -150,7 +152,7 @@ def main(argv):
 
     def save():
         res["bench_seconds"] = time.perf_counter() - t_start
-        runio.atomic_write_text(bench_path, json.dumps(res, indent=2) + "\n")
+        atomic.atomic_write_text(bench_path, json.dumps(res, indent=2) + "\n")
 
     # 1. preparation from nothing
     if spec is not None:
@@ -189,7 +191,7 @@ def main(argv):
             short = dict(protocol, name=f"{protocol['name']}-first{a.yade_stages}",
                          stages=protocol["stages"][:a.yade_stages])
         ppath = os.path.join(a.out, "protocol.json")
-        runio.atomic_write_text(ppath, json.dumps(short, indent=1) + "\n")
+        atomic.atomic_write_text(ppath, json.dumps(short, indent=1) + "\n")
         if short is protocol and full is not None:
             cmp_s, cmp_steps = full
         else:

@@ -12,11 +12,11 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-import rockfill as rf  # noqa: E402
-from rockfill import params, specimen  # noqa: E402
-from rockfill.atomic import atomic_write_text  # noqa: E402
+import rockfill as rf
+from rockfill.inputs import params
+from rockfill.specimen import builder
+from rockfill.common.atomic import atomic_write_text
 
 
 def seeds_of(text):
@@ -46,7 +46,7 @@ def main(argv):
     for k, seed in enumerate(seeds, 1):
         t = time.perf_counter()
         try:
-            s = specimen.build(p, scale=a.scale, seed=seed)
+            s = builder.build(p, scale=a.scale, seed=seed)
             h = s.header
             lines.append(f"{seed},1,{time.perf_counter() - t:.2f},{s.n_grains},{s.void_ratio():.5f},"
                          f"{s.envelope_void_ratio():.5f},{h['grain_coordination']:.3f},{h['preparation_steps']},")

@@ -2,16 +2,11 @@
 (which places clumps apart, without contacts): frictionless deposition under a strong
 artificial gravity, then (dense_case) a slow servo of the top wall to a target stress. The
 state is written back as a case, so that both engines time the same dense packing."""
-import os
-import sys
-
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from rockfill import caserun, cases  # noqa: E402
+from rockfill.engines import rockfill_case_runner, case_format
 
 
 def _export(S, case, bench_steps, top_velocity):
-    out = caserun.scene_to_case(S, case, bench_steps, {3: top_velocity})
+    out = rockfill_case_runner.scene_to_case(S, case, bench_steps, {3: top_velocity})
     out["record_every"] = bench_steps
     return out
 
@@ -33,8 +28,8 @@ def _deposit(S, gravity, steps):
 def deposited_case(n_clumps=1500, scale=1.0, seed=0, gravity=2000.0, bench_steps=500, deposit_steps=30000):
     """Clumps deposited under a strong gravity (kept on in the returned case), for the cost
     per disk-step at several sizes: the same state type whatever the size."""
-    case = cases.clumped_specimen(n_clumps=n_clumps, scale=scale, seed=seed, steps=bench_steps)
-    S, _, _ = caserun.build_scene(case)
+    case = case_format.clumped_specimen(n_clumps=n_clumps, scale=scale, seed=seed, steps=bench_steps)
+    S, _, _ = rockfill_case_runner.build_scene(case)
     _frictionless(S)
     _deposit(S, gravity, deposit_steps)
     out = _export(S, case, bench_steps, (0.0, 0.0))
@@ -44,8 +39,8 @@ def deposited_case(n_clumps=1500, scale=1.0, seed=0, gravity=2000.0, bench_steps
 
 def dense_case(n_clumps=1500, scale=1.0, seed=0, target_stress=100e3, bench_steps=2000, max_steps=400000,
                progress=None):
-    case = cases.clumped_specimen(n_clumps=n_clumps, scale=scale, seed=seed, steps=bench_steps)
-    S, _, _ = caserun.build_scene(case)
+    case = case_format.clumped_specimen(n_clumps=n_clumps, scale=scale, seed=seed, steps=bench_steps)
+    S, _, _ = rockfill_case_runner.build_scene(case)
     # Frictionless preparation gives a dense packing (as the study's preparation does).
     _frictionless(S)
     left, right, bottom, top = range(4)

@@ -15,11 +15,11 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from rockfill import params, reproduction  # noqa: E402
-from rockfill.atomic import atomic_write_text  # noqa: E402
-from rockfill.params import InputFileError  # noqa: E402
+from rockfill.inputs import params
+from rockfill.study import reproduction
+from rockfill.common.atomic import atomic_write_text
+from rockfill.inputs.params import InputFileError
 
 
 def strains(folder, test, seeds):

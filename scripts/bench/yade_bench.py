@@ -2,7 +2,7 @@
 
     yade-double -n -j1 -x scripts/bench/yade_bench.py --clumps 1500 --steps 2000 --out result.json
 
-Builds rockfill.cases.clumped_specimen (or loads --case CASE.json) in YADE, runs a warm-up,
+Builds rockfill.engines.case_format.clumped_specimen (or loads --case CASE.json) in YADE, runs a warm-up,
 times --steps steps and writes JSON {steps_per_s, disk_steps_per_s, n_disks, n_clumps,
 n_interactions, ...}; n_interactions counts real contacts at the end.
 """
@@ -13,11 +13,10 @@ import os
 import sys
 
 # yade-double runs scripts with exec (__file__ is the launcher); sys.argv[0] is this script.
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0]))))
 
-from rockfill import cases, yade_case  # noqa: E402
-from rockfill.atomic import atomic_write_text  # noqa: E402
-from rockfill.yadeentry import run_main  # noqa: E402
+from rockfill.engines import case_format, yade_case_runner
+from rockfill.common.atomic import atomic_write_text
+from rockfill.engines.yade_entry import run_main
 
 
 def main(argv):
@@ -40,21 +39,21 @@ def main(argv):
     import time
     t0 = time.perf_counter()
     if args.case:
-        case = cases.load_case(args.case)
+        case = case_format.load_case(args.case)
     else:
-        case = cases.clumped_specimen(n_clumps=args.clumps, seed=args.seed, scale=args.scale,
+        case = case_format.clumped_specimen(n_clumps=args.clumps, seed=args.seed, scale=args.scale,
                                       v_init=args.v_init)
     t_case = time.perf_counter() - t0
     rmin = min(case["disks"]["r"])
     t0 = time.perf_counter()
-    secs = yade_case.time_steps(case, args.steps, warmup=args.warmup, verlet_dist=args.verlet * rmin)
+    secs = yade_case_runner.time_steps(case, args.steps, warmup=args.warmup, verlet_dist=args.verlet * rmin)
     t_total = time.perf_counter() - t0
-    st = yade_case.scene_stats()
+    st = yade_case_runner.scene_stats()
     n_disks = len(case["disks"]["x"])
     n_clumps = len(set(c for c in case["disks"]["clump"] if c >= 0))
     sps = args.steps / secs if secs > 0 else float("inf")
     try:
-        threads = int(yade_case.O.numThreads)
+        threads = int(yade_case_runner.O.numThreads)
     except Exception:
         threads = None
     res = {

@@ -15,12 +15,18 @@ import os as _os
 
 import numpy as _np
 
+try:  # an installed copy: the checkout it was installed from (written by cmake --install)
+    from rockfill._installed import CHECKOUT as _CHECKOUT
+except ImportError:  # the checkout itself: the compiled module is in its build tree
+    _CHECKOUT = _os.path.dirname(_os.path.dirname(_os.path.dirname(_os.path.abspath(__file__))))
+    __path__.append(_os.path.join(_CHECKOUT, "build", "python", "rockfill"))
+
 try:
-    from . import _rockfill as _rf
+    from rockfill import _rockfill as _rf
 except ImportError as _e:  # pragma: no cover - message for users who forgot to build
     raise ImportError(
         "rockfill's compiled module _rockfill is missing; build it first: "
-        "cmake -S . -B build && cmake --build build -j2 (see README.md)") from _e
+        "bash scripts/build.sh (see README.md)") from _e
 
 __version__ = "0.1.0"
 
@@ -346,5 +352,5 @@ def box(S, xmin, ymin, xmax, ymax, material):
 
 
 def repoRoot():
-    """The checkout this package was loaded from."""
-    return _os.path.dirname(_os.path.dirname(_os.path.dirname(_os.path.abspath(__file__))))
+    """The checkout this package was loaded from, or that an installed copy was installed from."""
+    return _CHECKOUT

@@ -1,4 +1,4 @@
-"""Calibration of the test's bond strength (rockfill.calibration, scripts/calibrate.py): the
+"""Calibration of the test's bond strength (rockfill.study.calibration, scripts/calibrate.py): the
 bisection in log(strength) on a stub of the broken share (a known decreasing function, no DEM
 run), the refusal of a bracket that does not hold the target, the result file and its storing
 in a parameter file, and the CLI's argument checks."""
@@ -11,7 +11,8 @@ import sys
 
 import pytest
 
-from rockfill import calibration, params
+from rockfill.study import calibration
+from rockfill.inputs import params
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 

@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 import rockfill as rf
-from rockfill import checkpoint, oedometer, params, specimen
+from rockfill.protocol import checkpoint, oedometer
+from rockfill.inputs import params
+from rockfill.specimen import builder
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 STAGES = [{"phase": "loading", "stress": 50e3}, {"phase": "wetting", "relative_humidity": 1.0},
@@ -27,7 +29,7 @@ def tiny(tmp_path_factory):
     """A tiny specimen (scale 0.03: 10 grains, 190 sub-disks) and a short protocol file."""
     d = tmp_path_factory.mktemp("tiny")
     p = params.load_study()
-    specimen.build(p, scale=0.03, seed=1).save(str(d / "spec.npz"))
+    builder.build(p, scale=0.03, seed=1).save(str(d / "spec.npz"))
     proto = {"format": "rockfill-protocol/1", "name": "tiny", "initial": {"relative_humidity": 0.5, "stress": 5e3},
              "stages": STAGES}
     (d / "tiny.json").write_text(json.dumps(proto))
@@ -116,7 +118,7 @@ def test_resume_inside_an_e2_hold(tiny, tmp_path, monkeypatch):
     equilibrium: a run interrupted inside one of them resumes there (each increment's lab time
     advanced once) and ends bit-identical."""
     p, spec_path, _ = tiny
-    spec = specimen.load(spec_path)
+    spec = builder.load(spec_path)
     pr = params.validate_protocol({"format": "rockfill-protocol/1", "name": "e2", "initial": {"relative_humidity": 0.5,
                                    "stress": 5e3}, "stages": [{"phase": "loading", "stress": 50e3, "hours": 1}]})
     kw = dict(effects={"corrosionRate": 1e-6}, progress=False, snapshot_stages=[], log=lambda m: None,
@@ -182,7 +184,7 @@ def test_unstable_run_stops_and_keeps_the_last_good_checkpoint(tiny, tmp_path, m
     """dt forced to 3x critical (the unsafe path) in stage 2: the guard stops the run with a
     diagnostic; the checkpoint from before is intact and a resume from it finishes the run."""
     p, spec_path, proto_path = tiny
-    spec, pr = specimen.load(spec_path), params.load_protocol(proto_path)
+    spec, pr = builder.load(spec_path), params.load_protocol(proto_path)
     orig = oedometer.Oedometer.equilibrate
 
     def sabotage(self, target):
@@ -215,7 +217,7 @@ def test_unstable_run_stops_and_keeps_the_last_good_checkpoint(tiny, tmp_path, m
 
 def test_guard_is_on_in_the_runner_and_its_settings_are_checked(tiny):
     p, spec_path, _ = tiny
-    oed = oedometer.Oedometer(specimen.load(spec_path), p)
+    oed = oedometer.Oedometer(builder.load(spec_path), p)
     assert oed.S.engines[-1].className == "StabilityGuard"
     g = rf.StabilityGuard(interval=50, maxOverlap=0.4)
     assert (g.interval, g.maxOverlap) == (50, 0.4)

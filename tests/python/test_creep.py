@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 import rockfill as rf
-from rockfill import holds
+from rockfill.protocol import holds
 
 
 def loaded_grain(rows=10, cols=14, r=0.005, seed=1):

@@ -1,5 +1,5 @@
 """The gap diagnosis pipeline (docs/diagnosis.md). Its logic runs on the analytic stand-in of
-the DEM (rockfill.diagnosis.synthetic: same evaluator interface, seconds per diagnosis): a
+the DEM (rockfill.diagnosis.model.stand_in: same evaluator interface, seconds per diagnosis): a
 hidden effect in a twin is ranked first and flagged, a null twin flags nothing, an untestable
 candidate is reported as such and not mistaken for another, a failed emulator check stops the
 diagnosis. The DEM evaluator (through the study runner) and the twin generator run once on a
@@ -14,29 +14,33 @@ import sys
 import numpy as np
 import pytest
 
-from rockfill import labdata
-from rockfill.diagnosis import candidates, emulation, facts, observations, pipeline, report, runs, synthetic, twin
-from rockfill.params import InputFileError
+from rockfill.inputs import labdata
+from rockfill.diagnosis.model import candidates, designs, runs, stand_in, twin
+from rockfill.diagnosis.analysis import facts
+from rockfill.diagnosis.data import observations
+from rockfill.diagnosis import pipeline
+from rockfill.diagnosis.report import writer
+from rockfill.inputs.params import InputFileError
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPTS = os.path.join(REPO, "scripts")
 CANDIDATES = ["weakeningLoss=0.8", "corrosionRate=0.01", "sideWallFriction=0.5", "rollingCoefficient=0.5"]
 TRUE_BOND = {"test.bond_strength": 5e6}
-SIZES = emulation.DesignSizes(base_train=10, candidate_train=18, holdout=10, replicates=5)
+SIZES = designs.DesignSizes(base_train=10, candidate_train=18, holdout=10, replicates=5)
 
 
 def space():
-    return emulation.Space(candidates.parse_calibrations(None), candidates.parse_candidates(CANDIDATES))
+    return designs.Space(candidates.parse_calibrations(None), candidates.parse_candidates(CANDIDATES))
 
 
 def make(folder, name, effect=None, strength=0.0, seed=101, test="DU50.2"):
     path = str(folder / f"{name}.csv")
-    twin.make_twin(synthetic.synthetic_evaluator, test, path, effect=effect, strength=strength, seed=seed,
+    twin.make_twin(stand_in.synthetic_evaluator, test, path, effect=effect, strength=strength, seed=seed,
                    calibration=TRUE_BOND, noise_seed=seed)
     return path
 
 
-def diagnose(paths, evaluator=synthetic.synthetic_evaluator, sizes=SIZES):
+def diagnose(paths, evaluator=stand_in.synthetic_evaluator, sizes=SIZES):
     ds = observations.load_dataset(paths)
     return ds, pipeline.diagnose(ds, space(), evaluator, pipeline.Options(sizes=sizes), log=lambda m: None,
                                  progress=False)
@@ -106,7 +110,7 @@ def _pair(a, b, flagged, lam=8.0, p=0.01):
 
 
 def test_attribution_names_the_best_and_only_the_testable_partners_a_flagged_pair_needs():
-    from rockfill.diagnosis.attribution import attribution
+    from rockfill.diagnosis.analysis.attribution import attribution
     ranked = [_row("E1", True), _row("E3", True), _row("E2", False), _row("E4", False)]
     pairs = [_pair("E1", "E3", True), _pair("E1", "E2", False, 0.3, 0.6), _pair("E1", "E4", True)]
     a = attribution(ranked, pairs, True, {"E1": True, "E2": True, "E3": True, "E4": False})
@@ -147,19 +151,19 @@ def test_paired_design_finds_the_hidden_effect_and_records_its_pairs(folder, tmp
     """With each candidate run paired with a run without the effect on the same packing, the
     hidden E1 is still ranked first and flagged; E5's emulated shift, which the stand-in's E5
     never makes, is exactly 0; the report's options say the design was paired."""
-    sizes = emulation.DesignSizes(base_train=10, candidate_train=18, holdout=10, replicates=5, paired=True)
+    sizes = designs.DesignSizes(base_train=10, candidate_train=18, holdout=10, replicates=5, paired=True)
     ds, res = diagnose([make(folder, "e1", "weakeningLoss", 0.4)], sizes=sizes)
     d = res.doc
     top = d["which"]["candidates"][0]
     assert top["candidate"] == "weakeningLoss" and top["flagged"] and d["inputs"]["options"]["sizes"]["paired"]
     em = res.figures["emulators"]
-    assert isinstance(em.candidates["weakeningLoss"], emulation.PairedCurveEmulator)
+    assert isinstance(em.candidates["weakeningLoss"], designs.PairedCurveEmulator)
     e5 = em.candidates["rollingCoefficient"]
     assert not e5.delta.varying.any()
     U = np.array([[0.3, 0.0], [0.3, 1.0]])
     assert np.array_equal(e5.predict_mean(U)[0], e5.predict_mean(U)[1])
     assert len(em.runs["weakeningLoss"]["pair"][1]) == 18
-    report.write_report(res, ds, str(tmp_path / "rep"))
+    writer.write_report(res, ds, str(tmp_path / "rep"))
     assert "Paired design" in open(tmp_path / "rep" / "report.md").read()
 
 
@@ -178,11 +182,11 @@ def test_failed_emulator_check_stops_the_diagnosis(folder, tmp_path):
     """Runs at the top of the bond-strength range fail (as a DEM run may): too few held-out runs
     remain to validate the emulator, and the diagnosis refuses to go on."""
     def flaky(requests):
-        out = synthetic.synthetic_evaluator(requests)
+        out = stand_in.synthetic_evaluator(requests)
         return [None if dict(r.calibration)["test.bond_strength"] > 1.5e7 else o for r, o in zip(requests, out)]
     ds, res = diagnose([make(folder, "e1", "weakeningLoss", 0.4)], flaky)
     assert res.doc["status"] == "refused" and "held-out runs: at least 10" in res.doc["error"]
-    doc = report.write_report(res, ds, str(tmp_path / "rep"))
+    doc = writer.write_report(res, ds, str(tmp_path / "rep"))
     assert doc["status"] == "refused" and "stopped" in open(tmp_path / "rep" / "report.md").read()
 
 
@@ -210,10 +214,10 @@ def test_report_files_and_cli(folder, hidden, tmp_path):  # hidden: makes e1.csv
 def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot_evaluate(tmp_path):
     """The stand-in's base collapses too little on flooding; E1 (weakening) can reproduce the
     collapse and the bend together, E5 (moves nothing) cannot."""
-    opts = pipeline.Options(sizes=emulation.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
-    sp = emulation.Space(candidates.parse_calibrations(None),
+    opts = pipeline.Options(sizes=designs.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
+    sp = designs.Space(candidates.parse_calibrations(None),
                          candidates.parse_candidates(["weakeningLoss=0.8", "rollingCoefficient=0.5"]))
-    doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.2"], sp, synthetic.synthetic_evaluator, opts, lambda m: None,
+    doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.2"], sp, stand_in.synthetic_evaluator, opts, lambda m: None,
                                confirm_runs=4)
     assert doc["status"] == "done"
     assert {m["model"]: m["reproduces"] for m in doc["models"]} == {"base": False, "weakeningLoss": True,
@@ -240,7 +244,7 @@ def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot
         f = e["features"]["DU50.2.collapse_stage19"]
         assert abs(f["runs_mean"] - f["emulated"]) <= 3 * math.hypot(f["emulated_sd"], f["scatter"] / 2)
     assert any(c.startswith("Direct DEM runs at each model's best point") and "on 4 packings" in c for c in doc["conclusions"])
-    report.write_facts_report(doc, str(tmp_path))
+    writer.write_facts_report(doc, str(tmp_path))
     md = open(tmp_path / "report.md").read()
     assert "reproduce" in md and "## Confirmation runs" in md
     assert re.search(r"\| weakeningLoss \| \*\*yes\*\* \|.* \| 4/4 \|\n", md)  # beside the emulated verdict
@@ -301,9 +305,9 @@ def test_confirmation_runs_that_contradict_the_emulator_are_said_to():
 def test_the_order_fact_over_the_box_and_in_single_specimens_on_the_stand_in():
     """The stand-in's compression index grows as the suction falls (DU50.3 > DU50.2 > DU50.1 by
     construction): the order holds over the whole box, and in every confirmation specimen."""
-    opts = pipeline.Options(sizes=emulation.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
-    sp = emulation.Space(candidates.parse_calibrations(None), candidates.parse_candidates(["weakeningLoss=0.8"]))
-    doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.1", "DU50.2", "DU50.3"], sp, synthetic.synthetic_evaluator,
+    opts = pipeline.Options(sizes=designs.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
+    sp = designs.Space(candidates.parse_calibrations(None), candidates.parse_candidates(["weakeningLoss=0.8"]))
+    doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.1", "DU50.2", "DU50.3"], sp, stand_in.synthetic_evaluator,
                                opts, lambda m: None, confirm_runs=3)
     assert "compressibility_order" in doc["facts_evaluated"]
     for m in doc["models"]:
@@ -427,7 +431,7 @@ def test_e1_strength_is_the_decades_of_flooded_bond_strength_lost():
     for a in (0.0, 0.3, 0.8, 0.95):
         assert c.engine_value(c.strength_of(a)) == pytest.approx(a, abs=1e-12)
     calib = candidates.parse_calibration("test.bond_strength=2e6:3e7:log")
-    space = emulation.Space([calib], [c])
+    space = designs.Space([calib], [c])
     for ub, us in ((0.2, 0.1), (0.7, 0.5), (0.9, 0.95)):
         _, effects = space.request_inputs(np.array([ub]), {"weakeningLoss": us})
         wet = calib.from_unit(ub) * (1 - dict(effects)["weakeningLoss"])

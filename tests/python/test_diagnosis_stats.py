@@ -1,5 +1,5 @@
 """The statistics of the gap diagnosis (rockfill.diagnosis, docs/diagnosis-statistics.md) and the
-lab-data loaders (rockfill.labdata, docs/lab-data.md). Every tolerance is derived from the sample
+lab-data loaders (rockfill.inputs.labdata, docs/lab-data.md). Every tolerance is derived from the sample
 size (a standard error), so a wrong estimator or a wrong p-value fails."""
 import json
 import math
@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from rockfill import labdata
-from rockfill.diagnosis import emulation, emulator, features, residuals, sensitivity
-from rockfill.diagnosis import stats as dstats
-from rockfill.params import InputFileError
+from rockfill.inputs import labdata
+from rockfill.diagnosis.model import designs, emulator
+from rockfill.diagnosis.data import features
+from rockfill.diagnosis.statistics import residuals, sensitivity
+from rockfill.diagnosis.statistics import hypothesis_tests as dstats
+from rockfill.inputs.params import InputFileError
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SEED_TEXT = os.path.join(os.path.dirname(REPO), "shared", "seed", "000_8b155c4497d1526d.txt")
@@ -25,7 +27,7 @@ def binomial_se(p, n):
 
 # ---------------------------------------------------------------- readings and increments
 def test_increments_round_trip_within_each_test():
-    from rockfill.diagnosis.increments import to_cumulative, to_increments
+    from rockfill.diagnosis.data.increments import to_cumulative, to_increments
     blocks = [slice(0, 3), slice(3, 5)]
     Y = np.array([[1.0, 3.0, 6.0, 10.0, 15.0]])
     Z = to_increments(Y, blocks)
@@ -35,8 +37,8 @@ def test_increments_round_trip_within_each_test():
 
 def test_innovations_in_increments_equal_those_of_the_readings():
     """chol(T C T') = T chol(C): the likelihood computed in increments is that of the readings."""
-    from rockfill.diagnosis.fitting import innovations
-    from rockfill.diagnosis.increments import cumulative_covariance, increment_covariance
+    from rockfill.diagnosis.statistics.fitting import innovations
+    from rockfill.diagnosis.data.increments import cumulative_covariance, increment_covariance
     rng = np.random.default_rng(3)
     n = 6
     A = rng.standard_normal((n, n))
@@ -52,8 +54,8 @@ def test_innovations_in_increments_equal_those_of_the_readings():
 def test_innovations_of_a_batch_with_one_or_several_emulator_variances():
     """The shared factorisation (every prediction with the same var_em) and the per-prediction one
     give each prediction's own innovations."""
-    from rockfill.diagnosis.fitting import innovations
-    from rockfill.diagnosis.increments import cumulative_covariance, increment_covariance
+    from rockfill.diagnosis.statistics.fitting import innovations
+    from rockfill.diagnosis.data.increments import cumulative_covariance, increment_covariance
     rng = np.random.default_rng(4)
     n = 7
     A = rng.standard_normal((n, n))
@@ -74,9 +76,9 @@ def test_a_step_under_packing_noise_stands_out_at_its_reading():
     on increments the step's innovation exceeds 4 in >= 85 % of 50 trials and the chi2 of the
     other readings is ordinary (median / n < 2: the small-sample t inflation, about 1.4, aside);
     with the readings' correlation shrunk instead (the old model) the step is seen in <= 60 %."""
-    from rockfill.diagnosis.fitting import innovations
-    from rockfill.diagnosis.increments import increment_covariance
-    from rockfill.diagnosis.noise import increment_shrunk_covariance, shrunk_covariance
+    from rockfill.diagnosis.statistics.fitting import innovations
+    from rockfill.diagnosis.data.increments import increment_covariance
+    from rockfill.diagnosis.statistics.noise import increment_shrunk_covariance, shrunk_covariance
     rng = np.random.default_rng(7)
     n, R, step_at, trials = 12, 8, 8, 50
     seen = {increment_shrunk_covariance: [], shrunk_covariance: []}
@@ -100,7 +102,7 @@ def test_a_step_under_packing_noise_stands_out_at_its_reading():
 def test_small_sample_factor_gives_a_new_packing_unit_variance():
     """A new draw standardised by the variance of R = 6 others, times (R-1)/(R-3), has variance 1
     (Student's t_5 has 5/3); without the factor, 5/3. Tolerances: 4 s.e. of a sample variance."""
-    from rockfill.diagnosis.noise import small_sample_factor
+    from rockfill.diagnosis.statistics.noise import small_sample_factor
     rng = np.random.default_rng(11)
     R, trials = 6, 40000
     reps = rng.standard_normal((trials, R))
@@ -121,7 +123,7 @@ def test_student_innovation_density_has_unit_variance_and_tends_to_the_normal():
     normal's within 1e-5 at dof 1e7, is scipy's t scaled by sqrt((dof - 2) / dof), and has the
     t's heavy tail (at 10 s.d., dof 7, over 1e16 times the normal's); dof <= 2 is refused."""
     from scipy import integrate
-    from rockfill.diagnosis.fitting import pointwise_loglik
+    from rockfill.diagnosis.statistics.fitting import pointwise_loglik
     for dof in (3.0, 7.0, 30.0):
         f = lambda w: math.exp(pointwise_loglik(np.array(w), 0.0, dof))  # noqa: E731
         assert integrate.quad(f, -np.inf, np.inf)[0] == pytest.approx(1.0, abs=1e-8)
@@ -138,7 +140,7 @@ def test_student_innovation_density_has_unit_variance_and_tends_to_the_normal():
 
 
 def _one_test_dataset(value):
-    from rockfill.diagnosis.observations import Dataset, TestData
+    from rockfill.diagnosis.data.observations import Dataset, TestData
     n = len(value)
     t = TestData("DU50.2", "twin.csv", {}, np.arange(n), ["loading"] * n, np.linspace(100, 1000, n), np.zeros(n),
                  np.asarray(value, float), np.full(n, 1e-3), np.arange(1, n + 1))
@@ -155,8 +157,8 @@ def test_a_reading_far_outside_the_replicates_passes_for_an_effect_only_under_th
     trials, the Student in <= 3. An ordinary packing with the effect at full strength: the
     Student rejects in >= 60 % and in no more than 3 trials fewer than the normal (this is what
     it costs in power). The noise model, Likelihood, fit and LRT are the diagnosis's own."""
-    from rockfill.diagnosis.fitting import Likelihood, Predictor, fit
-    from rockfill.diagnosis.noise import noise_model
+    from rockfill.diagnosis.statistics.fitting import Likelihood, Predictor, fit
+    from rockfill.diagnosis.statistics.noise import noise_model
     rng = np.random.default_rng(21)
     n, R, at, top, trials, level = 16, 8, 9, 3.0, 30, 0.01
     step = np.zeros(n)
@@ -443,7 +445,7 @@ def test_the_mde_under_the_student_likelihood_has_at_least_its_planned_power_on_
     rejects at 0.05 in at least 80 % of 3000 trials (less 4 s.e.), whether the effect moves every
     reading (the MDE is then the normal's: the t's Fisher information is not counted) or one; the
     mean Lambda is the t's expected one (sum of kl_separation2) plus 1."""
-    from rockfill.diagnosis.fitting import pointwise_loglik
+    from rockfill.diagnosis.statistics.fitting import pointwise_loglik
     dof, n, reps = 7, 12, 3000
     rng = np.random.default_rng(11)
     for j, spread in ((np.ones(n), True), (np.r_[1.0, np.zeros(n - 1)], False)):
@@ -750,9 +752,9 @@ def test_curve_emulator_names_the_increments_it_interpolates_in():
     X, y = _all_or_nothing(1)
     Y = np.cumsum(np.column_stack([np.zeros(30), y, np.sin(3 * X[:, 0]) + X[:, 1]]), axis=1)
     # increment 0 is constant (not emulated): the flag is in the numbering of all increments
-    plain = emulation.CurveEmulator(X, Y, blocks=[slice(0, 3)])
+    plain = designs.CurveEmulator(X, Y, blocks=[slice(0, 3)])
     assert plain.check(X[:10], Y[:10]).interpolating == [[], [1]]
-    scaled = emulation.CurveEmulator(X, Y, blocks=[slice(0, 3)], strength_noise=True)
+    scaled = designs.CurveEmulator(X, Y, blocks=[slice(0, 3)], strength_noise=True)
     assert scaled.check(X[:10], Y[:10]).interpolating == [[], []]
 
 
@@ -771,12 +773,12 @@ def _packed_runs(theta, s, seeds, effect_slope=2.0):
 def _paired_setup():
     blocks = [slice(0, 3)]
     tb = np.tile(np.linspace(0.0, 1.0, 8), 3)  # replicated: the base's GP must see its packing scatter
-    base = emulation.CurveEmulator(tb[:, None], _packed_runs(tb, np.zeros(24), range(24)), blocks=blocks)
+    base = designs.CurveEmulator(tb[:, None], _packed_runs(tb, np.zeros(24), range(24)), blocks=blocks)
     X = emulator.latin_hypercube([(0.0, 1.0)] * 2, 14, 5)
     seeds = np.arange(100, 114)
     effect = _packed_runs(X[:, 0], X[:, 1], seeds)
     partner = _packed_runs(X[:, 0], np.zeros(14), seeds)
-    paired = emulation.PairedCurveEmulator(base, X, effect, partner, tb[:, None])
+    paired = designs.PairedCurveEmulator(base, X, effect, partner, tb[:, None])
     return base, paired, X, effect, blocks
 
 
@@ -797,7 +799,7 @@ def test_paired_emulator_leaves_what_the_effect_cannot_move_to_the_base_and_find
     tb = np.tile(np.linspace(0.0, 1.0, 8), 3)
     Xu = np.vstack([X, np.column_stack([tb, np.zeros(24)])])
     Yu = np.vstack([effect, _packed_runs(tb, np.zeros(24), range(24))])
-    unpaired = emulation.CurveEmulator(Xu, Yu, blocks=blocks, strength_noise=True)
+    unpaired = designs.CurveEmulator(Xu, Yu, blocks=blocks, strength_noise=True)
     moved = unpaired.predict_increments(U[[1]])[0][0, 0] - unpaired.predict_increments(U[[0]])[0][0, 0]
     assert abs(moved) > 0.1  # 0.45 with these seeds, where the paired emulator moves it by exactly 0
 
@@ -812,17 +814,17 @@ def test_paired_emulator_check_covers_new_unpaired_runs_and_refuses_a_wrong_effe
 
 
 def test_paired_design_gives_each_candidate_training_run_a_partner_on_the_same_packing():
-    from rockfill.diagnosis.candidates import CalibrationParameter, Candidate
-    space = emulation.Space([CalibrationParameter("test.bond_strength", 1e6, 1e7, True)],
+    from rockfill.diagnosis.model.candidates import CalibrationParameter, Candidate
+    space = designs.Space([CalibrationParameter("test.bond_strength", 1e6, 1e7, True)],
                             [Candidate("weakeningLoss", 0.9), Candidate("corrosionRate", 1.0)])
-    sizes = emulation.DesignSizes(base_train=4, candidate_train=5, holdout=3)
-    plain = emulation._design_points(space, emulation.Design.make(space, sizes), [1, 2, 3])
+    sizes = designs.DesignSizes(base_train=4, candidate_train=5, holdout=3)
+    plain = designs._design_points(space, designs.Design.make(space, sizes), [1, 2, 3])
     sizes.paired = True
-    entries, points = emulation._design_points(space, emulation.Design.make(space, sizes), [1, 2, 3])
+    entries, points = designs._design_points(space, designs.Design.make(space, sizes), [1, 2, 3])
     n = len(plain[0])
     assert points[:n] == plain[1][:n] or all(  # the unpaired runs are unchanged (cached runs reused)
         np.array_equal(a[0], b[0]) and a[1] == b[1] and a[2] == b[2] for a, b in zip(points[:n], plain[1]))
-    runs = [i for i, e in enumerate(entries[:n]) if e[0] != emulation.BASE and e[1] == "train"]
+    runs = [i for i, e in enumerate(entries[:n]) if e[0] != designs.BASE and e[1] == "train"]
     assert len(entries) == n + len(runs) == n + 10
     for i, j in zip(runs, range(n, len(entries))):
         assert entries[j][0] == entries[i][0] and entries[j][1] == "pair"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import rockfill as rf
-from rockfill import forcechains
+from rockfill.protocol import forcechains
 
 R = 0.005  # sub-disk radius
 

@@ -21,8 +21,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.configuration import set_hypothesis_home_dir
 
-from rockfill import params, specimen, study, studytable
-from rockfill.params import InputFileError
+from rockfill.inputs import params
+from rockfill.specimen import builder
+from rockfill.study import runner, table
+from rockfill.inputs.params import InputFileError
 
 set_hypothesis_home_dir(os.path.join(tempfile.gettempdir(), "rockfill-hypothesis"))  # not in the checkout
 EXAMPLES = collections.Counter()
@@ -242,7 +244,7 @@ def tiny_specimen():
          "bond_moment": np.array([0.0]), "bond_intact": np.array([1.0]), "bond_damage": np.array([0.0]),
          "wall_point": np.array([[0.0, 0.0], [0.06, 0.0], [0.0, 0.0], [0.0, 0.02]]),
          "grain_radius": np.array([0.03])}
-    return specimen.Specimen(a, {"seed": 1, "scale": 0.01})
+    return builder.Specimen(a, {"seed": 1, "scale": 0.01})
 
 
 def _float_array(a):
@@ -259,7 +261,7 @@ BREAKS = {
 VALUE_BREAKS = [("disk_r", -0.01), ("disk_r", 0.0), ("disk_clump", 5), ("disk_clump", -1), ("bond_a", 3),
                 ("bond_b", -2), ("bond_intact", 0.5), ("bond_damage", 1.5), ("clump_grain", -1),
                 ("grain_radius", 0.0), ("grain_radius", -0.03)]
-ONE_D = [k for k in specimen.ARRAYS if k != "wall_point"]  # "2d" makes these two-dimensional
+ONE_D = [k for k in builder.ARRAYS if k != "wall_point"]  # "2d" makes these two-dimensional
 
 
 def save(spec, folder, name="s.npz"):
@@ -269,7 +271,7 @@ def save(spec, folder, name="s.npz"):
 
 
 def test_tiny_specimen_is_accepted(folder):
-    spec = specimen.load(save(tiny_specimen(), folder))
+    spec = builder.load(save(tiny_specimen(), folder))
     assert spec.n_disks == 3 and spec.n_bonds == 1
 
 
@@ -280,14 +282,14 @@ def test_specimen_arrays_broken(folder, data):
     a = spec.a
     if data.draw(st.booleans()):
         kind = data.draw(st.sampled_from(sorted(BREAKS)))
-        name = data.draw(st.sampled_from(_float_array(a) if kind == "nan" else ONE_D if kind == "2d" else specimen.ARRAYS))
+        name = data.draw(st.sampled_from(_float_array(a) if kind == "nan" else ONE_D if kind == "2d" else builder.ARRAYS))
         BREAKS[kind](a, name, data.draw(st.integers(0, 10)))
     else:
         name, value = data.draw(st.sampled_from(VALUE_BREAKS))
         a[name] = a[name].copy()
         a[name][data.draw(st.integers(0, len(a[name]) - 1))] = value
     path = save(spec, folder)
-    ok, msg = clean_error(lambda: specimen.load(path), path, "specimen.load")
+    ok, msg = clean_error(lambda: builder.load(path), path, "specimen.load")
     assert msg is not None, name
 
 
@@ -328,7 +330,7 @@ def test_specimen_files_broken(folder, data):
         raw = data.draw(st.sampled_from([json.dumps(h).encode(), b"\xff\x00{", json.dumps(h).encode()[:-1]]))
         bad = _archive(dict(members, **{"header.npy": _npy(np.frombuffer(raw, dtype=np.uint8))}))
     path = write_bytes(folder, "bad.npz", bad)
-    ok, msg = clean_error(lambda: specimen.load(path), path, "specimen.load")
+    ok, msg = clean_error(lambda: builder.load(path), path, "specimen.load")
     assert msg is not None, how
 
 
@@ -354,7 +356,7 @@ def valid_table(t):
        | st.text(max_size=200).map(lambda s: [s.split(" ")]))
 def test_table_parser(folder, lines):
     path = write_bytes(folder, "t.table", "\n".join(" ".join(f) for f in lines).encode("utf-8", "surrogatepass"))
-    ok, msg = clean_error(lambda: studytable.read_table(path), path, "read_table")
+    ok, msg = clean_error(lambda: table.read_table(path), path, "read_table")
     if ok is not None:
         valid_table(ok)
     else:
@@ -365,7 +367,7 @@ def test_table_parser(folder, lines):
 @given(st.binary(max_size=300))
 def test_table_random_bytes(folder, blob):
     path = write_bytes(folder, "t.table", blob)
-    ok, _ = clean_error(lambda: studytable.load(path), path, "read_table")
+    ok, _ = clean_error(lambda: table.load(path), path, "read_table")
     if ok is not None:
         valid_table(ok)
 
@@ -377,13 +379,13 @@ OPTIONS = {}
 @given(st.tuples(*(st.just(VALID[c]) | TOKENS for c in COLUMNS)))
 def test_table_row_resolution(folder, tokens):
     """A row of random values: a valid run, or a failed row naming the file, line and column."""
-    OPTIONS.setdefault("o", study._options(folder, 1000, None))
+    OPTIONS.setdefault("o", runner._options(folder, 1000, None))
     path = write_bytes(folder, "r.table", (" ".join(COLUMNS) + "\n" + " ".join(tokens) + "\n").encode())
-    t, msg = clean_error(lambda: studytable.read_table(path), path, "resolve_row")
+    t, msg = clean_error(lambda: table.read_table(path), path, "resolve_row")
     if t is None:
         return
     with time_limit():
-        task = study.resolve_row(t, t.rows[0], STUDY, OPTIONS["o"])
+        task = runner.resolve_row(t, t.rows[0], STUDY, OPTIONS["o"])
     if task["status"] == "failed":
         assert task["error"].startswith(f"{path}: line 2: "), task["error"]
     else:
@@ -400,7 +402,7 @@ SWEEPS = [{"format": "rockfill-sweep/1", "method": "grid", "parameters": {"test.
 
 
 def valid_sweep(t):
-    assert 1 <= len(t.rows) <= studytable.MAX_ROWS and t.columns
+    assert 1 <= len(t.rows) <= table.MAX_ROWS and t.columns
     for r in t.rows:
         assert set(r.values) == set(t.columns)
         assert all(isinstance(v, (str, bool)) or finite(v) for v in r.values.values())
@@ -409,14 +411,14 @@ def valid_sweep(t):
 @FUZZ
 @given(mutations(SWEEPS))
 def test_sweep(m):
-    check_mutated(m, studytable.sweep_table, valid_sweep, "sweep", also=("n:", "seed:"))
+    check_mutated(m, table.sweep_table, valid_sweep, "sweep", also=("n:", "seed:"))
 
 
 @FEW
 @given(st.binary(max_size=300) | st.integers(0, 150).map(lambda k: json.dumps(SWEEPS[1])[:k].encode()))
 def test_sweep_files_random_or_truncated(folder, blob):
     path = write_bytes(folder, "s.json", blob)
-    ok, msg = clean_error(lambda: studytable.load_sweep(path), path, "sweep")
+    ok, msg = clean_error(lambda: table.load_sweep(path), path, "sweep")
     assert msg is not None
 
 

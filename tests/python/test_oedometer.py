@@ -9,7 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from rockfill import forcechains, oedometer, packing, params, specimen
+from rockfill.protocol import forcechains, oedometer, packing_state
+from rockfill.inputs import params
+from rockfill.specimen import builder
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -75,8 +77,8 @@ def test_void_ratio_matches_an_independent_computation(small_specimen):
 
 def test_specimen_deterministic_per_seed_and_roundtrip(small_specimen, tmp_path):
     p, spec, path = small_specimen
-    again = specimen.load(path)
-    for k in specimen.ARRAYS:
+    again = builder.load(path)
+    for k in builder.ARRAYS:
         np.testing.assert_array_equal(again.a[k], spec.a[k])
     assert again.header["seed"] == 1 and again.header["scale"] == 0.05
 
@@ -87,8 +89,8 @@ def test_specimen_file_errors(small_specimen, tmp_path):
     cut = tmp_path / "cut.npz"
     cut.write_bytes(blob[: len(blob) // 2])
     with pytest.raises(params.InputFileError, match="truncated"):
-        specimen.load(str(cut))
-    other = specimen.Specimen(dict(spec.a), dict(spec.header))
+        builder.load(str(cut))
+    other = builder.Specimen(dict(spec.a), dict(spec.header))
     other.save(str(tmp_path / "v.npz"))
     # Another format version in the header.
     import zipfile
@@ -103,9 +105,9 @@ def test_specimen_file_errors(small_specimen, tmp_path):
         for n, b in members.items():
             z.writestr(n, b)
     with pytest.raises(params.InputFileError, match="rockfill-specimen/0"):
-        specimen.load(str(tmp_path / "old.npz"))
+        builder.load(str(tmp_path / "old.npz"))
     with pytest.raises(params.InputFileError, match="no such"):
-        specimen.load(str(tmp_path / "missing.npz"))
+        builder.load(str(tmp_path / "missing.npz"))
 
 
 # ---------------------------------------------------------------- servo and protocols
@@ -173,7 +175,7 @@ def test_outputs_exist_and_reread(small_specimen, tmp_path):
             else:
                 assert float(df[c][i]) == pytest.approx(float(r[c]), rel=1e-9, abs=1e-12)
     pk = oedometer.read_curve(str(out / "packing.csv"))  # any CSV of the run
-    assert list(pk.columns) == list(packing.COLUMNS) and list(pk["stage"]) == [r["stage"] for r in rows]
+    assert list(pk.columns) == list(packing_state.COLUMNS) and list(pk["stage"]) == [r["stage"] for r in rows]
     assert np.all((pk["sliding_fraction"] >= 0) & (pk["sliding_fraction"] <= 1))
     assert np.all(pk["inter_grain_contacts"] > 0) and np.all(pk["grain_coordination"] > 0)
     m = json.load(open(out / "manifest.json"))
@@ -209,7 +211,7 @@ def test_rate_independence(tmp_path):
     p = params.load_study()
     pr = short_protocol(stages=[{"phase": "loading", "stress": 100e3}, {"phase": "loading", "stress": 200e3},
                                 {"phase": "unloading", "stress": 100e3}])
-    specs = [specimen.build(p, scale=0.05, seed=s) for s in (11, 12, 13, 14)]
+    specs = [builder.build(p, scale=0.05, seed=s) for s in (11, 12, 13, 14)]
     seeds = np.array([_strain_at(p, sp, pr, str(tmp_path / f"s{k}")) for k, sp in enumerate(specs)])
     spread = seeds.max(axis=0) - seeds.min(axis=0)
     assert np.all(spread > 0)

@@ -9,8 +9,9 @@ import os
 import numpy as np
 import pytest
 
-from rockfill import params, specimen
-from rockfill.params import InputFileError
+from rockfill.inputs import params
+from rockfill.specimen import builder
+from rockfill.inputs.params import InputFileError
 
 LITERAL = os.path.join(params.DATA, "study-literal.json")
 
@@ -103,7 +104,7 @@ def test_removed_parameters_are_gone(study, name):
 
 def _two_disk_specimen(r=0.002):
     a = {"disk_r": np.array([r, 3 * r])}
-    return specimen.Specimen(a, {})
+    return builder.Specimen(a, {})
 
 
 @pytest.mark.parametrize("path", [None, LITERAL])

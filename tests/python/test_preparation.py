@@ -4,7 +4,9 @@ judge the packing (docs/oedometer.md)."""
 import numpy as np
 import pytest
 
-from rockfill import equilibrium, params, specimen_cache
+from rockfill.protocol import equilibrium
+from rockfill.inputs import params
+from rockfill.specimen import cache
 
 
 class Creeping:
@@ -76,9 +78,9 @@ def test_servo_then_hold_bad_arguments():
 
 def test_specimen_cache_key_covers_the_preparation_bond_stiffness(tmp_path):
     p = params.load_study()
-    a = specimen_cache.specimen_path(p, 0.05, 1, str(tmp_path))
-    b = specimen_cache.specimen_path(p, 0.05, 1, str(tmp_path), bond_stiffness=0.95e8)
-    c = specimen_cache.specimen_path(p, 0.05, 1, str(tmp_path), bond_stiffness=1.1e8)
+    a = cache.specimen_path(p, 0.05, 1, str(tmp_path))
+    b = cache.specimen_path(p, 0.05, 1, str(tmp_path), bond_stiffness=0.95e8)
+    c = cache.specimen_path(p, 0.05, 1, str(tmp_path), bond_stiffness=1.1e8)
     assert len({a, b, c}) == 3 and "_kb9.5e+07_" in b
 
 
@@ -88,10 +90,10 @@ def test_preparation_bond_stiffness_of_a_test():
     specimen (--shared-specimen), is prepared with preparation.bond_stiffness (None: the
     parameter file's value, the specimen cache's key without a stiffness)."""
     p = params.load_study()
-    assert specimen_cache.preparation_bond_stiffness(p, "MINE.1") is None
-    assert specimen_cache.preparation_bond_stiffness(p, "DU50.3") == p["bond_stiffness_by_test"]["DU50.3"] == 1.1e8
-    assert specimen_cache.preparation_bond_stiffness(p, "DU50.3", shared=True) is None
-    assert specimen_cache.preparation_bond_stiffness(p) is None
+    assert cache.preparation_bond_stiffness(p, "MINE.1") is None
+    assert cache.preparation_bond_stiffness(p, "DU50.3") == p["bond_stiffness_by_test"]["DU50.3"] == 1.1e8
+    assert cache.preparation_bond_stiffness(p, "DU50.3", shared=True) is None
+    assert cache.preparation_bond_stiffness(p) is None
 
 
 def _two_grain_scene(overlap, inner=0.0):
@@ -116,7 +118,7 @@ def _two_grain_scene(overlap, inner=0.0):
 
 
 def test_internal_pressure_is_the_love_weber_sum_between_grains():
-    from rockfill import specimen
+    from rockfill.specimen import builder
     S, walls, centre = _two_grain_scene(overlap=1e-5)
     c = S.contacts()
     g = S.bodyGrains()[S.diskBodies()]
@@ -131,21 +133,21 @@ def test_internal_pressure_is_the_love_weber_sum_between_grains():
     l = pos[2:].mean(0) - pos[:2].mean(0)
     expected = (c["fx"][between][0] * l[0] + c["fy"][between][0] * l[1]) / (2.0 * 4.0)
     assert expected == pytest.approx(f * (centre[1, 0] - centre[0, 0]) / 8.0, rel=1e-4)
-    assert specimen.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-9)
-    assert specimen._grain_coordination(S) == pytest.approx(1.0)  # one contact each
+    assert builder.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-9)
+    assert builder._grain_coordination(S) == pytest.approx(1.0)  # one contact each
 
 
 def test_internal_pressure_ignores_forces_inside_a_grain():
-    from rockfill import specimen
+    from rockfill.specimen import builder
     S, walls, _ = _two_grain_scene(overlap=-1e-3, inner=1e-5)  # grains apart, grain 0 squeezed
     c = S.contacts()
     assert c["fn"].max() == pytest.approx(1e8 * 1e-5 / 2, rel=1e-3)  # grain 0 squeezed (kn in series)
-    assert specimen.internal_pressure(S, walls) == 0.0
-    assert specimen._grain_coordination(S) == 0.0
+    assert builder.internal_pressure(S, walls) == 0.0
+    assert builder._grain_coordination(S) == 0.0
 
 
 def test_a_body_outside_any_grain_counts_as_a_grain_of_its_own():
-    from rockfill import specimen
+    from rockfill.specimen import builder
     S, walls, _ = _two_grain_scene(overlap=1e-5)
     S.setGrains(np.array([0.0, 0.0, -1.0, -1.0]))  # clumps 2 and 3: free bodies, no grain
     S.run(1)
@@ -160,7 +162,7 @@ def test_a_body_outside_any_grain_counts_as_a_grain_of_its_own():
             l = centre[key[b]] - centre[key[a]]
             expected += (fx * l[0] + fy * l[1]) / 8.0
     assert expected > 0 and ((body[c["a"]] == 1) & (body[c["b"]] == 2)).sum() == 1
-    assert specimen.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-6)
+    assert builder.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-6)
 
 
 # ---------------------------------------------------------------- the study's preparation

@@ -11,7 +11,8 @@ import sys
 
 import pytest
 
-from rockfill import oedometer, params
+from rockfill.protocol import oedometer
+from rockfill.inputs import params
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -144,7 +145,8 @@ def test_cli_checks_a_given_specimen_at_its_own_scale(study, tmp_path, monkeypat
     refused although it would pass at --scale 1."""
     import numpy as np
 
-    from rockfill import checkpoint, specimen
+    from rockfill.protocol import checkpoint
+    from rockfill.specimen import builder
     monkeypatch.setattr(checkpoint, "stop_on_signals", lambda: None)
 
     def run(spec, *args, **kw):
@@ -162,7 +164,7 @@ def test_cli_checks_a_given_specimen_at_its_own_scale(study, tmp_path, monkeypat
     cli = _cli()
     for scale, cli_scale, refused in ((1.0, None, False), (0.02, "1", True)):
         path = str(tmp_path / f"spec{scale}.npz")
-        specimen.Specimen(dict(a), {"seed": 1, "scale": scale}).save(path)
+        builder.Specimen(dict(a), {"seed": 1, "scale": scale}).save(path)
         f = 0.5 * (imax / by_hand(study, 1.0, 5e3)) ** 2 if not refused else 2 * (imax / by_hand(study, 0.02, 5e3)) ** 2
         argv = ["--specimen", path, "--set", f"loading.density_scaling={f}", "--out", str(tmp_path / "o"), "--quiet"]
         argv += ["--scale", cli_scale] if cli_scale else []

@@ -9,7 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from rockfill import forcechains, oedometer, reproduction
+from rockfill.protocol import forcechains, oedometer
+from rockfill.study import reproduction
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPT = os.path.join(REPO, "scripts", "study_reproduction.py")

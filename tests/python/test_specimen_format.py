@@ -10,8 +10,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from rockfill import specimen
-from rockfill.params import InputFileError
+from rockfill.specimen import builder
+from rockfill.inputs.params import InputFileError
 
 
 def hand_made():
@@ -24,7 +24,7 @@ def hand_made():
          "bond_intact": np.array([1.0]), "bond_damage": np.array([0.0]),
          "wall_point": np.array([[0.0, 0.0], [0.1, 0.0], [0.0, 0.0], [0.0, 0.04]]),
          "grain_radius": np.array([0.031, 0.016])}
-    return specimen.Specimen(a, {"seed": 1, "scale": 0.01})
+    return builder.Specimen(a, {"seed": 1, "scale": 0.01})
 
 
 def saved(spec, tmp_path, name="s.npz"):
@@ -34,7 +34,7 @@ def saved(spec, tmp_path, name="s.npz"):
 
 
 def test_hand_made_specimen_loads_with_its_void_ratios(tmp_path):
-    spec = specimen.load(saved(hand_made(), tmp_path))
+    spec = builder.load(saved(hand_made(), tmp_path))
     assert spec.n_grains == 2 and spec.header["format"] == "rockfill-specimen/2"
     np.testing.assert_array_equal(spec.a["grain_radius"], [0.031, 0.016])
     solid = math.pi * (3 * 0.01 ** 2 + 0.015 ** 2)
@@ -53,7 +53,7 @@ def test_bad_grain_radius_refused(tmp_path, radii, why):
     spec.a["grain_radius"] = np.array(radii, dtype=float)
     path = saved(spec, tmp_path)
     with pytest.raises(InputFileError) as e:
-        specimen.load(path)
+        builder.load(path)
     msg = str(e.value)
     assert msg.startswith(f"{path}: array grain_radius: ") and why in msg, msg
 
@@ -64,7 +64,7 @@ def test_grain_count_follows_clump_grain(tmp_path):
     spec = hand_made()
     spec.a["clump_grain"] = np.array([0, 0, 2])
     with pytest.raises(InputFileError, match=r"grain_radius: .*\(3 grains\)"):
-        specimen.load(saved(spec, tmp_path))
+        builder.load(saved(spec, tmp_path))
 
 
 def _members(path):
@@ -91,8 +91,8 @@ def test_file_without_grain_radius_or_of_format_1_refused(tmp_path):
     missing = tmp_path / "missing.npz"  # a format-2 header over arrays without grain_radius
     _write(missing, {n: b for n, b in members.items() if n != "grain_radius.npy"})
     with pytest.raises(InputFileError, match=f"{missing}: not a readable rockfill specimen"):
-        specimen.load(str(missing))
+        builder.load(str(missing))
     v1 = tmp_path / "v1.npz"  # a format-1 header: refused by its version, naming both
     _write(v1, dict(members, **{"header.npy": _header_npy(dict(h, format="rockfill-specimen/1"))}))
     with pytest.raises(InputFileError, match="rockfill-specimen/1.*rockfill-specimen/2"):
-        specimen.load(str(v1))
+        builder.load(str(v1))

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from rockfill import params, specimen
+from rockfill.inputs import params
+from rockfill.specimen import builder
 
 
 def _placed(p, scale, seed):
@@ -13,8 +14,8 @@ def _placed(p, scale, seed):
     g = p["grains"]
     w, h = p["box"]["width"] * math.sqrt(scale), p["box"]["height"] * math.sqrt(scale)
     n = max(1, int(round(g["count"] * scale)))
-    R = specimen.exo_radii(p, n, rng)
-    xy, alpha = specimen.place_exo_disks(R, w, h, rng, g["undersize"])
+    R = builder.exo_radii(p, n, rng)
+    xy, alpha = builder.place_exo_disks(R, w, h, rng, g["undersize"])
     return R, xy, alpha, w, h
 
 
@@ -49,7 +50,7 @@ def test_seed_599_at_scale_003_builds_its_grains():
     overlap)."""
     p = params.load_study()
     R, xy, alpha, w, h = _placed(p, 0.03, 599)
-    spec = specimen._hex_grains(p, xy, R, np.random.default_rng(0), w, h)
+    spec = builder._hex_grains(p, xy, R, np.random.default_rng(0), w, h)
     a = spec.a
     assert np.all(np.bincount(a["clump_grain"][a["disk_clump"]]) == 19)
     centre = xy[a["clump_grain"][a["disk_clump"]]]

@@ -6,7 +6,7 @@ import io
 
 import pytest
 
-from rockfill import runio
+from rockfill.common import progress
 
 
 class Stream(io.StringIO):
@@ -28,7 +28,7 @@ class Clock:
 
 def line(tty, **kw):
     s, c = Stream(tty), Clock()
-    return runio.StatusLine("specimen", stream=s, clock=c, **kw), s, c
+    return progress.StatusLine("specimen", stream=s, clock=c, **kw), s, c
 
 
 @pytest.fixture(autouse=True)

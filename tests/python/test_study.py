@@ -13,9 +13,12 @@ import time
 import numpy as np
 import pytest
 
-from rockfill import oedometer, params, specimen, study, studytable
-from rockfill.params import InputFileError
-from rockfill.specimen_cache import specimen_for
+from rockfill.protocol import oedometer
+from rockfill.inputs import params
+from rockfill.specimen import builder
+from rockfill.study import runner, table as studytable
+from rockfill.inputs.params import InputFileError
+from rockfill.specimen.cache import specimen_for
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPTS = os.path.join(REPO, "scripts")
@@ -57,7 +60,7 @@ def spec(folder):
         try:
             specimen_for(p, scale, seed, str(folder / "specimens"), lambda m: None)
             return {"scale": scale, "seed": seed}
-        except specimen.PreparationError as e:
+        except builder.PreparationError as e:
             errors.append(f"scale {scale} seed {seed}: {e}")
     pytest.fail("no small specimen could be prepared: " + "; ".join(errors))
 
@@ -69,7 +72,7 @@ def run_cli(*args):
 
 def numeric_outputs(path):
     """results.csv without the run times (the rest must be bit-identical between hosts)."""
-    return [{k: v for k, v in r.items() if k != "run_seconds"} for r in study.read_results(path)]
+    return [{k: v for k, v in r.items() if k != "run_seconds"} for r in runner.read_results(path)]
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +87,7 @@ def local(folder, spec):
 
 
 def again(table, out, folder, **kw):
-    return study.run_study(table, out, workers=2, max_stage_steps=STEPS, specimens=str(folder / "specimens"),
+    return runner.run_study(table, out, workers=2, max_stage_steps=STEPS, specimens=str(folder / "specimens"),
                            progress=False, log=lambda m: None, **kw)
 
 
@@ -101,8 +104,8 @@ def test_local_pool_runs_every_row(local):
         assert m["status"] == "finished" and m["study"]["key"] == r["key"]
         assert m["parameters"]["test"]["friction"] == float(r["test.friction"])
         curve = oedometer.read_curve(os.path.join(out, "runs", r["key"], "curve.csv"))
-        assert float(r["e_final"]) == pytest.approx(float(curve["e"].iloc[-1]), rel=1e-9)
-        assert int(r["broken_bonds"]) == int(curve["broken_bonds"].iloc[-1])
+        assert float(r["e_final"]) == pytest.approx(float(curve["e"][-1]), rel=1e-9)
+        assert int(r["broken_bonds"]) == int(curve["broken_bonds"][-1])
     assert os.path.getsize(os.path.join(out, "summary.png")) > 1000
     assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
 
@@ -131,7 +134,7 @@ def test_invalid_row_is_reported_and_the_others_finish(local, folder, spec):
     r = run_cli(table, "--out", out, "--workers", "2", "--specimens", str(folder / "specimens"),
                 "--max-stage-steps", str(STEPS), "--quiet")
     assert r.returncode == 1 and "row 5 failed" in r.stderr
-    res = study.read_results(os.path.join(out, "results.csv"))
+    res = runner.read_results(os.path.join(out, "results.csv"))
     assert [x["status"] for x in res] == ["ok"] * 4 + ["failed"]
     assert f"{table}: line 7" in res[4]["error"] and "test.friction" in res[4]["error"] and "-1" in res[4]["error"]
     assert [x["key"] for x in res[:4]] == [x["key"] for x in rows]
@@ -149,12 +152,12 @@ def test_exception_in_a_run_fails_that_row_only(folder, spec, monkeypatch):
             raise RuntimeError("boom")
         return real(spec, p, *a, **kw)
     monkeypatch.setattr(oedometer, "run", flaky)
-    rep = study.run_study(path, str(folder / "grid"), workers=1, max_stage_steps=STEPS,
+    rep = runner.run_study(path, str(folder / "grid"), workers=1, max_stage_steps=STEPS,
                           specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
     assert [r["status"] for r in rep.results] == ["ok", "failed"] and rep.failed == [2]
     assert rep.results[1]["error"] == "RuntimeError: boom"
     monkeypatch.setattr(oedometer, "run", real)
-    rep = study.run_study(path, str(folder / "grid"), workers=1, max_stage_steps=STEPS,
+    rep = runner.run_study(path, str(folder / "grid"), workers=1, max_stage_steps=STEPS,
                           specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
     assert rep.ran == [2] and rep.failed == []  # a failed row runs again on a rerun
 
@@ -162,7 +165,7 @@ def test_exception_in_a_run_fails_that_row_only(folder, spec, monkeypatch):
 def test_identical_rows_run_once(folder, spec):
     path = write(folder / "twice.table", "test.friction test scale seed description\n"
                                          "0.35 'tiny.json' {scale} {seed} a\n0.35 = = = b\n".format(**spec))
-    rep = study.run_study(path, str(folder / "twice"), workers=2, max_stage_steps=STEPS,
+    rep = runner.run_study(path, str(folder / "twice"), workers=2, max_stage_steps=STEPS,
                           specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
     a, b = rep.results
     assert rep.ran == [1, 2] and a["key"] == b["key"] and os.listdir(folder / "twice" / "runs") == [a["key"]]
@@ -218,7 +221,7 @@ def dask_cluster(tmp_path):
 @pytest.mark.filterwarnings("ignore:make_current is deprecated:DeprecationWarning")
 def test_dask_cluster_gives_the_same_results_table(local, folder, dask_cluster):
     table, _, rows = local
-    rep = study.run_study(table, str(folder / "dask"), scheduler=dask_cluster, max_stage_steps=STEPS,
+    rep = runner.run_study(table, str(folder / "dask"), scheduler=dask_cluster, max_stage_steps=STEPS,
                           specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
     assert rep.ran == [1, 2, 3, 4] and rep.failed == []
     assert numeric_outputs(folder / "dask" / "results.csv") == rows
@@ -242,7 +245,7 @@ def test_yade_double_batch_runs_the_rows_and_study_gathers_them(folder, spec, tm
     logs = "".join(open(tmp_path / f"line{n}.log").read() for n in (2, 3) if (tmp_path / f"line{n}.log").exists())
     assert r.returncode == 0 and "FAILED" not in r.stdout, r.stdout + logs
     assert "study_row: " in logs and ": ok (key" in logs
-    rep = study.run_study(table, str(out), workers=1, max_stage_steps=STEPS, specimens=str(folder / "specimens"),
+    rep = runner.run_study(table, str(out), workers=1, max_stage_steps=STEPS, specimens=str(folder / "specimens"),
                           progress=False, log=lambda m: None)
     assert rep.ran == [] and rep.skipped == [1, 2]  # the same keys under YADE and python3
 
@@ -307,10 +310,10 @@ def test_unknown_column_named_with_a_suggestion(tmp_path):
     t = studytable.read_table(write(tmp_path / "t.table", "# x\ntest.fricton seed\n0.3 1\n"))
     with pytest.raises(InputFileError, match=r"t.table: line 2: column test.fricton: not a study parameter.*did you mean "
                                              r"test.friction"):
-        study.check_columns(t, params.load_study())
+        runner.check_columns(t, params.load_study())
     t = studytable.read_table(write(tmp_path / "e.table", "effect.weakening\n0.3\n"))
     with pytest.raises(InputFileError, match="column effect.weakening: .*effect.weakeningLoss"):
-        study.check_columns(t, params.load_study())
+        runner.check_columns(t, params.load_study())
 
 
 @pytest.mark.parametrize("column, value, match", [
@@ -330,7 +333,7 @@ def test_unknown_column_named_with_a_suggestion(tmp_path):
 def test_bad_row_values_fail_that_row_naming_line_and_field(tmp_path, column, value, match):
     path = write(tmp_path / "t.table", f"{column}\n{value}\n")
     t = studytable.read_table(path)
-    task = study.resolve_row(t, t.rows[0], params.load_study(), study._options(tmp_path, STEPS, None))
+    task = runner.resolve_row(t, t.rows[0], params.load_study(), runner._options(tmp_path, STEPS, None))
     assert task["status"] == "failed"
     assert task["error"].startswith(f"{path}: line 2: ")
     assert re.search(match, task["error"]), task["error"]
@@ -396,24 +399,24 @@ def test_compression_and_swelling_indices_from_a_curve():
     peak = load[-1]["e"]
     unload = [row("unloading", s, peak + 0.05 * (np.log10(800) - np.log10(s))) for s in (400, 100)]
     rows = [row("seating", 5, 0.9)] + load + unload + [row("loading", 900, 0.0)]
-    assert study.compression_index(rows) == pytest.approx(0.2, rel=1e-12)
-    assert study.swelling_index(rows) == pytest.approx(0.05, rel=1e-12)
-    assert np.isnan(study.swelling_index(load)) and np.isnan(study.compression_index(rows[:2]))
+    assert runner.compression_index(rows) == pytest.approx(0.2, rel=1e-12)
+    assert runner.swelling_index(rows) == pytest.approx(0.05, rel=1e-12)
+    assert np.isnan(runner.swelling_index(load)) and np.isnan(runner.compression_index(rows[:2]))
 
 
 def test_row_key_covers_what_sets_the_result():
     p, pr = params.load_study(), params.load_protocol("DU50.1")
     args = (p, pr, 1, 0.05, {}, 1000, "v1")
-    base = study.row_key(*args)
-    assert base == study.row_key(json.loads(json.dumps(p)), *args[1:])
+    base = runner.row_key(*args)
+    assert base == runner.row_key(json.loads(json.dumps(p)), *args[1:])
     changes = {0: params.override(p, ["test.friction=0.4"]), 1: params.load_protocol("DU50.2"), 2: 2, 3: 0.1,
                4: {"weakeningLoss": 0.3}, 5: 2000, 6: "v2"}
-    keys = {study.row_key(*(args[:i] + (v,) + args[i + 1:])) for i, v in changes.items()}
+    keys = {runner.row_key(*(args[:i] + (v,) + args[i + 1:])) for i, v in changes.items()}
     assert len(keys) == 7 and base not in keys
 
 
 def test_run_keys_follow_the_engine_sources_not_docs_or_the_diagnosis(tmp_path):
-    from rockfill.runio import engine_version
+    from rockfill.common.manifest import engine_version
     files = {"CMakeLists.txt": "project(x)", "pkg/dem/Law.cpp": "int k = 1;", "scripts/rockfill/oedometer.py": "A = 1",
              "scripts/rockfill/diagnosis/fitting.py": "B = 1", "docs/law.md": "# law", "tests/t.py": "C = 1"}
     for rel, text in files.items():

@@ -10,7 +10,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from rockfill import caserun, cases
+from rockfill.engines import rockfill_case_runner, case_format
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -18,7 +18,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 def run_yade(yade, case, tmp_path):
     path = tmp_path / "case.json"
     out = tmp_path / "yade.csv"
-    cases.save_case(case, str(path))
+    case_format.save_case(case, str(path))
     r = subprocess.run([yade, "-n", "-j1", "-x", os.path.join(REPO, "scripts", "yade_run_case.py"), str(path), str(out)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, f"yade failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
@@ -43,9 +43,9 @@ def collision_summary(res, case):
 
 
 def test_two_disk_collision_matches_yade(yade, tmp_path):
-    case = cases.two_disk_collision(r=0.01, kn=5e8, v=0.5)
+    case = case_format.two_disk_collision(r=0.01, kn=5e8, v=0.5)
     case["disks"]["vx"] = [0.5, -0.5]
-    ours = caserun.run_case_rockfill(case)
+    ours = rockfill_case_runner.run_case_rockfill(case)
     theirs = run_yade(yade, case, tmp_path)
     e_ours, t_ours = collision_summary(ours, case)
     e_yade, t_yade = collision_summary(theirs, case)
@@ -65,18 +65,18 @@ def jammed_compression_case(n=200, seed=1, strain=0.005, steps=30000):
     compressed further by `strain` at constant top-wall speed. Starting both engines from the
     same jammed state keeps the comparison free of the chaotic rearrangements of a loose
     packing, whose force history no two codes (or two round-off paths) can share."""
-    case = cases.confined_compression(n=n, seed=seed, strain=0.04, steps=60000)
-    S, _, _ = caserun.build_scene(case)
+    case = case_format.confined_compression(n=n, seed=seed, strain=0.04, steps=60000)
+    S, _, _ = rockfill_case_runner.build_scene(case)
     S.run(case["steps"])
     side = S.wallPoint(1)[0] - S.wallPoint(0)[0]
-    out = caserun.scene_to_case(S, case, steps, {3: (0.0, -strain * side / (steps * S.dt))})
+    out = rockfill_case_runner.scene_to_case(S, case, steps, {3: (0.0, -strain * side / (steps * S.dt))})
     out["record_every"] = 500
     return out
 
 
 def test_confined_compression_wall_force_matches_yade(yade, tmp_path):
     case = jammed_compression_case()
-    ours = caserun.run_case_rockfill(case)
+    ours = rockfill_case_runner.run_case_rockfill(case)
     theirs = run_yade(yade, case, tmp_path)
     assert len(ours["step"]) == len(theirs["step"])
     # Row 0: YADE records the forces of its first contact pass, ours the state before any step.
@@ -94,8 +94,8 @@ def test_bonded_pair_breaks_in_tension_at_the_same_force_as_yade(yade, tmp_path)
     """A bonded pair pulled apart: our parallel bond (sigma_c A) and YADE's CohFrictMat bond
     (normalAdhesion = normalCohesion min(R)^2, here set to the same force) break at the same
     step, at the force the strength gives."""
-    case = cases.bonded_pair_tension(r=0.01, bond_kn=1e8, normal_strength=1000.0, pull_speed=0.01)
-    ours = caserun.run_case_rockfill(case)
+    case = case_format.bonded_pair_tension(r=0.01, bond_kn=1e8, normal_strength=1000.0, pull_speed=0.01)
+    ours = rockfill_case_runner.run_case_rockfill(case)
     theirs = run_yade(yade, case, tmp_path)
     step_ours = int(ours["step"][np.flatnonzero(ours["intact_bonds"] == 0)[0]])
     step_yade = int(theirs["step"][np.flatnonzero(theirs["intact_bonds"] == 0)[0]])
@@ -104,7 +104,7 @@ def test_bonded_pair_breaks_in_tension_at_the_same_force_as_yade(yade, tmp_path)
     peak = 1e8 * 0.01 * (step_ours - 1) * case["dt"]
     assert peak == pytest.approx(1000.0, rel=0.005)
     # Our bond's own force record agrees.
-    S, _, _ = caserun.build_scene(case)
+    S, _, _ = rockfill_case_runner.build_scene(case)
     S.run(step_ours - 1)
     b = S.bonds()
     assert b["intact"][0] == 1

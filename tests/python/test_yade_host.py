@@ -1,17 +1,12 @@
 """The module imports and runs inside stock YADE's interpreter (yade-double), not only in
 /usr/bin/python3."""
-import os
 import subprocess
 import textwrap
-
-REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def test_rockfill_runs_inside_yade(yade, tmp_path):
     script = tmp_path / "inside.py"
-    script.write_text(textwrap.dedent(f"""
-        import sys
-        sys.path.insert(0, {os.path.join(REPO, 'scripts')!r})
+    script.write_text(textwrap.dedent("""
         import rockfill as rf
         from yade import O  # the stock YADE scene exists alongside ours
         S = rf.Scene()

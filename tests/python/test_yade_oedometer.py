@@ -14,7 +14,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from rockfill import oedometer, params, specimen
+from rockfill.protocol import oedometer
+from rockfill.inputs import params
+from rockfill.specimen import builder
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -29,14 +31,14 @@ def tiny_specimen(tmp_path_factory):
     p = params.load_study()
     p = params.override(p, [f"preparation.normal_stiffness={p['test']['normal_stiffness']}",
                             f"preparation.wall_stiffness={p['test']['wall_stiffness']}"])
-    built = specimen.build(p, scale=0.02, seed=1)
+    built = builder.build(p, scale=0.02, seed=1)
     # The preparation ends compacted, its bonds loaded; YADE's bonds start unloaded. Both engines
     # start from our seating at 5 kPa, where the bond forces are small.
     oed = oedometer.Oedometer(built, p, log=lambda m: None)
     oed.S.setRelativeHumidity(0.5)
     oed.set_bond_strength("preparation")
     assert oed.equilibrate(5e3)[1]
-    spec = specimen.from_scene(oed.S, oed.walls, built.header, built.a["grain_radius"])
+    spec = builder.from_scene(oed.S, oed.walls, built.header, built.a["grain_radius"])
     path = str(tmp_path_factory.mktemp("tiny") / "tiny.npz")
     spec.save(path)
     return p, spec, path
@@ -65,25 +67,27 @@ def test_loading_curve_matches_stock_yade(yade, tiny_specimen, tmp_path):
     assert np.all(np.asarray(theirs["converged"])[1:] == 1)
     assert np.max(np.abs(e_ours[1:] - e_yade[1:])) < 0.002
     assert np.all(np.diff(e_ours[1:]) < 0) and np.all(np.diff(e_yade[1:]) < 0)
-    assert ours[-1]["broken_bonds"] == 0 and int(theirs["broken_bonds"].iloc[-1]) == 0
+    assert ours[-1]["broken_bonds"] == 0 and int(theirs["broken_bonds"][-1]) == 0
 
 
 def test_servo_step_gain_has_one_definition(tiny_specimen):
-    """Our runner sets OedometerServo.stepGain from rockfill.equilibrium.SERVO_STEP_GAIN, the
+    """Our runner sets OedometerServo.stepGain from rockfill.protocol.equilibrium.SERVO_STEP_GAIN, the
     constant the YADE reference's servo uses (checked inside YADE below)."""
     p, spec, _ = tiny_specimen
-    from rockfill import equilibrium
+    from rockfill.protocol import equilibrium
     assert equilibrium.SERVO_STEP_GAIN == 0.5
     assert oedometer.Oedometer(spec, p).servo.stepGain == equilibrium.SERVO_STEP_GAIN
 
 
 YADE_SERVO_CHECK = r'''
 import json, sys
-sys.path.insert(0, sys.argv[1])
-from rockfill import equilibrium, params, specimen, yade_oedometer as yo
-from rockfill.yade_case import O
+from rockfill.protocol import equilibrium
+from rockfill.inputs import params
+from rockfill.specimen import builder as specimen
+from rockfill.engines import yade_oedometer as yo
+from rockfill.engines.yade_case_runner import O
 p = params.load_study()
-spec = specimen.load(sys.argv[2])
+spec = specimen.load(sys.argv[1])
 out = {}
 # the step limit: the band law, then at most gain x |err| x width / (sum kn of the wall's contacts x dt)
 oed = yo.YadeOedometer(spec, p, "DU50.1")
@@ -121,14 +125,14 @@ for mode in ("stress", "equilibrium"):
     del calls[:]
     q = json.loads(json.dumps(p))
     q["loading"]["stage_end"] = mode
-    yo.run_reference(spec, q, pr, sys.argv[3] + "/" + mode, test="DU50.1", log=None)
-    with open(sys.argv[3] + "/" + mode + "/manifest.json") as f:
+    yo.run_reference(spec, q, pr, sys.argv[2] + "/" + mode, test="DU50.1", log=None)
+    with open(sys.argv[2] + "/" + mode + "/manifest.json") as f:
         m = json.load(f)
     out[mode] = {"at_rest": list(calls), "manifest": m["yade"]["stage_end"], "gain": m["yade"]["servo_step_gain"]}
 out["adhesion"] = adhesion
 out["strength"] = {"seating": yo.seating_bond_strength_force(spec, p), "test": yo.bond_strength_force(spec, p),
                    "manifest_seating": m["yade"]["bond_strength_seating_N"]}
-with open(sys.argv[3] + "/out.json", "w") as f:
+with open(sys.argv[2] + "/out.json", "w") as f:
     json.dump(out, f)
 '''
 
@@ -141,7 +145,7 @@ def test_yade_servo_step_limit_and_stage_end(yade, tiny_specimen, tmp_path):
     _, _, path = tiny_specimen
     script = tmp_path / "check.py"
     script.write_text(YADE_SERVO_CHECK)
-    r = subprocess.run([yade, "-n", "-j1", "-x", str(script), os.path.join(REPO, "scripts"), path, str(tmp_path)],
+    r = subprocess.run([yade, "-n", "-j1", "-x", str(script), path, str(tmp_path)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     out = json.loads((tmp_path / "out.json").read_text())

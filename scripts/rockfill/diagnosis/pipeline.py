@@ -15,16 +15,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..runio import Progress
-from .attribution import attribution, compare_candidates, held_out, testability, try_pairs
-from .conclusion import conclusion
-from .emulation import Design, DesignSizes, fit_emulators, run_points, strain_outputs
-from .emulator import EmulatorInvalid
-from .fitting import Likelihood, fit, state_at
-from .localise import feature_residuals, where
-from .noise import MIN_REPLICATES, noise_model
-from .shrinkage import shrinkage
-from .stats import sum_of_squares_sf
+from rockfill.common.progress import Progress
+from rockfill.diagnosis.analysis.attribution import attribution, compare_candidates, held_out, testability, try_pairs
+from rockfill.diagnosis.report.conclusion import conclusion
+from rockfill.diagnosis.model.designs import Design, DesignSizes, fit_emulators, run_points, strain_outputs
+from rockfill.diagnosis.model.emulator import EmulatorInvalid
+from rockfill.diagnosis.statistics.fitting import Likelihood, fit, state_at
+from rockfill.diagnosis.analysis.localise import feature_residuals, where
+from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model
+from rockfill.diagnosis.analysis.gap_shrinkage import shrinkage
+from rockfill.diagnosis.statistics.hypothesis_tests import sum_of_squares_sf
 
 FORMAT = "rockfill-diagnosis/1"
 

@@ -1,0 +1,1 @@
+"""The readings the diagnosis compares: lab tables as observations, their increments, and curve features."""

@@ -1,0 +1,1 @@
+"""The diagnosis report: its files (writer), its figures and its plain-language conclusion."""

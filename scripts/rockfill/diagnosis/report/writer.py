@@ -1,0 +1,335 @@
+"""The diagnosis report (docs/diagnosis.md): report.json (everything), report.md, report.html (a
+plain conversion of the markdown) and figures, all written atomically."""
+import html
+import json
+import math
+import os
+import re
+
+import numpy as np
+
+from rockfill.common.atomic import atomic_write_text
+from rockfill.diagnosis.statistics.hypothesis_tests import at_monte_carlo_floor
+
+
+def jsonable(o):
+    """numpy and non-finite floats made JSON-safe (NaN and inf become null)."""
+    if isinstance(o, dict):
+        return {str(k): jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return jsonable(o.tolist())
+    if isinstance(o, (np.floating, float)):
+        return float(o) if math.isfinite(o) else None
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, np.bool_):
+        return bool(o)
+    return o
+
+
+def _g(x, fmt=".3g"):
+    return "–" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, fmt)
+
+
+def _pv(p):
+    """A p-value; at the Monte Carlo floor of the t reference an upper bound."""
+    return f"≤ {_g(p)}" if at_monte_carlo_floor(p) else _g(p)
+
+
+def _table(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------- markdown sections
+def _inputs_md(doc):
+    i = doc["inputs"]
+    rows = [(t["test"], t["path"], t["readings"]) for t in i["tests"]]
+    cands = [(c["effect"], c["name"], c["range"]) for c in i["candidates"]]
+    return "\n\n".join(["## Inputs", _table(["test", "file", "readings"], rows),
+                        "Calibration: " + "; ".join(i["calibration"]) + ". Nominal (replicates): "
+                        + ", ".join(f"{k} = {v:.4g}" for k, v in i["nominal_calibration"].items()) + ".",
+                        _table(["effect", "candidate", "range"], cands)])
+
+
+def _noise_md(doc):
+    n = doc["noise"]
+    rows = [(t, v["replicates"], _g(v["median_sd_seed"]), _g(v["max_sd_seed"]), _g(v["median_sd_lab"]),
+             _g(v["shrinkage"], ".2f")) for t, v in n.items() if isinstance(v, dict)]
+    return "\n\n".join(["## Noise model", f"Replicate specimen seeds: {n['seeds']}. The seed covariance is "
+                        "estimated on the increments of the curves (Ledoit-Wolf shrinkage of their correlation) and "
+                        "multiplied by (R - 1)/(R - 3) for R replicates; s.d. below are of the readings. "
+                        f"Likelihood of the innovations: {n.get('likelihood', 'normal')}.",
+                        _table(["test", "replicates", "median s.d. seed", "max s.d. seed", "median s.d. lab",
+                                "Ledoit-Wolf shrinkage (increments)"], rows)])
+
+
+def _interpolating_md(v, inputs):
+    counts = [f"{name} {len(k)}" for name, k in zip(inputs, v.get("interpolating") or []) if k]
+    return ", ".join(counts) or "none"
+
+
+def _emulators_md(doc):
+    rows = []
+    calibration = [c.split(" ")[0] for c in doc.get("inputs", {}).get("calibration", [])]
+    for m, v in doc.get("emulators", {}).items():
+        if "refused" in v:
+            rows.append((m, "REFUSED", "–", "–", v["refused"], "–"))
+        else:
+            inputs = calibration + ([] if m == "base" else ["strength"])
+            rows.append((m, v["n_points"], _g(v["coverage_90"], ".0%"), _g(v["coverage_95"], ".0%"),
+                         f"mean z {v['mean_z']:.2f}, s.d. z {v['sd_z']:.2f}", _interpolating_md(v, inputs)))
+    paired = doc.get("inputs", {}).get("options", {}).get("sizes", {}).get("paired")
+    design = (" Paired design: each candidate's training runs were run again without the effect on the same "
+              "packing, and its emulator is the base's plus a GP of the differences (zero where the effect moved "
+              "no run)." if paired else "")
+    return "\n\n".join(["## Emulators (held-out check)", "One GP per increment of the curve; coverage of the "
+                        "increments of held-out runs." + design + " *Interpolates*: per input, how many increments have their "
+                        "length scale in it under half the gap between neighbouring runs, where the GP gives each "
+                        "run its own bump instead of a trend (the coverage can still pass: between runs its intervals are as wide as their "
+                        "spread).", _table(["emulator", "held-out runs", "90 % coverage", "95 % coverage",
+                                             "standardised errors", "interpolates"], rows),
+                        "![emulator check](figures/emulator_check.png)"])
+
+
+def _base_md(doc):
+    b, g = doc["base"], doc["base"]["gap"]
+    cal = ", ".join(f"{k} = {v:.4g}" for k, v in b["calibration"].items())
+    verdict = "**a gap remains**" if g["remains"] else "no significant gap"
+    return "\n\n".join(["## Base calibration and gap test",
+                        f"Fitted: {cal}. chi2 = {g['chi2']:.1f}, the sum of the squared innovations (chi2/n = "
+                        f"{g['chi2_per_n']:.2f}), against its distribution under the noise model with {g['df']} "
+                        f"terms [{doc['noise'].get('likelihood', 'normal')} innovations]: p = {_pv(g['p'])}, "
+                        f"{verdict}."])
+
+
+def _cells_md(cells, title):
+    rows = [(c["test"], c["phase"], c["band"], c["n"], f"{c['z']:+.2f}", _pv(c["p"]), _g(c["q"]))
+            for c in cells if c["flagged"]]
+    body = _table(["test", "phase", "stress band", "readings", "signed z", "p", "BH q"], rows) if rows else \
+        "No cell is flagged (Benjamini-Hochberg, all cells)."
+    return f"### {title}\n\n{body}"
+
+
+def _features_md(features, title):
+    rows = [(f["test"], f["feature"], _g(f["lab"], ".4g"), _g(f["model"], ".4g"), _g(f["sd_seed"]), _g(f["sd_lab"]),
+             _g(f["z"], "+.2f")) for f in features]
+    return f"### {title}\n\n" + (_table(["test", "feature", "lab", "model", "s.d. seed", "s.d. lab", "z"], rows)
+                                 if rows else "No feature can be computed from these readings.")
+
+
+def _where_md(doc):
+    parts = ["## Where the gap lies", _cells_md(doc["where"]["cells"], "Flagged cells, base model"),
+             _features_md(doc["where"]["features"], "Feature residuals, base model")]
+    if "where_after" in doc:
+        parts += [_cells_md(doc["where_after"]["cells"], "Flagged cells, best model"),
+                  _features_md(doc["where_after"]["features"], "Feature residuals, best model")]
+    parts.append("![heat map](figures/heatmap.png)")
+    return "\n\n".join(parts)
+
+
+def _testability_md(doc, cands):
+    rows = []
+    for name, t in doc["testability"].items():
+        c = cands[name]
+        st = t["sobol_total"]
+        rows.append((c["effect"], name, "yes" if t["testable"] else "**not testable with these data**",
+                     f"{_g(t['mde'])} ({t['mde_described']})" if t["testable"] else "–", f"{t['shift_se_at_max']:.2f}", f"{t['shift_se_at_max_no_refit']:.2f}",
+                     f"{_g(st['index'], '.2f')} ± {_g(st['se'], '.2f')} ({st['cells']})"))
+    return "\n\n".join(["## Testability", _table(["effect", "candidate", "testable", "min. detectable strength",
+                                                  "shift at range top (s.e., after refit)", "(s.e., no refit)",
+                                                  "Sobol total index of the strength"], rows)])
+
+
+def _which_md(doc):
+    w = doc["which"]
+    rows = [(r["rank"], r["effect"], r["candidate"], f"{_g(r['strength'])} ({r['described']})",
+             f"[{_g(r['strength_ci95'][0])}, {_g(r['strength_ci95'][1])}] ({r['ci95_described']})", f"{r['Lambda']:.2f}", _g(r["p"]),
+             _g(r["p_holm"]), "yes" if r["flagged"] else ("no (not testable)" if r["lrt_significant"] else "no"),
+             f"{r['skill']:+.1f} ± {_g(r['skill_se'], '.1f')}" if "skill" in r else "–") for r in w["candidates"]]
+    parts = ["## Which effect", f"Ranked by {w['ranking_by']}; flagged = boundary LRT significant after Holm over the candidates, "
+             "and the candidate testable.",
+             _table(["rank", "effect", "candidate", "strength", "95 % interval", "Lambda", "p", "p Holm", "flagged",
+                     "held-out skill vs base"], rows),
+             "\n".join(f"- **{k}**: {v}" for k, v in w["verdicts"].items())]
+    if w["best"]:
+        g = w["best_fit"]["gap"]
+        parts.append(f"Best: **{w['best']}**. After it: chi2/n = {g['chi2_per_n']:.2f}, p = {_pv(g['p'])}: "
+                     + ("**a gap remains**." if g["remains"] else "no significant gap remains."))
+    else:
+        parts.append("No candidate is flagged: none of them explains a gap these data can show.")
+    parts.append(f"Attribution: {w['attribution']['statement']}")
+    if w["pairs"]:
+        prow = [(" + ".join(p["pair"]), ", ".join(_g(s) for s in p["strengths"]), f"{p['Lambda_vs_best_single']:.2f}",
+                 _g(p["p_holm"]), "yes" if p["flagged"] else "no") for p in w["pairs"]]
+        parts += ["### Pairs (additive: m_a + m_b - m_0, no interaction, no DEM run of both)",
+                  _table(["pair", "strengths", "Lambda vs better single", "p Holm", "flagged"], prow)]
+    parts.append("![ranking](figures/ranking.png)")
+    return "\n\n".join(parts)
+
+
+def _how_far_md(doc):
+    h = doc["how_far"]
+    rows = []
+    for ph, r in h["by_phase"].items():
+        a = r.get("after", {})
+        rows.append((ph, r["n"], _g(r["before"]["rmse"]), _g(a.get("rmse")), _g(r.get("rmse_ratio")),
+                     _g(r["before"]["chi2_per_n"]), _g(a.get("chi2_per_n")), _g(r["before"]["coverage_95"], ".0%"),
+                     _g(a.get("coverage_95"), ".0%")))
+    where = "held-out tests (each predicted from a fit to the others)" if h["held_out"] else \
+        "in-sample (one test: no held-out test)"
+    return "\n\n".join(["## How far the gap shrinks", f"On {where}; before = base, after = best candidate.",
+                        _table(["phase", "readings", "RMSE before", "RMSE after", "RMSE ratio", "chi2/n before",
+                                "chi2/n after", "95 % coverage before", "after"], rows),
+                        "![coverage](figures/coverage.png)\n\n![curves](figures/curves.png)"])
+
+
+def markdown(doc):
+    head = ["# Sim-to-real gap diagnosis", f"Status: **{doc['status']}**."]
+    if doc["status"] == "refused":
+        return "\n\n".join(head + [f"The diagnosis stopped: {doc['error']}", _inputs_md(doc), _noise_md(doc),
+                                   _emulators_md(doc) if "emulators" in doc else ""]) + "\n"
+    cands = {c["name"]: c for c in doc["inputs"]["candidates"]}
+    summary = ["## Conclusion", "\n".join(f"- {s}" for s in doc["conclusion"])]
+    return "\n\n".join(head + summary + [_inputs_md(doc), _noise_md(doc), _emulators_md(doc), _base_md(doc), _where_md(doc),
+                               _testability_md(doc, cands), _which_md(doc), _how_far_md(doc)]) + "\n"
+
+
+# ---------------------------------------------------------------- markdown to HTML
+def _inline(text):
+    t = html.escape(text)
+    t = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", t)
+    return re.sub(r"!\[(.*?)\]\((.+?)\)", r'<img alt="\1" src="\2" style="max-width:100%">', t)
+
+
+def to_html(md, title="diagnosis"):
+    out, table, items = [], [], []
+
+    def flush():
+        if table:
+            rows = [r for r in table if not re.match(r"^\|(-+\|)+$", r.replace(" ", ""))]
+            cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
+            out.append("<table border=1 cellspacing=0 cellpadding=3>" + "".join(
+                "<tr>" + "".join(f"<{'th' if i == 0 else 'td'}>{_inline(c)}</{'th' if i == 0 else 'td'}>" for c in r)
+                + "</tr>" for i, r in enumerate(cells)) + "</table>")
+            table.clear()
+        if items:
+            out.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in items) + "</ul>")
+            items.clear()
+    for block in md.split("\n"):
+        if block.startswith("|"):
+            table.append(block)
+            continue
+        if block.startswith("- "):
+            items.append(block[2:])
+            continue
+        flush()
+        m = re.match(r"^(#+) (.*)", block)
+        if m:
+            out.append(f"<h{len(m.group(1))}>{_inline(m.group(2))}</h{len(m.group(1))}>")
+        elif block.strip():
+            out.append(f"<p>{_inline(block)}</p>")
+    flush()
+    return f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{html.escape(title)}</title></head><body>\n" \
+           + "\n".join(out) + "\n</body></html>\n"
+
+
+# ---------------------------------------------------------------- writing
+def _write_documents(doc, md, out, title):
+    """report.json, report.md and report.html (atomically); figures/ made for the figures."""
+    os.makedirs(os.path.join(out, "figures"), exist_ok=True)
+    atomic_write_text(os.path.join(out, "report.json"), json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    atomic_write_text(os.path.join(out, "report.md"), md)
+    atomic_write_text(os.path.join(out, "report.html"), to_html(md, title))
+
+
+def write_report(result, dataset, out):
+    """report.json, report.md, report.html and figures/ under `out`."""
+    doc = jsonable(result.doc)
+    _write_documents(doc, markdown(doc), out, "gap diagnosis")
+    from rockfill.diagnosis.report import figures
+    figures.write_all(result, dataset, os.path.join(out, "figures"))
+    return doc
+
+
+# ---------------------------------------------------------------- facts mode
+def facts_markdown(doc):
+    parts = ["# Diagnosis against the study's reported facts", f"Status: **{doc['status']}**."]
+    i = doc.get("inputs", {})
+    parts.append(f"Tests run: {', '.join(doc['tests'])}; scale {i.get('scale')}; calibration: "
+                 f"{'; '.join(i.get('calibration', []))}; candidates: {'; '.join(i.get('candidates', []))}.")
+    if doc["status"] != "done":
+        return "\n\n".join(parts + [f"The diagnosis stopped: {doc.get('error')}"]) + "\n"
+    parts.append("## Emulators (held-out check)")
+    parts.append(_table(["emulator", "held-out runs", "95 % coverage"],
+                        [(m, v["n_points"], _g(v["coverage_95"], ".0%")) for m, v in doc["emulators"].items()]))
+    parts.append("## Which models reproduce the facts")
+    direct = {e["model"]: e["facts"].get("all_lab_facts") for e in doc.get("confirmation", {}).get("models", [])}
+    rows = []
+    for m in doc["models"]:
+        zs = ", ".join(f"{k}: {_g(v, '+.2f')}" for k, v in m["best_z"].items())
+        region = "; ".join(f"{k} {_g(a, '.3g')}–{_g(b, '.3g')}" for k, (a, b) in (m["region"] or {}).items())
+        rows.append((m["model"], "**yes**" if m["reproduces"] else "no", _g(m["share_reproducing"], ".0%"),
+                     "yes" if m["consistent"] else "no", _g(m["share_consistent"], ".0%"),
+                     "yes" if m.get("within_scatter") else "no", _g(m.get("share_within_scatter"), ".0%"),
+                     m["best"].get("described", "–"), ", ".join(f"{k} = {v:.3g}" for k, v in m["best"]["calibration"].items()),
+                     zs, region or "–",
+                     f"{x['shown']}/{x['of']}" if (x := direct.get(m["model"])) else "–"))
+    parts.append("*reproduces*: the model's mean response within 2 s.d. (fact ⊕ seed-to-seed spread) of every "
+                 "quantitative lab fact; *consistent*: the same with the emulator's s.d. added (not excluded); "
+                 "*within scatter*: within 2 s.d. of fact ⊕ the scatter of one specimen there, the effect's own "
+                 "included (some specimens show the facts; read as normal, generous for an all-or-nothing effect); "
+                 "*direct runs*: specimens run by the DEM at the model's best point that show every quantitative lab "
+                 "fact (Confirmation runs, below): these verdicts are the emulator's, that count is not.")
+    parts.append(_table(["model", "reproduces", "share of box", "consistent", "share", "within scatter", "share",
+                         "best strength",
+                         "best calibration", "z at best", "region that reproduces", "direct runs"], rows))
+    feats = sorted({k for m in doc["models"] for k in m["best_features"]})
+    parts.append(_table(["model"] + feats, [(m["model"],) + tuple(
+        f"{_g(m['best_features'][k], '.3g')} ± {_g(m['best_spread'][k], '.2g')}" for k in feats) for m in doc["models"]]))
+    parts.append("Features at each model's best point: mean ± seed-to-seed spread.")
+    if doc.get("confirmation"):
+        parts += _confirmation_section(doc["confirmation"])
+    parts.append("## What the facts decide, and what they cannot")
+    parts.append("\n".join(f"- {c}" for c in doc["conclusions"]))
+    parts.append("![facts](figures/facts.png)")
+    return "\n\n".join(parts) + "\n"
+
+
+def _confirmation_section(c):
+    """Direct runs at each model's best point: specimens showing each fact, and the runs'
+    features beside the emulator's."""
+    fids = sorted({f for e in c["models"] for f in e["facts"]}, key=lambda f: (f == "all_lab_facts", f))
+    rows = [(e["model"], e.get("at", "–"), e["point"].get("described", "–"),
+             ", ".join(f"{k} = {v:.3g}" for k, v in e["point"].get("calibration", {}).items()),
+             f"{e['runs']}" + (f" ({e['failed']} failed)" if e["failed"] else ""))
+            + tuple(f"{x['shown']}/{x['of']} ({x['interval_95'][0]:.0%}–{x['interval_95'][1]:.0%})"
+                    + (f", {x['below']} below, {x['above']} above" if "below" in x else "")
+                    if (x := e["facts"].get(f)) else "–" for f in fids) for e in c["models"]]
+    feats = sorted({k for e in c["models"] for k in e.get("features", {})})
+    frows = [(e["model"],) + tuple(
+        f"{_g(v['runs_mean'], '.3g')} ± {_g(v['runs_sd'], '.2g')} / {_g(v['emulated'], '.3g')} ± {_g(v['scatter'], '.2g')}"
+        if (v := e.get("features", {}).get(k)) else "–" for k in feats) for e in c["models"]]
+    return ["## Confirmation runs",
+            f"Each model run by the DEM at its best point (where its mean response reproduces the facts; its "
+            f"within-scatter best if it reproduces nothing) on {c['per_packing_runs']} packings "
+            f"that no design run used (seeds {c['packings'][0]}–{c['packings'][-1]}). A specimen *shows* a fact when "
+            "its value is within 2 s.d. of the fact's own uncertainty (a yield also needs the curve to bend); the "
+            "interval is the exact 95 % interval of the probability that one specimen does.",
+            _table(["model", "at", "strength", "calibration", "runs"] + fids, rows),
+            "Features of the runs (mean ± s.d. over the packings) / the emulator's mean ± one specimen's scatter:",
+            _table(["model"] + feats, frows), "![confirmation](figures/confirmation.png)"]
+
+
+def write_facts_report(doc, out):
+    doc = jsonable(doc)
+    _write_documents(doc, facts_markdown(doc), out, "facts diagnosis")
+    if doc["status"] == "done":
+        from rockfill.diagnosis.report import figures
+        figures.facts_figure(doc, os.path.join(out, "figures", "facts.png"))
+        if doc.get("confirmation"):
+            figures.confirmation_figure(doc, os.path.join(out, "figures", "confirmation.png"))
+    return doc

@@ -1,0 +1,1 @@
+"""Running a protocol on a specimen: the oedometer stage driver (oedometer), cycling to equilibrium (equilibrium), lab-time holds (holds), checkpoints, force chains and the packing state written at stage ends."""
