@@ -6,7 +6,7 @@
                 [--quiet]
 
 Builds the specimen in stock YADE 2023.02a (clumps of spheres with blockedDOFs='zXY',
-CohFrictMat bonds, four walls; mapping in scripts/rockfill/yade_oedometer.py), runs the test's
+CohFrictMat bonds, four walls; mapping in scripts/rockfill/engines/yade_oedometer.py), runs the test's
 protocol (seating at the initial stress, then each stage) with a servo on the top and bottom
 walls that mirrors our engine's OedometerServo, and writes manifest.json (engine "yade"),
 curve.csv (rewritten after each stage), curve.png and breaks.csv into DIR, atomically.

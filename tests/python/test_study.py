@@ -417,16 +417,16 @@ def test_row_key_covers_what_sets_the_result():
 
 def test_run_keys_follow_the_engine_sources_not_docs_or_the_diagnosis(tmp_path):
     from rockfill.common.manifest import engine_version
-    files = {"CMakeLists.txt": "project(x)", "pkg/dem/Law.cpp": "int k = 1;", "scripts/rockfill/oedometer.py": "A = 1",
-             "scripts/rockfill/diagnosis/fitting.py": "B = 1", "docs/law.md": "# law", "tests/t.py": "C = 1"}
+    files = {"CMakeLists.txt": "project(x)", "pkg/dem/Law.cpp": "int k = 1;", "scripts/rockfill/protocol/oedometer.py": "A = 1",
+             "scripts/rockfill/diagnosis/statistics/fitting.py": "B = 1", "docs/law.md": "# law", "tests/t.py": "C = 1"}
     for rel, text in files.items():
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text(text)
     v0 = engine_version(str(tmp_path))
-    for rel in ("scripts/rockfill/diagnosis/fitting.py", "docs/law.md", "tests/t.py"):
+    for rel in ("scripts/rockfill/diagnosis/statistics/fitting.py", "docs/law.md", "tests/t.py"):
         (tmp_path / rel).write_text("changed")
     assert engine_version(str(tmp_path)) == v0
-    for rel in ("pkg/dem/Law.cpp", "scripts/rockfill/oedometer.py", "CMakeLists.txt"):
+    for rel in ("pkg/dem/Law.cpp", "scripts/rockfill/protocol/oedometer.py", "CMakeLists.txt"):
         (tmp_path / rel).write_text(files[rel] + " changed")
         v1 = engine_version(str(tmp_path))
         assert v1 != v0, rel

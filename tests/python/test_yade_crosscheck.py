@@ -2,7 +2,7 @@
 
 YADE runs the case as spheres held in the plane (blockedDOFs='zXY') with disk masses and
 inertias, FrictMat with the same series stiffnesses (MatchMaker), Law2_ScGeom_FrictPhys_CundallStrack,
-and Wall bodies (scripts/rockfill/yade_case.py). Skipped only where yade is not installed.
+and Wall bodies (scripts/rockfill/engines/yade_case_runner.py). Skipped only where yade is not installed.
 """
 import os
 import subprocess
