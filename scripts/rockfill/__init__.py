@@ -169,6 +169,23 @@ CONTACT_COLUMNS = ("a", "b", "x", "y", "nx", "ny", "fn", "fs", "fx", "fy", "kn",
 WALL_CONTACT_COLUMNS = ("wall", "disk", "x", "y", "nx", "ny", "fn", "fs", "fx", "fy", "kn")
 
 
+def _column_view(array, name, integer=False):
+    """A Scene method returning one column of the disk or body array (a copy; int64 if integer)."""
+    def view(self):
+        a = getattr(self, array)(name)
+        return a.astype(_np.int64) if integer else a.copy()
+    view.__name__ = name
+    return view
+
+
+def _pair_view(array, x, y):
+    """A Scene method returning two columns of the disk or body array as an (n, 2) array."""
+    def view(self):
+        return _np.column_stack([getattr(self, array)(x), getattr(self, array)(y)])
+    view.__name__ = x + y
+    return view
+
+
 class Scene(_rf.Scene):
     """A 2D DEM scene (YADE's Scene/Omega): materials, bodies (free disks and clumps), walls,
     interactions, engines and time. Disk ids and body ids are separate: a free disk is one
@@ -202,47 +219,20 @@ class Scene(_rf.Scene):
     def _body(self, name):
         return _np.frombuffer(self._bodyArray(name), dtype=_np.float64)
 
-    def diskPositions(self):
-        return _np.column_stack([self._disk("x"), self._disk("y")])
-
-    def diskRadii(self):
-        return self._disk("r").copy()
-
-    def diskBodies(self):
-        return self._disk("body").astype(_np.int64)
-
-    def diskMaterials(self):
-        return self._disk("material").astype(_np.int64)
-
-    def bodyPositions(self):
-        return _np.column_stack([self._body("x"), self._body("y")])
-
-    def bodyOrientations(self):
-        return self._body("theta").copy()
-
-    def bodyVelocities(self):
-        return _np.column_stack([self._body("vx"), self._body("vy")])
-
-    def bodyAngularVelocities(self):
-        return self._body("omega").copy()
-
-    def bodyForces(self):
-        return _np.column_stack([self._body("fx"), self._body("fy")])
-
-    def bodyTorques(self):
-        return self._body("torque").copy()
-
-    def bodyMasses(self):
-        return self._body("mass").copy()
-
-    def bodyInertias(self):
-        return self._body("inertia").copy()
-
-    def bodyNDisks(self):
-        return self._body("nDisks").astype(_np.int64)
-
-    def bodyGrains(self):
-        return self._body("grain").astype(_np.int64)
+    diskPositions = _pair_view("_disk", "x", "y")
+    diskRadii = _column_view("_disk", "r")
+    diskBodies = _column_view("_disk", "body", integer=True)
+    diskMaterials = _column_view("_disk", "material", integer=True)
+    bodyPositions = _pair_view("_body", "x", "y")
+    bodyOrientations = _column_view("_body", "theta")
+    bodyVelocities = _pair_view("_body", "vx", "vy")
+    bodyAngularVelocities = _column_view("_body", "omega")
+    bodyForces = _pair_view("_body", "fx", "fy")
+    bodyTorques = _column_view("_body", "torque")
+    bodyMasses = _column_view("_body", "mass")
+    bodyInertias = _column_view("_body", "inertia")
+    bodyNDisks = _column_view("_body", "nDisks", integer=True)
+    bodyGrains = _column_view("_body", "grain", integer=True)
 
     def wallForces(self):
         return _np.array([self.wallForce(w) for w in range(self.nWalls)], dtype=float).reshape(-1, 2)

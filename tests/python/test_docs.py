@@ -226,42 +226,36 @@ def looks_like_hash(token):
             and not any(re.fullmatch(p, token) for p in HASH_ALLOW))
 
 
+def findings(files, check):
+    """'file:line: message' for every message check(line, file) yields over the files' lines."""
+    return [f"{rel(f)}:{n}: {msg}" for f in files for n, line in enumerate(lines_of(f), 1) for msg in check(line, f)]
+
+
 def test_no_commit_hashes():
-    bad = []
-    for f in scanned_files():
-        for n, line in enumerate(lines_of(f), 1):
-            for m in HASH_RE.finditer(line):
-                if looks_like_hash(m.group(0)):
-                    bad.append(f"{rel(f)}:{n}: {m.group(0)!r} looks like a commit hash; explain in words instead")
+    bad = findings(scanned_files(), lambda line, f: [
+        f"{m.group(0)!r} looks like a commit hash; explain in words instead"
+        for m in HASH_RE.finditer(line) if looks_like_hash(m.group(0))])
     assert not bad, "commit hashes used as explanations:\n" + "\n".join(bad)
 
 
 def test_no_paths_outside_the_repository():
-    bad = []
-    for f in scanned_files():
-        for n, line in enumerate(lines_of(f), 1):
-            if OUTSIDE_RE.search(line):
-                bad.append(f"{rel(f)}:{n}: a path outside the repository: {line.strip()[:120]}")
+    bad = findings(scanned_files(), lambda line, f: [
+        f"a path outside the repository: {line.strip()[:120]}"] if OUTSIDE_RE.search(line) else [])
     assert not bad, "paths outside the repository:\n" + "\n".join(bad)
 
 
 def test_no_private_documents():
-    bad = []
-    for f in scanned_files():
-        is_doc = f.suffix == ".md"
-        for n, line in enumerate(lines_of(f), 1):
-            if PRIVATE_RE.search(line) or (is_doc and PRIVATE_DOCS_RE.search(line)):
-                bad.append(f"{rel(f)}:{n}: names a document the repository does not contain: {line.strip()[:120]}")
+    def private(line, f):
+        if PRIVATE_RE.search(line) or (f.suffix == ".md" and PRIVATE_DOCS_RE.search(line)):
+            yield f"names a document the repository does not contain: {line.strip()[:120]}"
+    bad = findings(scanned_files(), private)
     assert not bad, "references to documents outside the repository:\n" + "\n".join(bad)
 
 
 def test_sources_name_existing_pages():
-    bad = []
-    for f in source_files():
-        for n, line in enumerate(lines_of(f), 1):
-            for m in re.finditer(r"(?<![\w./\-])(docs/[\w.\-/]*\.md)", line):
-                if not (ROOT / m.group(1)).exists():
-                    bad.append(f"{rel(f)}:{n}: {m.group(1)} does not exist")
+    bad = findings(source_files(), lambda line, f: [
+        f"{m.group(1)} does not exist" for m in re.finditer(r"(?<![\w./\-])(docs/[\w.\-/]*\.md)", line)
+        if not (ROOT / m.group(1)).exists()])
     assert not bad, "pages named in the sources that docs/ does not have:\n" + "\n".join(bad)
 
 
