@@ -7,7 +7,6 @@ endif()
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-add_compile_options(-Wall -Wextra)
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 option(ROCKFILL_BUILD_TESTS "Build the C++ tests (GoogleTest)" ON)
@@ -18,16 +17,30 @@ set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python used for the modu
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 
-file(GLOB ROCKFILL_CORE_SOURCES CONFIGURE_DEPENDS pkg/core/*.cpp pkg/dem/*.cpp)
-add_library(rockfill_core STATIC ${ROCKFILL_CORE_SOURCES})
-target_include_directories(rockfill_core PUBLIC ${CMAKE_SOURCE_DIR}/pkg)
-target_link_libraries(rockfill_core PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen)
+# Our own targets build warning-free; third-party headers (Boost, Python, GoogleTest) come in
+# as system headers and are not held to it.
+set(ROCKFILL_WARNINGS -Wall -Wextra -Werror)
+
+# The layers, each looking only down (core <- dem <- protocol <- py; tests/check_layering.cmake).
+# Object libraries: every object file is linked into the module and the tests, so the engine and
+# model registrations (static initializers, EngineRegistry.hpp, SceneModel.hpp) always run.
+set(ROCKFILL_LAYERS core dem protocol)
+foreach(layer IN LISTS ROCKFILL_LAYERS)
+  file(GLOB sources CONFIGURE_DEPENDS pkg/${layer}/*.cpp)
+  add_library(rockfill_${layer} OBJECT ${sources})
+  target_include_directories(rockfill_${layer} PUBLIC ${CMAKE_SOURCE_DIR}/pkg)
+  target_link_libraries(rockfill_${layer} PUBLIC OpenMP::OpenMP_CXX Eigen3::Eigen)
+  target_compile_options(rockfill_${layer} PRIVATE ${ROCKFILL_WARNINGS})
+endforeach()
+list(TRANSFORM ROCKFILL_LAYERS PREPEND rockfill_ OUTPUT_VARIABLE ROCKFILL_LIBRARIES)
 
 if(ROCKFILL_BUILD_PYTHON)
   find_package(Python3 3.11 EXACT REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(Boost 1.74 REQUIRED COMPONENTS python${Python3_VERSION_MAJOR}${Python3_VERSION_MINOR})
-  Python3_add_library(_rockfill MODULE pkg/py/module.cpp)
-  target_link_libraries(_rockfill PRIVATE rockfill_core Boost::python${Python3_VERSION_MAJOR}${Python3_VERSION_MINOR})
+  file(GLOB ROCKFILL_PY_SOURCES CONFIGURE_DEPENDS pkg/py/*.cpp)
+  Python3_add_library(_rockfill MODULE ${ROCKFILL_PY_SOURCES})
+  target_compile_options(_rockfill PRIVATE ${ROCKFILL_WARNINGS})
+  target_link_libraries(_rockfill PRIVATE ${ROCKFILL_LIBRARIES} Boost::python${Python3_VERSION_MAJOR}${Python3_VERSION_MINOR})
   # The module lands inside the Python package, so `scripts/` on sys.path is all a script needs.
   set_target_properties(_rockfill PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_SOURCE_DIR}/scripts/rockfill)
 endif()
@@ -37,7 +50,10 @@ if(ROCKFILL_BUILD_TESTS)
   find_package(GTest REQUIRED)
   file(GLOB ROCKFILL_CPP_TESTS CONFIGURE_DEPENDS tests/cpp/*.cpp)
   add_executable(rockfill_tests ${ROCKFILL_CPP_TESTS})
-  target_link_libraries(rockfill_tests PRIVATE rockfill_core GTest::gtest GTest::gtest_main)
+  target_compile_options(rockfill_tests PRIVATE ${ROCKFILL_WARNINGS})
+  target_link_libraries(rockfill_tests PRIVATE ${ROCKFILL_LIBRARIES} GTest::gtest GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(rockfill_tests DISCOVERY_TIMEOUT 60)
+  # No file of a layer includes one above it.
+  add_test(NAME Layering COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR}/pkg -P ${CMAKE_SOURCE_DIR}/tests/check_layering.cmake)
 endif()

@@ -34,6 +34,11 @@ std::string unframeArchive(const ArchiveKind& kind, const std::string& file, con
 void writeFileAtomically(const std::string& path, const std::string& data);
 std::string readWholeFile(const std::string& path, const char* what);
 
+// One field list per record type serves the writer (const record) and the reader:
+//   template <class Io, class K> IfRecord<K, Wall> fields(Io& io, K& w) { io.pods(w.point, ...); }
+template <class K, class T>
+using IfRecord = std::enable_if_t<std::is_same_v<std::remove_const_t<K>, T>>;
+
 template <class T>
 constexpr bool isPlainValue = std::is_arithmetic_v<T> || std::is_enum_v<T>;
 

@@ -1,144 +1,52 @@
 #include "Checkpoint.hpp"
 #include <memory>
-#include <type_traits>
 #include <vector>
-#include "../dem/InteractionLoop.hpp"
-#include "../dem/NewtonIntegrator.hpp"
 #include "ArchiveIO.hpp"
-#include "Engines.hpp"
+#include "EngineRegistry.hpp"
 #include "Error.hpp"
 #include "Scene.hpp"
-#include "StabilityGuard.hpp"
 
 namespace rockfill {
 
 namespace {
 const ArchiveKind kCheckpoint{{'R', 'F', 'C', 'K', 'P', 'T', '\n', '\x1a'}, Checkpoint::formatVersion, "checkpoint"};
 
-// One field list per record type serves the writer (const records) and the reader.
-template <class K, class T>
-using If = std::enable_if_t<std::is_same_v<std::remove_const_t<K>, T>>;
-
 template <class Io, class K>
-If<K, FrictPhys> fields(Io& io, K& p) {
+IfRecord<K, FrictPhys> fields(Io& io, K& p) {
     io.pods(p.kn, p.ks, p.mu);
 }
 
 template <class Io, class K>
-If<K, Material> fields(Io& io, K& m) {
+IfRecord<K, Material> fields(Io& io, K& m) {
     io.pods(m.type, m.density, m.kn, m.ks, m.mu);
     io.pods(m.bond.kn, m.bond.ks, m.bond.tensile, m.bond.shear, m.bond.radiusMultiplier);
 }
 
 template <class Io, class K>
-If<K, DiskContact> fields(Io& io, K& k) {
+IfRecord<K, DiskContact> fields(Io& io, K& k) {
     io.pods(k.a, k.b);
     fields(io, k.phys);
     io.pods(k.fn, k.fs, k.un0, k.normal, k.point, k.force, k.rolling, k.slip, k.touching);
 }
 
 template <class Io, class K>
-If<K, WallContact> fields(Io& io, K& k) {
+IfRecord<K, WallContact> fields(Io& io, K& k) {
     io.pods(k.wall, k.disk);
     fields(io, k.phys);
     io.pods(k.fn, k.fs, k.un0, k.point, k.force, k.rolling, k.slip, k.touching);
 }
 
 template <class Io, class K>
-If<K, Wall> fields(Io& io, K& w) {
+IfRecord<K, Wall> fields(Io& io, K& w) {
     io.pods(w.point, w.normal, w.velocity, w.material, w.force, w.lateral);
 }
 
 template <class Io, class K>
-If<K, ParallelBond> fields(Io& io, K& k) {
-    io.pods(k.a, k.b, k.grain, k.radius, k.area, k.inertia, k.kn, k.ks, k.knRatio, k.tensile, k.shear, k.strengthFactor);
-    io.pods(k.damage, k.fn, k.fs, k.moment, k.sigma, k.tau, k.point, k.normal, k.force, k.intact, k.brokeNow);
-}
-
-template <class Io, class K>
-If<K, BondBreakEvent> fields(Io& io, K& e) {
-    io.pods(e.iter, e.time, e.labTime, e.stage, e.bond, e.a, e.b, e.grain, e.mode, e.x, e.y, e.sigma, e.tau, e.damage);
-}
-
-template <class Io, class K>
-If<K, SuctionChange> fields(Io& io, K& c) {
-    io.pods(c.iter, c.time, c.labTime, c.stage, c.before, c.after, c.bondKn);
-}
-
-template <class Io, class K>
-If<K, EffectParams> fields(Io& io, K& e) {
-    io.pods(e.weakeningLoss, e.weakeningSuction, e.corrosionRate, e.corrosionExponent, e.corrosionThreshold,
-            e.corrosionSuction);
-    // E3's generator is counter-based on (seed, grain): the seed is all its state.
-    io.pods(e.weibullModulus, e.weibullSize, e.weibullSeed);
-    io.pods(e.sideWallFriction, e.rollingCoefficient, e.rollingStiffness);
-}
-
-template <class Io, class K>
-If<K, SuctionStiffnessMap> fields(Io& io, K& m) {
-    io.pod(m.kind);
-    io.array(m.psi);
-    io.array(m.k);
-    io.pods(m.kSat, m.kRef, m.psiRef, m.beta);
-}
-
-template <class Io, class K>
-If<K, EnergyTotals> fields(Io& io, K& e) {
+IfRecord<K, EnergyTotals> fields(Io& io, K& e) {
     io.pods(e.dampingDissipated, e.frictionDissipated, e.gravityWork, e.wallWork, e.bondBreakage);
 }
 
-// ---- engines: settings by class (and the guard's history)
-template <class Io, class E>
-If<E, ForceResetter> engineFields(Io&, E&) {}
-
-template <class Io, class E>
-If<E, GridCollider> engineFields(Io& io, E& e) {
-    io.pod(e.verletDist);
-}
-
-template <class Io, class E>
-If<E, GlobalStiffnessTimeStepper> engineFields(Io& io, E& e) {
-    io.pods(e.safety, e.interval);
-}
-
-template <class Io, class E>
-If<E, InteractionLoop> engineFields(Io& io, E& e) {
-    for (auto* list : {&e.geomFunctors, &e.physFunctors, &e.lawFunctors}) io.array(*list);
-}
-
-template <class Io, class E>
-If<E, NewtonIntegrator> engineFields(Io& io, E& e) {
-    io.pods(e.damping, e.gravity);
-}
-
-template <class Io, class E>
-If<E, OedometerServo> engineFields(Io& io, E& e) {
-    io.pods(e.topWall, e.bottomWall, e.leftWall, e.rightWall, e.targetStress, e.maxVelocity, e.band, e.deadband,
-            e.stepGain, e.active, e.lateral);
-}
-
-template <class Io, class E>
-If<E, StabilityGuard> engineFields(Io& io, E& e) {
-    io.pods(e.interval, e.maxOverlap, e.maxStepFraction, e.dtFactor, e.energyGrowth);
-    io.pods(e.history.valid, e.history.iter, e.history.energy, e.history.wallWork, e.history.momentX, e.history.momentY);
-}
-
-// Calls f with a null pointer of the core engine class called `name`; false for any other name.
-template <class F>
-bool withEngineClass(const std::string& name, F&& f) {
-    if (name == "ForceResetter") return f(static_cast<ForceResetter*>(nullptr)), true;
-    if (name == "GridCollider") return f(static_cast<GridCollider*>(nullptr)), true;
-    if (name == "GlobalStiffnessTimeStepper") return f(static_cast<GlobalStiffnessTimeStepper*>(nullptr)), true;
-    if (name == "InteractionLoop") return f(static_cast<InteractionLoop*>(nullptr)), true;
-    if (name == "NewtonIntegrator") return f(static_cast<NewtonIntegrator*>(nullptr)), true;
-    if (name == "OedometerServo") return f(static_cast<OedometerServo*>(nullptr)), true;
-    if (name == "StabilityGuard") return f(static_cast<StabilityGuard*>(nullptr)), true;
-    return false;
-}
-
-template <class Tag>
-using EngineOf = std::remove_pointer_t<Tag>;
-
+// Each engine: its class name, dead flag, and the fields its class registered (EngineRegistry.hpp).
 void writeEngines(ByteWriter& w, const Scene& s) {
     w.section("engines");
     w.pod(std::uint64_t(s.engines.size()));
@@ -146,19 +54,20 @@ void writeEngines(ByteWriter& w, const Scene& s) {
         const std::string name = e->className();
         w.bytes(name);
         w.pod(e->dead);
-        // Engines outside the core (PyRunner) are recorded by name only: their settings are the caller's.
-        withEngineClass(name, [&](auto* tag) {
-            const auto* typed = dynamic_cast<const EngineOf<decltype(tag)>*>(e.get());
-            if (!typed) throw InputError("engine '" + name + "' is not the core engine of that name: cannot checkpoint it");
-            engineFields(w, *typed);
-        });
+        // Engines of classes not registered (PyRunner) are recorded by name only: their settings are the caller's.
+        if (const EngineClass* c = findEngineClass(name)) {
+            if (!c->is(*e)) throw InputError("engine '" + name + "' is not the registered engine of that name: cannot checkpoint it");
+            c->write(w, *e);
+        }
     }
 }
 
-// An engine as read: a fresh object of its class with the saved settings (null outside the core).
+// An engine as read: a fresh object of its class with the saved settings (null for a class not
+// registered).
 struct EngineRecord {
     std::string name;
     bool dead = false;
+    const EngineClass* cls = nullptr;
     std::shared_ptr<Engine> engine;
 };
 
@@ -171,12 +80,12 @@ std::vector<EngineRecord> readEngines(ByteReader& r) {
     for (auto& rec : recs) {
         r.bytes(rec.name);
         r.pod(rec.dead);
-        withEngineClass(rec.name, [&](auto* tag) {
-            auto e = std::make_shared<EngineOf<decltype(tag)>>();
-            engineFields(r, *e);
-            e->dead = rec.dead;
-            rec.engine = e;
-        });
+        rec.cls = findEngineClass(rec.name);
+        if (rec.cls) {
+            rec.engine = rec.cls->make();
+            rec.cls->read(r, *rec.engine);
+            rec.engine->dead = rec.dead;
+        }
     }
     return recs;
 }
@@ -195,8 +104,7 @@ void checkSameEngines(const std::vector<std::shared_ptr<Engine>>& have, const st
     for (std::size_t i = 0; i < have.size(); ++i) {
         mine.push_back(have[i]->className());
         if (same && mine[i] != recs[i].name) same = false;
-        if (same && recs[i].engine)
-            withEngineClass(recs[i].name, [&](auto* tag) { same = dynamic_cast<EngineOf<decltype(tag)>*>(have[i].get()) != nullptr; });
+        if (same && recs[i].engine) same = recs[i].cls->is(*have[i]);
     }
     for (const auto& r : recs) theirs.push_back(r.name);
     if (!same)
@@ -209,10 +117,7 @@ void copyEngine(Engine& to, const EngineRecord& rec) {
         to.dead = rec.dead;
         return;
     }
-    withEngineClass(rec.name, [&](auto* tag) {
-        using E = EngineOf<decltype(tag)>;
-        *dynamic_cast<E*>(&to) = *std::static_pointer_cast<E>(rec.engine);
-    });
+    rec.cls->assign(to, *rec.engine);
 }
 
 std::vector<std::shared_ptr<Engine>> recreateEngines(const std::vector<EngineRecord>& recs, const std::string& source) {
@@ -226,6 +131,10 @@ std::vector<std::shared_ptr<Engine>> recreateEngines(const std::vector<EngineRec
     }
     return v;
 }
+
+// The model's own state, written by the model (SceneModel.hpp).
+void modelState(ByteWriter& w, const Scene& s) { s.model().write(w); }
+void modelState(ByteReader& r, Scene& s) { s.model().read(r); }
 
 // Indices and sizes, so that a damaged file cannot make the kernels read out of bounds.
 void checkConsistent(const Scene& s, const ByteReader& r) {
@@ -253,8 +162,7 @@ void checkConsistent(const Scene& s, const ByteReader& r) {
         if (!in(k.a, nd) || !in(k.b, nd)) bad("contact between disks out of range");
     for (const auto& k : s.wallContacts)
         if (!in(k.wall, nw) || !in(k.disk, nd)) bad("wall contact out of range");
-    for (const auto& k : s.bonds)
-        if (!in(k.a, nd) || !in(k.b, nd)) bad("bond between disks out of range");
+    s.model().checkConsistent(s, r);
     const double f = s.densityScaling();
     if (!(f >= Scene::kMinDensityScaling && f <= Scene::kMaxDensityScaling)) bad("densityScaling = " + str(f) + " out of range");
 }
@@ -288,15 +196,7 @@ void Checkpoint::sceneFields(Io& io, SceneT& s) {
     io.pods(G.verletDist, G.rebuilds, G.margin_, s.physDirty, s.structureDirty);
     for (auto* v : {&G.x0_, &G.y0_, &G.th0_}) io.array(*v);
     io.array(G.wall0_);
-    io.section("bonds");
-    io.records(s.bonds, each);
-    io.records(s.breakEvents, each);
-    io.section("suction");
-    io.pods(s.suction_, s.hasSuctionMap);
-    fields(io, s.suctionMap);
-    io.records(s.suctionLog, each);
-    io.section("effects");
-    fields(io, s.effects);
+    modelState(io, s);  // the model's state (bonds, suction, effects)
     io.section("time");
     io.pods(s.time, s.iter, s.dt_, s.autoDtSafety, s.labTime, s.stage);
     io.section("density scaling");
@@ -310,7 +210,7 @@ void Checkpoint::rebuildIndices(Scene& s) {
     // Both are functions of the saved lists alone (contact or bond order), so they come out as
     // they were.
     s.grid.buildBodyIndex(s);
-    s.buildBondIndex();
+    s.model().rebuildIndices(s);
 }
 
 std::string Checkpoint::bytes(const Scene& s, const std::string& appData) {

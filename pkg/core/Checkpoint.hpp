@@ -11,8 +11,8 @@ class Scene;
 
 // On restore, the engine list is either matched against the scene's own (same classes in the
 // same order; their settings and state are overwritten, the objects kept, so references held by
-// a caller stay valid) or recreated from the file (engines defined outside the core, such as
-// PyRunner, cannot be: their Python side is not in the file).
+// a caller stay valid) or recreated from the file (engines of classes not registered in
+// EngineRegistry.hpp, such as PyRunner, cannot be: their Python side is not in the file).
 enum class EngineRestore { MatchExisting, Recreate };
 
 struct Checkpoint {

@@ -1,8 +1,9 @@
 // Interaction records: plain structs in contiguous vectors, one per potential contact pair
 // found by the collider (within the Verlet distance). No heap object per contact.
 #pragma once
+#include <array>
 #include <cstdint>
-#include "../dem/FrictPhys.hpp"
+#include "FrictPhys.hpp"
 #include "Math.hpp"
 
 namespace rockfill {
@@ -17,6 +18,11 @@ struct DiskContact {
     double rolling = 0.0;        // E5 rolling moment on b (a receives -rolling); 0 while E5 is off
     double slip = 0.0;           // Coulomb dissipation this step (energy tracking)
     std::uint8_t touching = 0;
+
+    // Columns of the contact table (rockfill's Scene.contacts(), _rockfill.CONTACT_COLUMNS):
+    // point, normal a->b, force on b, pair stiffness.
+    static constexpr std::array<const char*, 12> tableColumns{"a",  "b",  "x",  "y",  "nx", "ny",
+                                                              "fn", "fs", "fx", "fy", "kn", "ks"};
 };
 
 struct WallContact {
@@ -28,6 +34,11 @@ struct WallContact {
     double rolling = 0.0;        // E5 rolling moment on the disk; 0 while E5 is off
     double slip = 0.0;
     std::uint8_t touching = 0;
+
+    // Columns of the wall contact table (_rockfill.WALL_CONTACT_COLUMNS): the wall's normal,
+    // the force on the disk.
+    static constexpr std::array<const char*, 11> tableColumns{"wall", "disk", "x",  "y",  "nx", "ny",
+                                                              "fn",   "fs",   "fx", "fy", "kn"};
 };
 
 // A wall: an infinite rigid line, one-sided, normal pointing into the domain. Its motion is

@@ -2,15 +2,25 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include "../dem/Ig2_Disk_Disk_ScGeom2D.hpp"
-#include "../dem/Ig2_Wall_Disk_ScGeom2D.hpp"
-#include "../dem/Ip2_FrictMat_FrictMat_FrictPhys.hpp"
-#include "../dem/Law2_ScGeom2D_BondedClumpPhys_ParallelBond.hpp"
-#include "../dem/Law2_ScGeom2D_FrictPhys_CundallStrack.hpp"
 #include "ClumpMassProperties.hpp"
 #include "Error.hpp"
 
 namespace rockfill {
+
+Scene::Scene() : model_(makeSceneModel()) {}
+Scene::~Scene() = default;
+Scene::Scene(Scene&&) noexcept = default;
+Scene& Scene::operator=(Scene&&) noexcept = default;
+
+SceneModel& Scene::model() {
+    return const_cast<SceneModel&>(static_cast<const Scene&>(*this).model());
+}
+
+const SceneModel& Scene::model() const {
+    if (!model_)
+        throw SimulationError("scene without a constitutive model: none was registered (link pkg/dem, SceneModel.hpp)");
+    return *model_;
+}
 
 // ---------------------------------------------------------------- building
 int Scene::addMaterial(const Material& m) {
@@ -38,18 +48,6 @@ const Material& Scene::material(int id) const {
     return materials[id];
 }
 
-namespace {
-// The reference overlap that keeps a contact's normal force when its physics goes from `before`
-// to `after`: the force now, from the geometry (un, touching) and the old physics, is carried by
-// the new stiffness. A pair not touching carries nothing (un0 = 0); a touching one already
-// force-free (un <= un0) keeps its un0, so it stays force-free over the same range of overlap.
-double rebasedUn0(bool touching, double un, double un0, const FrictPhys& before, const FrictPhys& after) {
-    if (!touching) return 0.0;
-    const double fn = Law2_ScGeom2D_FrictPhys_CundallStrack::normalForce(before, un, un0);
-    return fn > 0.0 ? un - fn / after.kn : un0;
-}
-}  // namespace
-
 void Scene::setMaterial(int id, const Material& m, bool keepContactForces) {
     checkMaterial(id);
     m.validate();
@@ -64,23 +62,7 @@ void Scene::setMaterial(int id, const Material& m, bool keepContactForces) {
         if (physDirty) refreshPhys();
     }
     materials[id] = m;
-    if (keepContactForces) {
-        const auto& D = disks;
-        for (auto& k : contacts) {
-            if (D.material[k.a] != id && D.material[k.b] != id) continue;
-            ScGeom2D g;
-            const bool touching = Ig2_Disk_Disk_ScGeom2D::go(Vec2(D.x[k.a], D.y[k.a]), D.r[k.a], Vec2(D.x[k.b], D.y[k.b]),
-                                                             D.r[k.b], g);
-            k.un0 = rebasedUn0(touching, touching ? g.penetration : 0.0, k.un0, k.phys, diskPairPhys(k.a, k.b));
-        }
-        for (auto& k : wallContacts) {
-            if (walls[k.wall].material != id && D.material[k.disk] != id) continue;
-            ScGeom2D g;
-            const bool touching =
-                Ig2_Wall_Disk_ScGeom2D::go(walls[k.wall].point, walls[k.wall].normal, Vec2(D.x[k.disk], D.y[k.disk]), D.r[k.disk], g);
-            k.un0 = rebasedUn0(touching, touching ? g.penetration : 0.0, k.un0, k.phys, wallPairPhys(k.wall, k.disk));
-        }
-    }
+    if (keepContactForces) model().keepContactForces(*this, id);
     physDirty = true;  // the new pair physics, and the time step checked again, before the next step
 }
 
@@ -185,11 +167,7 @@ double Scene::unbalancedForce() const {
             contact += norm(k.force);
             ++nc;
         }
-    for (const auto& k : bonds)
-        if (k.intact) {
-            contact += norm(k.force);
-            ++nc;
-        }
+    model().addForceMagnitudes(contact, nc);
     if (nb == 0 || nc == 0 || contact == 0.0) return 0.0;
     return (body / nb) / (contact / nc);
 }
@@ -243,17 +221,8 @@ void Scene::updateMemberPositions(std::size_t b) {
 }
 
 // ---------------------------------------------------------------- physics of pairs
-// Both material types make the same frictional contact physics (BondedClumpMat's contact part
-// is a FrictMat); E4 replaces the friction of contacts with lateral walls.
-FrictPhys Scene::diskPairPhys(int a, int b) const {
-    return Ip2_FrictMat_FrictMat_FrictPhys::go(materials[disks.material[a]], materials[disks.material[b]]);
-}
-
-FrictPhys Scene::wallPairPhys(int w, int d) const {
-    FrictPhys p = Ip2_FrictMat_FrictMat_FrictPhys::go(materials[walls[w].material], materials[disks.material[d]]);
-    if (effects.e4() && walls[w].lateral) p.mu = effects.sideWallFriction;
-    return p;
-}
+FrictPhys Scene::diskPairPhys(int a, int b) const { return model().diskPairPhys(*this, a, b); }
+FrictPhys Scene::wallPairPhys(int w, int d) const { return model().wallPairPhys(*this, w, d); }
 
 void Scene::refreshPhys() {
     for (auto& k : contacts) k.phys = diskPairPhys(k.a, k.b);
@@ -270,61 +239,43 @@ double Scene::criticalDt() {
 
 CriticalStep Scene::criticalStep() const {
     const std::size_t nb = bodies.size();
-    std::vector<double> kt(nb, 0.0), kr(nb, 0.0);
-    auto add = [&](int body, const FrictPhys& p, Vec2 point, Vec2 n) {
-        const Vec2 arm = point - Vec2(bodies.x[body], bodies.y[body]);
-        const Vec2 t(-n.y, n.x);
-        kt[body] += std::max(p.kn, p.ks);
-        const double an = cross(arm, n), as = cross(arm, t);
-        kr[body] += p.kn * an * an + p.ks * as * as;
-    };
-    for (const auto& k : contacts) {
-        const Vec2 pa(disks.x[k.a], disks.y[k.a]), pb(disks.x[k.b], disks.y[k.b]);
+    BodyStiffness k(bodies);
+    std::vector<double>& kr = k.kr;
+    for (const auto& c : contacts) {
+        const Vec2 pa(disks.x[c.a], disks.y[c.a]), pb(disks.x[c.b], disks.y[c.b]);
         Vec2 n = pb - pa;
         n = n * (1.0 / norm(n));
-        const Vec2 point = pa + n * disks.r[k.a];
-        add(disks.body[k.a], k.phys, point, n);
-        add(disks.body[k.b], k.phys, point, n);
+        const Vec2 point = pa + n * disks.r[c.a];
+        k.add(disks.body[c.a], c.phys, point, n);
+        k.add(disks.body[c.b], c.phys, point, n);
     }
-    for (const auto& k : wallContacts) {
-        const Vec2 n = walls[k.wall].normal;
-        const Vec2 point = Vec2(disks.x[k.disk], disks.y[k.disk]) - n * disks.r[k.disk];
-        add(disks.body[k.disk], k.phys, point, n);
-        if (effects.e5()) kr[disks.body[k.disk]] += effects.rollingStiffness * k.phys.ks * disks.r[k.disk] * disks.r[k.disk];
+    // Rolling springs (the model's beta; 0: none), kr = beta ks r_eff^2, r_eff = r for a wall.
+    const double beta = model().contactRollingStiffness();
+    for (const auto& c : wallContacts) {
+        const Vec2 n = walls[c.wall].normal;
+        const Vec2 point = Vec2(disks.x[c.disk], disks.y[c.disk]) - n * disks.r[c.disk];
+        k.add(disks.body[c.disk], c.phys, point, n);
+        if (beta > 0.0) kr[disks.body[c.disk]] += beta * c.phys.ks * disks.r[c.disk] * disks.r[c.disk];
     }
-    if (effects.e5())
-        for (const auto& k : contacts) {
-            const double reff = disks.r[k.a] * disks.r[k.b] / (disks.r[k.a] + disks.r[k.b]);
-            const double krr = effects.rollingStiffness * k.phys.ks * reff * reff;
-            kr[disks.body[k.a]] += krr;
-            kr[disks.body[k.b]] += krr;
+    if (beta > 0.0)
+        for (const auto& c : contacts) {
+            const double reff = disks.r[c.a] * disks.r[c.b] / (disks.r[c.a] + disks.r[c.b]);
+            const double krr = beta * c.phys.ks * reff * reff;
+            kr[disks.body[c.a]] += krr;
+            kr[disks.body[c.b]] += krr;
         }
-    // Bonds: translational springs kn A, ks A at the bond point, and the bending spring kn I.
-    for (const auto& k : bonds) {
-        if (!k.intact) continue;
-        const Vec2 pa(disks.x[k.a], disks.y[k.a]), pb(disks.x[k.b], disks.y[k.b]);
-        Vec2 n = pb - pa;
-        n = n * (1.0 / norm(n));
-        const Vec2 point = pa + n * disks.r[k.a];
-        FrictPhys p;
-        p.kn = k.kn * k.area;
-        p.ks = k.ks * k.area;
-        add(disks.body[k.a], p, point, n);
-        add(disks.body[k.b], p, point, n);
-        kr[disks.body[k.a]] += k.kn * k.inertia;
-        kr[disks.body[k.b]] += k.kn * k.inertia;
-    }
+    model().addStiffness(*this, k);  // bonds
     CriticalStep c{std::numeric_limits<double>::infinity(), -1};
     auto keep = [&](double dt, std::size_t b) {
         if (dt < c.dt) c = CriticalStep{dt, int(b)};
     };
     for (std::size_t b = 0; b < nb; ++b) {
-        double ktb = kt[b], krb = kr[b];
+        double ktb = k.kt[b], krb = kr[b];
         if (ktb == 0.0) {
             // No potential contact yet: assume one contact with a body of its own material (the
             // step is checked again at every rebuild of the pair list).
             const Material& m = materials[disks.material[bodies.firstDisk[b]]];
-            const FrictPhys p = Ip2_FrictMat_FrictMat_FrictPhys::go(m, m);
+            const FrictPhys p = model().materialPairPhys(m, m);
             const double R = bodies.boundRadius[b];
             ktb = std::max(p.kn, p.ks);
             krb = std::max(p.kn, p.ks) * R * R;
@@ -399,15 +350,6 @@ double Scene::kineticEnergy() const {
     return densityScaling_ * e;  // with the inertial masses, the energy balance still closes
 }
 
-double Scene::elasticEnergy() const {
-    double e = 0.0;
-    for (const auto& k : bonds)
-        if (k.intact) e += Law2_ScGeom2D_BondedClumpPhys_ParallelBond::elasticEnergy(k);
-    for (const auto& k : contacts)
-        if (k.touching) e += Law2_ScGeom2D_FrictPhys_CundallStrack::elasticEnergy(k.phys, k.fn, k.fs);
-    for (const auto& k : wallContacts)
-        if (k.touching) e += Law2_ScGeom2D_FrictPhys_CundallStrack::elasticEnergy(k.phys, k.fn, k.fs);
-    return e;
-}
+double Scene::elasticEnergy() const { return model().elasticEnergy(*this); }
 
 }  // namespace rockfill

@@ -1,18 +1,17 @@
 // The scene: bodies, walls, materials, interactions, the engine list, and time (YADE's Scene).
+// What depends on the constitutive model (pair physics, bonds, suction, effects) is the
+// SceneModel's, attached at construction (SceneModel.hpp; pkg/dem/BondedClumpModel.hpp).
 #pragma once
 #include <functional>
 #include <memory>
-#include <utility>
 #include <vector>
-#include "../dem/Effects.hpp"
-#include "../dem/FrictPhys.hpp"
-#include "../dem/ParallelBond.hpp"
-#include "../dem/Suction.hpp"
 #include "Bodies.hpp"
 #include "Energy.hpp"
 #include "Engine.hpp"
+#include "FrictPhys.hpp"
 #include "Interactions.hpp"
 #include "Material.hpp"
+#include "SceneModel.hpp"
 #include "VerletGrid.hpp"
 
 namespace rockfill {
@@ -25,6 +24,11 @@ struct CriticalStep {
 
 class Scene {
 public:
+    Scene();  // with the model of the registered factory (SceneModel.hpp)
+    ~Scene();
+    Scene(Scene&&) noexcept;
+    Scene& operator=(Scene&&) noexcept;
+
     // --- building ---------------------------------------------------------------------
     int addMaterial(const Material& m);
     // Replaces material `id` (same density). The pairs take the new physics before the next
@@ -79,55 +83,16 @@ public:
     double time = 0.0;
     long iter = 0;
 
-    // --- bonded clumps (pkg/dem/BondedClumps.cpp) -----------------------------------------
-    // Bonds every pair of BondedClumpMat disks of different bodies of the same grain whose gap
-    // is below tolerance * min(rA, rB); returns the number of new bonds.
-    int bondGrains(double tolerance);
-    // One bond between two given BondedClumpMat disks of different bodies (any gap); its grain
-    // is the grain of disk a's body. Returns the bond index.
-    int addBond(int diskA, int diskB);
-    void addBonds(const std::vector<std::pair<int, int>>& pairs);  // all or nothing
-    // Changes all bonds at once (negative: leave unchanged). Stiffness only when no suction map.
-    void setBondProperties(double kn, double ks, double tensile, double shear);
-    std::vector<ParallelBond> bonds;
-    std::vector<int> bondBodyStart, bondBodyEntry;   // body -> bonds (2k + side), like contacts
-    std::vector<BondBreakEvent> breakEvents;
-    long intactBonds() const;
-    // Fragment label of every body: connected components of bodies through intact bonds.
-    std::vector<int> fragmentLabels() const;
+    // Lab time [s], advanced by hold stages (the model's stress corrosion runs in it), separate
+    // from the mechanical time; and the protocol's stage label. Both are copied into events.
+    double labTime = 0.0;
+    int stage = 0;
 
-    // Suction [Pa] is a scene state; changing it updates every bond's stiffness (when a map
-    // is set) and is logged. Forces already stored in bonds and contacts are kept (incremental).
-    double suction() const { return suction_; }
-    void setSuction(double psi);
-    void setSuctionMap(const SuctionStiffnessMap& m);
-    void clearSuctionMap();
-    bool hasSuctionMap = false;
-    SuctionStiffnessMap suctionMap;
-    std::vector<SuctionChange> suctionLog;
+    // --- the constitutive model (SceneModel.hpp) ----------------------------------------
+    SceneModel& model();
+    const SceneModel& model() const;
 
-    EffectParams effects;
-    void setEffects(const EffectParams& e);
-    // Undamaged strength factor of a bond: E3 factor times the E1 factor f1 of the current
-    // suction (f1 is passed in so that loops evaluate it once).
-    static double bondStrengthFactor(const ParallelBond& k, double f1) { return k.strengthFactor * f1; }
-    // Strengths of a bond now: the E2 damage takes (1 - D) off both.
-    static double bondTensileStrength(const ParallelBond& k, double f1) {
-        return k.tensile * bondStrengthFactor(k, f1) * (1.0 - k.damage);
-    }
-    static double bondShearStrength(const ParallelBond& k, double f1) {
-        return k.shear * bondStrengthFactor(k, f1) * (1.0 - k.damage);
-    }
-    // E2: advance lab time by dtLab, accumulating damage at the current bond stresses (held
-    // constant over the increment, sub-stepped inside it); a bond whose stress reaches its
-    // damaged strength breaks, logged at the lab time it broke, in tension or shear. Returns how
-    // many broke.
-    int advanceLabTime(double dtLab);
-    double labTime = 0.0;   // s, advanced by hold stages; separate from the mechanical time
-    int stage = 0;          // protocol stage label, copied into events
-    void recordBreaks();    // moves this step's breaks into breakEvents (in bond order)
-
-    // Contact physics of a pair, including E4 on lateral walls.
+    // Contact physics of a pair, from the model.
     FrictPhys diskPairPhys(int diskA, int diskB) const;
     FrictPhys wallPairPhys(int wall, int disk) const;
 
@@ -135,7 +100,7 @@ public:
     bool trackEnergy = false;
     EnergyTotals energy;   // bond breakage energy in energy.bondBreakage
     double kineticEnergy() const;
-    double elasticEnergy() const;
+    double elasticEnergy() const;  // of the contacts and the model's links (bonds)
 
     // --- data (public for the kernels and the bindings; see Bodies.hpp) -------------------
     std::vector<Material> materials;
@@ -161,12 +126,9 @@ public:
 
 private:
     friend struct Checkpoint;   // saves and restores the private state (Checkpoint.hpp)
-    void buildBondIndex();
-    void refreshBondStrengthFactors();
-    void recordBreak(std::size_t bond, double atLabTime);  // one of recordBreaks, at a given lab time
+    std::unique_ptr<SceneModel> model_;
     double dt_ = 1e-8;
     double densityScaling_ = 1.0;
-    double suction_ = 0.0;
 };
 
 }  // namespace rockfill

@@ -1,7 +1,9 @@
 #include "InteractionLoop.hpp"
 #include <algorithm>
+#include "../core/EngineRegistry.hpp"
 #include "../core/Error.hpp"
 #include "../core/Scene.hpp"
+#include "BondedClumpModel.hpp"
 #include "Effects.hpp"
 #include "Ig2_Disk_Disk_ScGeom2D.hpp"
 #include "Ig2_Wall_Disk_ScGeom2D.hpp"
@@ -9,6 +11,12 @@
 #include "Law2_ScGeom2D_FrictPhys_CundallStrack.hpp"
 
 namespace rockfill {
+
+namespace {
+const EngineRegistration<InteractionLoop> registration([](auto& io, auto& e) {
+    for (auto* list : {&e.geomFunctors, &e.physFunctors, &e.lawFunctors}) io.array(*list);
+});
+}  // namespace
 
 const char* functorName(FunctorKind k) {
     switch (k) {
@@ -49,29 +57,30 @@ void InteractionLoop::checkDispatch(const Scene& s) const {
                          "add Ip2_BondedClumpMat_BondedClumpMat_BondedClumpPhys()");
     if (anyDisk && !has(lawFunctors, FunctorKind::Law2_ScGeom2D_FrictPhys_CundallStrack))
         throw InputError("InteractionLoop: no Law2 functor handles (ScGeom2D, FrictPhys); add Law2_ScGeom2D_FrictPhys_CundallStrack()");
-    if (!s.bonds.empty() && !has(lawFunctors, FunctorKind::Law2_ScGeom2D_BondedClumpPhys_ParallelBond))
+    if (!BondedClumpModel::of(s).bonds.empty() && !has(lawFunctors, FunctorKind::Law2_ScGeom2D_BondedClumpPhys_ParallelBond))
         throw InputError("InteractionLoop: no Law2 functor handles (ScGeom2D, BondedClumpPhys); "
                          "add Law2_ScGeom2D_BondedClumpPhys_ParallelBond()");
 }
 
 void InteractionLoop::action(Scene& s) {
-    if (checkedBodies_ != s.bodies.size() || checkedWalls_ != s.walls.size() || checkedBonds_ != s.bonds.size()) {
+    BondedClumpModel& model = BondedClumpModel::of(s);
+    if (checkedBodies_ != s.bodies.size() || checkedWalls_ != s.walls.size() || checkedBonds_ != model.bonds.size()) {
         checkDispatch(s);
         checkedBodies_ = s.bodies.size();
         checkedWalls_ = s.walls.size();
-        checkedBonds_ = s.bonds.size();
+        checkedBonds_ = model.bonds.size();
     }
     if (s.physDirty) {
         s.refreshPhys();
         s.checkDtAfterPairsChanged();
     }
-    const bool rolling = s.effects.e5();
+    const bool rolling = model.effects.e5();
     if (s.trackEnergy)
-        rolling ? contactForces<true, true>(s) : contactForces<true, false>(s);
+        rolling ? contactForces<true, true>(s, model.effects) : contactForces<true, false>(s, model.effects);
     else
-        rolling ? contactForces<false, true>(s) : contactForces<false, false>(s);
-    if (!s.bonds.empty()) bondForces(s);
-    sumBodyForces(s);
+        rolling ? contactForces<false, true>(s, model.effects) : contactForces<false, false>(s, model.effects);
+    if (!model.bonds.empty()) bondForces(s, model);
+    sumBodyForces(s, model.bonds);
 }
 
 namespace {
@@ -79,14 +88,35 @@ namespace {
 inline Vec2 pointVelocity(const RigidBodyArrays& B, int b, Vec2 p) {
     return Vec2(B.vx[b], B.vy[b]) + crossW(B.omega[b], p - Vec2(B.x[b], B.y[b]));
 }
+
+// A pair found apart: its history goes with it.
+template <class Contact>
+inline void loseContact(Contact& k) {
+    k.touching = 0;
+    k.fn = k.fs = k.rolling = 0.0;
+    k.un0 = 0.0;
+    k.force = Vec2();
+    k.slip = 0.0;
+}
+
+// A touching pair takes this step's force; returns the slip dissipation, to which rolling adds.
+template <class Contact>
+inline double keepContact(Contact& k, const ContactForce& f, Vec2 point) {
+    k.touching = 1;
+    k.fn = f.fn;
+    k.fs = f.fs;
+    k.point = point;
+    k.force = f.onB;
+    return f.slipDissipation;
+}
 }  // namespace
 
 template <bool Energy, bool Rolling>
-void InteractionLoop::contactForces(Scene& s) {
+void InteractionLoop::contactForces(Scene& s, const EffectParams& effects) {
     const double dt = s.dt();
     const DiskArrays& D = s.disks;
     const RigidBodyArrays& B = s.bodies;
-    const double eta = s.effects.rollingCoefficient, beta = s.effects.rollingStiffness;
+    const double eta = effects.rollingCoefficient, beta = effects.rollingStiffness;
     const long nc = long(s.contacts.size());
     DiskContact* C = s.contacts.data();
 
@@ -99,23 +129,14 @@ void InteractionLoop::contactForces(Scene& s) {
         // touches until the gap reaches -un0, where its force has come down to zero.
         if (!Ig2_Disk_Disk_ScGeom2D::go(Vec2(D.x[k.a], D.y[k.a]), D.r[k.a], Vec2(D.x[k.b], D.y[k.b]), D.r[k.b], g,
                                         std::max(0.0, -k.un0))) {
-            k.touching = 0;
-            k.fn = k.fs = k.rolling = 0.0;  // contact lost: its history goes with it
-            k.un0 = 0.0;
-            k.force = Vec2();
-            k.slip = 0.0;
+            loseContact(k);
             continue;
         }
         const int ba = D.body[k.a], bb = D.body[k.b];
         const Vec2 rel = pointVelocity(B, bb, g.contactPoint) - pointVelocity(B, ba, g.contactPoint);
         const ContactForce f = Law2_ScGeom2D_FrictPhys_CundallStrack::go(g, k.phys, rel, k.fs, k.un0, dt);
-        k.touching = 1;
-        k.fn = f.fn;
-        k.fs = f.fs;
         k.normal = g.normal;
-        k.point = g.contactPoint;
-        k.force = f.onB;
-        double slip = f.slipDissipation;
+        double slip = keepContact(k, f, g.contactPoint);
         if (Rolling) {
             const double reff = D.r[k.a] * D.r[k.b] / (D.r[k.a] + D.r[k.b]);
             k.rolling = rollingMoment(k.rolling, beta * k.phys.ks * reff * reff, eta * reff * f.fn,
@@ -134,22 +155,13 @@ void InteractionLoop::contactForces(Scene& s) {
         ScGeom2D g;
         if (!Ig2_Wall_Disk_ScGeom2D::go(wall.point, wall.normal, Vec2(D.x[k.disk], D.y[k.disk]), D.r[k.disk], g,
                                         std::max(0.0, -k.un0))) {
-            k.touching = 0;
-            k.fn = k.fs = k.rolling = 0.0;
-            k.un0 = 0.0;
-            k.force = Vec2();
-            k.slip = 0.0;
+            loseContact(k);
             continue;
         }
         const int b = D.body[k.disk];
         const Vec2 rel = pointVelocity(B, b, g.contactPoint) - wall.velocity;
         const ContactForce f = Law2_ScGeom2D_FrictPhys_CundallStrack::go(g, k.phys, rel, k.fs, k.un0, dt);
-        k.touching = 1;
-        k.fn = f.fn;
-        k.fs = f.fs;
-        k.point = g.contactPoint;
-        k.force = f.onB;
-        double slip = f.slipDissipation;
+        double slip = keepContact(k, f, g.contactPoint);
         if (Rolling) {
             const double reff = D.r[k.disk];
             k.rolling = rollingMoment(k.rolling, beta * k.phys.ks * reff * reff, eta * reff * f.fn, B.omega[b] * dt, slip);
@@ -166,13 +178,13 @@ void InteractionLoop::contactForces(Scene& s) {
 }
 
 // 3. Parallel bonds (in parallel with the contacts of the same pairs).
-void InteractionLoop::bondForces(Scene& s) {
+void InteractionLoop::bondForces(Scene& s, BondedClumpModel& model) {
     const double dt = s.dt();
     const DiskArrays& D = s.disks;
     const RigidBodyArrays& B = s.bodies;
-    const long n = long(s.bonds.size());
-    ParallelBond* K = s.bonds.data();
-    const double f1 = waterWeakeningFactor(s.effects, s.suction());  // once per step, not per bond
+    const long n = long(model.bonds.size());
+    ParallelBond* K = model.bonds.list.data();
+    const double f1 = waterWeakeningFactor(model.effects, model.suction());  // once per step, not per bond
     long broke = 0;
 #pragma omp parallel for schedule(static) reduction(+ : broke) if (n > 1024)
     for (long i = 0; i < n; ++i) {
@@ -185,29 +197,29 @@ void InteractionLoop::bondForces(Scene& s) {
         k.point = g.contactPoint;
         const BondBreakMode mode = Law2_ScGeom2D_BondedClumpPhys_ParallelBond::go(
             k, g.normal, dot(rel, g.normal), dot(rel, g.tangent()), B.omega[bb] - B.omega[ba], dt,
-            Scene::bondTensileStrength(k, f1), Scene::bondShearStrength(k, f1));
+            bondTensileStrength(k, f1), bondShearStrength(k, f1));
         if (mode != NotBroken) {
             k.intact = 0;
             k.brokeNow = mode;
             ++broke;
         }
     }
-    if (broke) s.recordBreaks();
+    if (broke) model.bonds.recordBreaks(s);
 }
 
 // 4. Per-body sums in a fixed order (CSR indices built with the pair and bond lists): the
 //    result does not depend on the number of threads.
-void InteractionLoop::sumBodyForces(Scene& s) {
+void InteractionLoop::sumBodyForces(Scene& s, const BondSet& bonds) {
     RigidBodyArrays& B = s.bodies;
     const DiskContact* C = s.contacts.data();
     const WallContact* W = s.wallContacts.data();
-    const ParallelBond* K = s.bonds.data();
+    const ParallelBond* K = bonds.list.data();
     const long nb = long(B.size());
     const int* start = s.bodyContactStart.data();
     const int* entry = s.bodyContactEntry.data();
-    const bool withBonds = !s.bonds.empty();
-    const int* bstart = withBonds ? s.bondBodyStart.data() : nullptr;
-    const int* bentry = withBonds ? s.bondBodyEntry.data() : nullptr;
+    const bool withBonds = !bonds.empty();
+    const int* bstart = withBonds ? bonds.bodyStart.data() : nullptr;
+    const int* bentry = withBonds ? bonds.bodyEntry.data() : nullptr;
 #pragma omp parallel for schedule(static) if (nb > 256)
     for (long b = 0; b < nb; ++b) {
         double fx = 0.0, fy = 0.0, tq = 0.0;

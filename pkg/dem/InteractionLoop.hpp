@@ -9,6 +9,10 @@
 
 namespace rockfill {
 
+class BondedClumpModel;
+class BondSet;
+struct EffectParams;
+
 enum class FunctorKind {
     Ig2_Disk_Disk_ScGeom2D,
     Ig2_Wall_Disk_ScGeom2D,
@@ -30,9 +34,9 @@ public:
 private:
     bool has(const std::vector<FunctorKind>& v, FunctorKind k) const;
     template <bool Energy, bool Rolling>
-    void contactForces(Scene& s);
-    void bondForces(Scene& s);
-    void sumBodyForces(Scene& s);
+    void contactForces(Scene& s, const EffectParams& effects);
+    void bondForces(Scene& s, BondedClumpModel& model);
+    void sumBodyForces(Scene& s, const BondSet& bonds);
     std::size_t checkedBodies_ = std::size_t(-1), checkedWalls_ = std::size_t(-1), checkedBonds_ = std::size_t(-1);
 };
 

@@ -1,8 +1,8 @@
 // Physics functor: two Material bodies (or a Material body and a Material wall) make FrictPhys.
 // Stiffnesses in series, as the PFC linear model: k = kA kB / (kA + kB); mu = min(muA, muB).
 #pragma once
+#include "../core/FrictPhys.hpp"
 #include "../core/Material.hpp"
-#include "FrictPhys.hpp"
 
 namespace rockfill {
 

@@ -6,7 +6,7 @@
 // The shear force is kept as its component along the current tangent t = (-ny, nx). In 2D that
 // is exactly the stored shear vector rotated rigidly with the contact normal.
 #pragma once
-#include "FrictPhys.hpp"
+#include "../core/FrictPhys.hpp"
 #include "ScGeom2D.hpp"
 
 namespace rockfill {

@@ -1,9 +1,14 @@
 #include "NewtonIntegrator.hpp"
 #include <cmath>
+#include "../core/EngineRegistry.hpp"
 #include "../core/Error.hpp"
 #include "../core/Scene.hpp"
 
 namespace rockfill {
+
+namespace {
+const EngineRegistration<NewtonIntegrator> registration([](auto& io, auto& e) { io.pods(e.damping, e.gravity); });
+}  // namespace
 
 void NewtonIntegrator::action(Scene& s) {
     requireRange("NewtonIntegrator.damping", damping, 0.0, 1.0);

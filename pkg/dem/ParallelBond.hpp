@@ -1,6 +1,7 @@
 // A parallel bond between two disks of different clumps of one grain (Potyondy & Cundall 2004,
 // 2D, unit thickness). Plain struct in a contiguous vector; it persists until it breaks.
 #pragma once
+#include <array>
 #include <cstdint>
 #include "../core/Math.hpp"
 
@@ -27,7 +28,22 @@ struct ParallelBond {
     Vec2 point, normal, force;   // force on b; a receives -force and -moment
     std::uint8_t intact = 1;
     std::uint8_t brokeNow = NotBroken;  // set in the step it breaks, for the event log
+
+    // Columns of the bond table (_rockfill.BOND_COLUMNS).
+    static constexpr std::array<const char*, 20> tableColumns{
+        "a",  "b",  "grain", "intact", "x",  "y",  "nx",      "ny",    "fn",             "fs",
+        "moment", "sigma", "tau", "kn", "ks", "tensile", "shear", "strengthFactor", "damage", "radius"};
 };
+
+// Strengths of a bond now. f1: the E1 factor of the current suction (passed in so that loops
+// evaluate it once); the E3 factor is the bond's own; the E2 damage takes (1 - D) off both.
+inline double bondStrengthFactor(const ParallelBond& k, double f1) { return k.strengthFactor * f1; }
+inline double bondTensileStrength(const ParallelBond& k, double f1) {
+    return k.tensile * bondStrengthFactor(k, f1) * (1.0 - k.damage);
+}
+inline double bondShearStrength(const ParallelBond& k, double f1) {
+    return k.shear * bondStrengthFactor(k, f1) * (1.0 - k.damage);
+}
 
 // One breakage event (docs/parallel-bond.md): handed back as an event array.
 struct BondBreakEvent {
@@ -35,18 +51,13 @@ struct BondBreakEvent {
     double time, labTime;
     int stage;
     int bond, a, b, grain;
-    std::uint8_t mode;
-    double x, y;
-    double sigma, tau, damage;
-};
+    std::uint8_t mode;           // BondBreakMode
+    double x, y;                 // bond point
+    double sigma, tau, damage;   // at the break
 
-// One change of suction (flooding, wetting, drying), logged.
-struct SuctionChange {
-    long iter;
-    double time, labTime;
-    int stage;
-    double before, after;        // Pa
-    double bondKn;               // stiffness given to the bonds, Pa/m (0: map not used)
+    // Columns of the break table (_rockfill.BREAK_EVENT_COLUMNS), the fields in this order.
+    static constexpr std::array<const char*, 14> tableColumns{"iter", "time", "labTime", "stage", "bond",  "a",   "b",
+                                                              "grain", "mode", "x",      "y",     "sigma", "tau", "damage"};
 };
 
 }  // namespace rockfill

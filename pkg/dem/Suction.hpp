@@ -1,6 +1,7 @@
 // Suction (docs/suction.md): total suction from relative humidity by Kelvin's law, and the bond
 // stiffness as a function of suction (the study's three points, or a parametric form).
 #pragma once
+#include <array>
 #include <vector>
 
 namespace rockfill {
@@ -32,6 +33,18 @@ struct SuctionStiffnessMap {
     static SuctionStiffnessMap study();
     void validate() const;
     double operator()(double psi) const;  // throws InputError outside the domain
+};
+
+// One change of suction (flooding, wetting, drying), logged.
+struct SuctionChange {
+    long iter;
+    double time, labTime;
+    int stage;
+    double before, after;        // Pa
+    double bondKn;               // stiffness given to the bonds, Pa/m (0: map not used)
+
+    // Keys of a row of the suction log (_rockfill.SUCTION_CHANGE_COLUMNS), the fields in this order.
+    static constexpr std::array<const char*, 7> tableColumns{"iter", "time", "labTime", "stage", "before", "after", "bondKn"};
 };
 
 }  // namespace rockfill

@@ -39,9 +39,9 @@ struct BondedPair {
         s.setBodyBlocked(a, BlockX | BlockY | BlockRot);
         s.setBodyBlocked(b, BlockX | BlockY | BlockRot);
         bondedEngines(s);
-        s.bondGrains(0.01);
+        model(s).bondGrains(s, 0.01);
     }
-    const ParallelBond& bond() const { return s.bonds.at(0); }
+    const ParallelBond& bond() const { return model(s).bonds.list.at(0); }
 };
 
 }  // namespace rockfill::test

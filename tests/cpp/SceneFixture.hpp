@@ -3,10 +3,15 @@
 #include <memory>
 #include "core/Engines.hpp"
 #include "core/Scene.hpp"
+#include "dem/BondedClumpModel.hpp"
 #include "dem/InteractionLoop.hpp"
 #include "dem/NewtonIntegrator.hpp"
 
 namespace rockfill::test {
+
+// The scene's constitutive model: bonds, suction, effects.
+inline BondedClumpModel& model(Scene& s) { return BondedClumpModel::of(s); }
+inline const BondedClumpModel& model(const Scene& s) { return BondedClumpModel::of(s); }
 
 inline std::shared_ptr<NewtonIntegrator> standardEngines(Scene& s, double damping, Vec2 gravity = Vec2()) {
     auto loop = std::make_shared<InteractionLoop>();

@@ -10,7 +10,8 @@
 #include <vector>
 #include "BondFixture.hpp"
 #include "core/Checkpoint.hpp"
-#include "core/StabilityGuard.hpp"
+#include "dem/StabilityGuard.hpp"
+#include "protocol/OedometerServo.hpp"
 
 using namespace rockfill;
 using namespace rockfill::test;
@@ -51,9 +52,9 @@ void bondedColumn(Scene& s) {
     auto guard = std::make_shared<StabilityGuard>();
     guard->interval = 25;
     s.engines = {s.engines[0], s.engines[1], stepper, loop, servo, newton, guard};
-    s.bondGrains(0.01);
-    s.setSuctionMap(SuctionStiffnessMap::study());
-    s.setSuction(kelvinSuction(0.5));
+    model(s).bondGrains(s, 0.01);
+    model(s).setSuctionMap(s, SuctionStiffnessMap::study());
+    model(s).setSuction(s, kelvinSuction(0.5));
     EffectParams e;
     e.weakeningLoss = 0.2;
     e.corrosionRate = 1e-4;
@@ -61,7 +62,7 @@ void bondedColumn(Scene& s) {
     e.weibullSeed = 11;
     e.sideWallFriction = 0.3;
     e.rollingCoefficient = 0.1;
-    s.setEffects(e);
+    model(s).setEffects(s, e);
     s.trackEnergy = true;
     s.setDt(0.5 * s.criticalDt());
 }
@@ -111,14 +112,15 @@ void expectSameState(const Scene& a, const Scene& b) {
         fb.insert(fb.end(), {double(b.contacts[i].a), b.contacts[i].fn, b.contacts[i].fs, b.contacts[i].rolling});
     }
     EXPECT_EQ(differences(fa, fb), 0u);
-    ASSERT_EQ(a.bonds.size(), b.bonds.size());
+    const auto &bondsA = model(a).bonds.list, &bondsB = model(b).bonds.list;
+    ASSERT_EQ(bondsA.size(), bondsB.size());
     std::vector<double> ka, kb;
-    for (std::size_t i = 0; i < a.bonds.size(); ++i) {
-        ka.insert(ka.end(), {a.bonds[i].fn, a.bonds[i].fs, a.bonds[i].moment, a.bonds[i].damage, double(a.bonds[i].intact)});
-        kb.insert(kb.end(), {b.bonds[i].fn, b.bonds[i].fs, b.bonds[i].moment, b.bonds[i].damage, double(b.bonds[i].intact)});
+    for (std::size_t i = 0; i < bondsA.size(); ++i) {
+        ka.insert(ka.end(), {bondsA[i].fn, bondsA[i].fs, bondsA[i].moment, bondsA[i].damage, double(bondsA[i].intact)});
+        kb.insert(kb.end(), {bondsB[i].fn, bondsB[i].fs, bondsB[i].moment, bondsB[i].damage, double(bondsB[i].intact)});
     }
     EXPECT_EQ(differences(ka, kb), 0u);
-    EXPECT_EQ(a.breakEvents.size(), b.breakEvents.size());
+    EXPECT_EQ(model(a).bonds.breakEvents.size(), model(b).bonds.breakEvents.size());
     EXPECT_EQ(a.energy.dampingDissipated, b.energy.dampingDissipated);
     EXPECT_TRUE(Checkpoint::bytes(a) == Checkpoint::bytes(b)) << "the full checkpoints differ";
 }
@@ -130,18 +132,18 @@ TEST(Checkpoint, RestoredRunContinuesBitIdentically) {
     ref.run(400);
     const std::string mid = Checkpoint::bytes(ref, "runner state");
     const long rebuildsAtSave = ref.grid.rebuilds;
-    ref.advanceLabTime(3600.0);  // E2 damage between runs, as a hold stage does
+    model(ref).advanceLabTime(ref, 3600.0);  // E2 damage between runs, as a hold stage does
     ref.run(1500);
 
     Scene again;
     EXPECT_EQ(Checkpoint::restoreBytes(again, mid, "memory", EngineRestore::Recreate), "runner state");
     EXPECT_EQ(again.iter, 400);
-    again.advanceLabTime(3600.0);
+    model(again).advanceLabTime(again, 3600.0);
     again.run(1500);
     expectSameState(ref, again);
     EXPECT_GT(ref.grid.rebuilds, rebuildsAtSave);  // the pair list was rebuilt after the restore
-    EXPECT_GT(ref.bonds.size(), 10u);
-    EXPECT_FALSE(ref.breakEvents.empty());         // bonds broke: the event log was exercised
+    EXPECT_GT(model(ref).bonds.list.size(), 10u);
+    EXPECT_FALSE(model(ref).bonds.breakEvents.empty());  // bonds broke: the event log was exercised
 }
 
 TEST(Checkpoint, FileRestoreKeepsTheCallersEngines) {

@@ -25,8 +25,8 @@ TEST(Effects, E1WaterWeakeningLowersTheBreakForce) {
     EffectParams e;
     e.weakeningLoss = loss;
     e.weakeningSuction = 10e6;
-    p.s.setEffects(e);
-    p.s.setSuction(0.0);
+    model(p.s).setEffects(p.s, e);
+    model(p.s).setSuction(p.s, 0.0);
     p.s.setDt(1e-6);
     p.s.setBodyVelocity(p.b, Vec2(1e-4 * sc / (kn * 1e-6), 0.0), 0.0);
     double maxT = 0.0;
@@ -71,8 +71,8 @@ double failureTime(const EffectParams& e, double r0) {
 struct HeldBond : BondedPair {
     HeldBond(Vec2 dir, double r, double sc)
         : BondedPair(bondedMat(1e11, 1e11, dir.x != 0.0 ? sc : 1e12, dir.y != 0.0 ? sc : 1e12)) {
-        s.setEffects(corrosion());
-        s.setSuction(kPsi);
+        model(s).setEffects(s, corrosion());
+        model(s).setSuction(s, kPsi);
         s.setDt(1e-6);
         s.setBodyVelocity(b, dir * (r * sc / 1e11 / (2000 * 1e-6)), 0.0);
         s.run(2000);
@@ -83,7 +83,7 @@ struct HeldBond : BondedPair {
     // bond breaks or `until`.
     void hold(double dtLab, double until) {
         while (bond().intact && s.labTime < until) {
-            s.advanceLabTime(dtLab);
+            model(s).advanceLabTime(s, dtLab);
             s.step();
         }
     }
@@ -91,7 +91,7 @@ struct HeldBond : BondedPair {
     void expectBreak(double tf, double r0, BondBreakMode mode, double dtLab) {
         hold(dtLab, 2 * tf);
         ASSERT_FALSE(bond().intact);
-        const BondBreakEvent& ev = s.breakEvents.back();
+        const BondBreakEvent& ev = model(s).bonds.breakEvents.back();
         EXPECT_EQ(ev.mode, mode);
         EXPECT_NEAR(ev.labTime / tf, 1.0, 0.02);
         EXPECT_NEAR(ev.damage, 1.0 - r0, 1e-9);
@@ -141,7 +141,7 @@ TEST(Effects, E2DamageLowersTensileAndShearStrength) {
     const double sc = 1e6, kn = 1e9, D = 0.3;
     for (const Vec2 dir : {Vec2(1, 0), Vec2(0, 1)}) {
         BondedPair p(bondedMat(kn, kn, sc, sc));
-        p.s.bonds[0].damage = D;
+        model(p.s).bonds.list[0].damage = D;
         p.s.setDt(1e-6);
         p.s.setBodyVelocity(p.b, dir * (1e-4 * sc / (kn * 1e-6)), 0.0);
         double peak = 0.0;
@@ -150,7 +150,7 @@ TEST(Effects, E2DamageLowersTensileAndShearStrength) {
             if (p.bond().intact) peak = std::max(peak, dir.x != 0.0 ? p.bond().sigma : p.bond().tau);
         }
         ASSERT_FALSE(p.bond().intact);
-        EXPECT_EQ(p.s.breakEvents.back().mode, dir.x != 0.0 ? BrokenTension : BrokenShear);
+        EXPECT_EQ(model(p.s).bonds.breakEvents.back().mode, dir.x != 0.0 ? BrokenTension : BrokenShear);
         EXPECT_NEAR(peak / sc, 1.0 - D, 0.005);
     }
 }
@@ -194,7 +194,7 @@ TEST(Effects, E4SideWallFrictionOnLateralWallsOnly) {
     s.setBodyVelocity(d, Vec2(0.0, 0.1), 0.0);
     EffectParams e;
     e.sideWallFriction = 0.35;
-    s.setEffects(e);
+    model(s).setEffects(s, e);
     standardEngines(s, 0.0);
     s.setDt(1e-5);
     s.run(50);
@@ -203,7 +203,7 @@ TEST(Effects, E4SideWallFrictionOnLateralWallsOnly) {
     EXPECT_NEAR(k.fn, 0.5e6 * 1e-4, 1e-9);
     EXPECT_NEAR(k.force.y, -0.35 * k.fn, 1e-12);
     // Off: the material's mu (0) applies again.
-    s.setEffects(EffectParams());
+    model(s).setEffects(s, EffectParams());
     s.run(5);
     EXPECT_NEAR(s.wallContacts[0].force.y, 0.0, 1e-12);
 }
@@ -218,7 +218,7 @@ TEST(Effects, E5RollingResistanceDeceleration) {
     EffectParams e;
     e.rollingCoefficient = eta;
     e.rollingStiffness = 1.0;
-    s.setEffects(e);
+    model(s).setEffects(s, e);
     auto newton = standardEngines(s, 0.9, Vec2(0.0, -g));
     s.setDt(0.05 * s.criticalDt());
     s.run(20000);  // settle
@@ -248,7 +248,7 @@ TEST(Effects, E5OffLeavesNoRollingMoment) {
     for (int d : {a, b}) s.setBodyBlocked(d, BlockX | BlockY | BlockRot);
     EffectParams e;
     e.rollingCoefficient = eta;
-    s.setEffects(e);
+    model(s).setEffects(s, e);
     standardEngines(s, 0.0);
     s.setDt(1e-5);
     s.setBodyVelocity(a, Vec2(), 1.0);  // a spins (prescribed): both its contacts build a moment
@@ -259,7 +259,7 @@ TEST(Effects, E5OffLeavesNoRollingMoment) {
     ASSERT_GT(std::fabs(s.bodies.torque[a]), limit);        // wall and disk contact together
     ASSERT_GT(std::fabs(s.bodies.torque[b]), 0.1 * limit);
 
-    s.setEffects(EffectParams());
+    model(s).setEffects(s, EffectParams());
     for (int d : {a, b}) {
         s.setBodyBlocked(d, BlockX | BlockY);  // free to rotate now
         s.setBodyVelocity(d, Vec2(), 0.0);
@@ -270,7 +270,7 @@ TEST(Effects, E5OffLeavesNoRollingMoment) {
         EXPECT_NEAR(s.bodies.omega[d], 0.0, 1e-9);
     }
     // On again, at rest: no moment left over from before.
-    s.setEffects(e);
+    model(s).setEffects(s, e);
     s.run(1);
     for (int d : {a, b}) EXPECT_NEAR(s.bodies.torque[d], 0.0, 1e-12 * limit);
 }

@@ -15,7 +15,7 @@ constexpr double kR = 0.005, kA = 0.01, kI = 2.0 / 3.0 * kR * kR * kR;
 
 TEST(ParallelBond, GeometryFromRadiusMultiplier) {
     BondedPair p(bondedMat(1e8, 1e8, 1e6, 1e6));
-    ASSERT_EQ(p.s.bonds.size(), 1u);
+    ASSERT_EQ(model(p.s).bonds.list.size(), 1u);
     EXPECT_DOUBLE_EQ(p.bond().radius, kR);
     EXPECT_DOUBLE_EQ(p.bond().area, kA);
     EXPECT_NEAR(p.bond().inertia, kI, 1e-20);
@@ -34,10 +34,10 @@ TEST(ParallelBond, BreaksInTensionAtSigmaCTimesArea) {
         if (p.bond().intact) maxTension = std::max(maxTension, -p.bond().fn);
     }
     ASSERT_FALSE(p.bond().intact);
-    ASSERT_EQ(p.s.breakEvents.size(), 1u);
-    EXPECT_EQ(p.s.breakEvents[0].mode, BrokenTension);
+    ASSERT_EQ(model(p.s).bonds.breakEvents.size(), 1u);
+    EXPECT_EQ(model(p.s).bonds.breakEvents[0].mode, BrokenTension);
     EXPECT_NEAR(maxTension / (sc * kA), 1.0, 0.005);
-    EXPECT_NEAR(p.s.breakEvents[0].sigma / sc, 1.0, 0.005);
+    EXPECT_NEAR(model(p.s).bonds.breakEvents[0].sigma / sc, 1.0, 0.005);
     // After the break the pair is free: no force on b.
     p.s.step();
     EXPECT_DOUBLE_EQ(p.s.bodies.fx[p.b], 0.0);
@@ -54,8 +54,8 @@ TEST(ParallelBond, BreaksInShearAtTauCTimesArea) {
         p.s.step();
         if (p.bond().intact) maxShear = std::max(maxShear, std::fabs(p.bond().fs));
     }
-    ASSERT_EQ(p.s.breakEvents.size(), 1u);
-    EXPECT_EQ(p.s.breakEvents[0].mode, BrokenShear);
+    ASSERT_EQ(model(p.s).bonds.breakEvents.size(), 1u);
+    EXPECT_EQ(model(p.s).bonds.breakEvents[0].mode, BrokenShear);
     EXPECT_NEAR(maxShear / (tc * kA), 1.0, 0.005);
 }
 
@@ -87,8 +87,8 @@ TEST(ParallelBond, PureBendingBreaksAtSigmaCIOverR) {
         p.s.step();
         if (p.bond().intact) maxMoment = std::max(maxMoment, std::fabs(p.bond().moment));
     }
-    ASSERT_EQ(p.s.breakEvents.size(), 1u);
-    EXPECT_EQ(p.s.breakEvents[0].mode, BrokenTension);
+    ASSERT_EQ(model(p.s).bonds.breakEvents.size(), 1u);
+    EXPECT_EQ(model(p.s).bonds.breakEvents[0].mode, BrokenTension);
     // Normal force stays ~0 under pure rotation about b's centre, so the moment term alone breaks it.
     EXPECT_NEAR(maxMoment / mBreak, 1.0, 0.005);
 }
@@ -120,13 +120,13 @@ TEST(ParallelBond, BondsOnlyBetweenClumpsOfOneGrain) {
         s.setBodyGrain(body, c / 2);
     }
     bondedEngines(s);
-    EXPECT_EQ(s.bondGrains(0.01), 2);
-    ASSERT_EQ(s.bonds.size(), 2u);
-    for (const auto& k : s.bonds) {
+    EXPECT_EQ(model(s).bondGrains(s, 0.01), 2);
+    ASSERT_EQ(model(s).bonds.list.size(), 2u);
+    for (const auto& k : model(s).bonds.list) {
         EXPECT_NE(s.disks.body[k.a], s.disks.body[k.b]);
         EXPECT_EQ(s.bodies.grain[s.disks.body[k.a]], s.bodies.grain[s.disks.body[k.b]]);
     }
-    EXPECT_EQ(s.bondGrains(0.01), 0);  // no duplicates
+    EXPECT_EQ(model(s).bondGrains(s, 0.01), 0);  // no duplicates
 }
 
 TEST(ParallelBond, BreakingEveryBondGivesOneFragmentPerClump) {
@@ -137,10 +137,10 @@ TEST(ParallelBond, BreakingEveryBondGivesOneFragmentPerClump) {
     const Vec2 c[6] = {{0, 0}, {2 * r, 0}, {4 * r, 0}, {r, h}, {3 * r, h}, {2 * r, 2 * h}};
     for (const auto& p : c) s.setBodyGrain(s.addDisk(p, r, mat), 0);
     bondedEngines(s);
-    EXPECT_EQ(s.bondGrains(0.01), 9);
-    auto labels = s.fragmentLabels();
+    EXPECT_EQ(model(s).bondGrains(s, 0.01), 9);
+    auto labels = model(s).bonds.fragmentLabels(s);
     EXPECT_EQ(*std::max_element(labels.begin(), labels.end()), 0);  // one fragment
-    for (auto& k : s.bonds) k.intact = 0;
-    labels = s.fragmentLabels();
+    for (auto& k : model(s).bonds.list) k.intact = 0;
+    labels = model(s).bonds.fragmentLabels(s);
     EXPECT_EQ(*std::max_element(labels.begin(), labels.end()), 5);  // six fragments
 }

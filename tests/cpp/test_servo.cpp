@@ -10,6 +10,7 @@
 #include "SceneFixture.hpp"
 #include "core/Checkpoint.hpp"
 #include "core/Error.hpp"
+#include "protocol/OedometerServo.hpp"
 
 using namespace rockfill;
 using namespace rockfill::test;

@@ -5,7 +5,7 @@
 #include <limits>
 #include <string>
 #include "PackingFixture.hpp"
-#include "core/StabilityGuard.hpp"
+#include "dem/StabilityGuard.hpp"
 
 using namespace rockfill;
 using namespace rockfill::test;

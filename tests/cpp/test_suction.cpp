@@ -46,23 +46,23 @@ TEST(Suction, BadMapsRefused) {
 // increments use the new stiffness; the change is logged.
 TEST(Suction, FloodingChangesStiffnessWithoutJumpAndIsLogged) {
     BondedPair p(bondedMat(1e8, 1e8, 1e12, 1e12));
-    p.s.setSuction(kelvinSuction(0.5));
-    p.s.setSuctionMap(SuctionStiffnessMap::study());
+    model(p.s).setSuction(p.s, kelvinSuction(0.5));
+    model(p.s).setSuctionMap(p.s, SuctionStiffnessMap::study());
     EXPECT_NEAR(p.bond().kn, 0.95e8, 1e-6);
     p.s.setDt(1e-6);
     p.s.setBodyVelocity(p.b, Vec2(1e-3, 0.0), 0.0);
     p.s.run(1000);
     const double f0 = p.bond().fn;
     const double slopeDry = (f0 - 0.0) / 1000.0;
-    p.s.setSuction(0.0);  // flood
+    model(p.s).setSuction(p.s, 0.0);  // flood
     EXPECT_DOUBLE_EQ(p.bond().fn, f0);
     EXPECT_NEAR(p.bond().kn, 1.1e8, 1e-6);
     p.s.run(1000);
     const double slopeWet = (p.bond().fn - f0) / 1000.0;
     EXPECT_NEAR(slopeWet / slopeDry, 1.1 / 0.95, 1e-6);
-    ASSERT_EQ(p.s.suctionLog.size(), 2u);
-    EXPECT_NEAR(p.s.suctionLog[1].before, kelvinSuction(0.5), 1e-6);
-    EXPECT_EQ(p.s.suctionLog[1].after, 0.0);
-    EXPECT_EQ(p.s.suctionLog[1].iter, 1000);
-    EXPECT_NEAR(p.s.suctionLog[1].bondKn, 1.1e8, 1e-6);
+    ASSERT_EQ(model(p.s).suctionLog.size(), 2u);
+    EXPECT_NEAR(model(p.s).suctionLog[1].before, kelvinSuction(0.5), 1e-6);
+    EXPECT_EQ(model(p.s).suctionLog[1].after, 0.0);
+    EXPECT_EQ(model(p.s).suctionLog[1].iter, 1000);
+    EXPECT_NEAR(model(p.s).suctionLog[1].bondKn, 1.1e8, 1e-6);
 }

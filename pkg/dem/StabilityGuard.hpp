@@ -11,8 +11,8 @@
 // reads the scene and never changes it: a run is bit-identical with or without it.
 #pragma once
 #include <string>
-#include "Engine.hpp"
-#include "Error.hpp"
+#include "../core/Engine.hpp"
+#include "../core/Error.hpp"
 
 namespace rockfill {
 

@@ -3,12 +3,18 @@
 #include <cmath>
 #include <sstream>
 #include <utility>
-#include "../dem/NewtonIntegrator.hpp"
-#include "Scene.hpp"
+#include "../core/EngineRegistry.hpp"
+#include "../core/Scene.hpp"
+#include "NewtonIntegrator.hpp"
 
 namespace rockfill {
 
 namespace {
+const EngineRegistration<StabilityGuard> registration([](auto& io, auto& e) {
+    io.pods(e.interval, e.maxOverlap, e.maxStepFraction, e.dtFactor, e.energyGrowth);
+    io.pods(e.history.valid, e.history.iter, e.history.energy, e.history.wallWork, e.history.momentX, e.history.momentY);
+});
+
 constexpr std::size_t kNamed = 3;  // bodies named in a diagnostic
 
 std::string num(double v) {
