@@ -146,10 +146,9 @@ def _f64(a, name):
     return a
 
 
-BOND_COLUMNS = ("a", "b", "grain", "intact", "x", "y", "nx", "ny", "fn", "fs", "moment", "sigma", "tau", "kn", "ks",
-                "tensile", "shear", "strengthFactor", "damage", "radius")
-BREAK_COLUMNS = ("iter", "time", "labTime", "stage", "bond", "a", "b", "grain", "mode", "x", "y", "sigma", "tau",
-                 "damage")
+# Table columns, defined once in C++ next to each record type.
+BOND_COLUMNS = _rf.BOND_COLUMNS
+BREAK_COLUMNS = _rf.BREAK_EVENT_COLUMNS
 BREAK_MODES = {1: "tension", 2: "shear"}
 _INT_COLUMNS = {"a", "b", "grain", "intact", "iter", "stage", "bond", "mode", "wall", "disk"}
 
@@ -159,8 +158,8 @@ def _table(raw, columns):
     return {k: (t[:, i].astype(_np.int64) if k in _INT_COLUMNS else t[:, i].copy()) for i, k in enumerate(columns)}
 
 
-CONTACT_COLUMNS = ("a", "b", "x", "y", "nx", "ny", "fn", "fs", "fx", "fy", "kn", "ks")
-WALL_CONTACT_COLUMNS = ("wall", "disk", "x", "y", "nx", "ny", "fn", "fs", "fx", "fy", "kn")
+CONTACT_COLUMNS = _rf.CONTACT_COLUMNS
+WALL_CONTACT_COLUMNS = _rf.WALL_CONTACT_COLUMNS
 
 
 class Scene(_rf.Scene):
