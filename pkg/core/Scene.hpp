@@ -117,7 +117,7 @@ public:
                                   // and check dt before the next step
     bool structureDirty = true;   // bodies or walls added: pairs must be rebuilt
 
-    // Pair physics from the Ip2 functor set of the interaction loop; set by InteractionLoop.
+    // Every pair's physics anew from the model (InteractionLoop, before a step with physDirty).
     void refreshPhys();
     void checkBody(int body) const;
     void checkWall(int wall) const;

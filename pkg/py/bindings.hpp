@@ -61,6 +61,7 @@ template <class T>
 py::object bytesOfNumbers(const std::vector<T>& v) {  // ints and flags as float64
     return bytesOf(std::vector<double>(v.begin(), v.end()));
 }
+inline py::object bytesOfNumbers(const std::vector<double>& v) { return bytesOf(v); }
 
 inline std::string bytesArg(py::object o, const char* name) {
     char* p = nullptr;

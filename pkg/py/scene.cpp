@@ -94,35 +94,42 @@ void setGrains(Scene& s, py::object g) {
 }
 
 // ------------------------------------------------------------------ bulk arrays
+template <class Arrays, class T>
+using ArrayField = std::pair<const char*, std::vector<T> Arrays::*>;
+template <class Arrays, class T>
+ArrayField<Arrays, T> field(const char* name, std::vector<T> Arrays::*member) {
+    return {name, member};
+}
+
+// The array called `name` among `fields` of `arrays`, as float64 bytes; InputError naming the
+// allowed ones otherwise.
+template <class Arrays, class... T>
+py::object namedArray(const Arrays& arrays, const char* what, const std::string& name,
+                      ArrayField<Arrays, T>... fields) {
+    py::object found;
+    std::string allowed;
+    auto look = [&](const auto& f) {
+        allowed += (allowed.empty() ? "" : ", ") + std::string(f.first);
+        if (found.is_none() && name == f.first) found = bytesOfNumbers(arrays.*f.second);
+    };
+    (look(fields), ...);
+    if (found.is_none()) throw InputError(std::string(what) + " array '" + name + "': allowed " + allowed);
+    return found;
+}
+
 py::object diskArray(Scene& s, const std::string& name) {
-    const auto& D = s.disks;
-    if (name == "x") return bytesOf(D.x);
-    if (name == "y") return bytesOf(D.y);
-    if (name == "r") return bytesOf(D.r);
-    if (name == "body") return bytesOfNumbers(D.body);
-    if (name == "material") return bytesOfNumbers(D.material);
-    throw InputError("disk array '" + name + "': allowed x, y, r, body, material");
+    using D = DiskArrays;
+    return namedArray(s.disks, "disk", name, field("x", &D::x), field("y", &D::y), field("r", &D::r),
+                      field("body", &D::body), field("material", &D::material));
 }
 
 py::object bodyArray(Scene& s, const std::string& name) {
-    const auto& B = s.bodies;
-    if (name == "x") return bytesOf(B.x);
-    if (name == "y") return bytesOf(B.y);
-    if (name == "theta") return bytesOf(B.theta);
-    if (name == "vx") return bytesOf(B.vx);
-    if (name == "vy") return bytesOf(B.vy);
-    if (name == "omega") return bytesOf(B.omega);
-    if (name == "fx") return bytesOf(B.fx);
-    if (name == "fy") return bytesOf(B.fy);
-    if (name == "torque") return bytesOf(B.torque);
-    if (name == "mass") return bytesOf(B.mass);
-    if (name == "inertia") return bytesOf(B.inertia);
-    if (name == "nDisks") return bytesOfNumbers(B.nDisks);
-    if (name == "firstDisk") return bytesOfNumbers(B.firstDisk);
-    if (name == "grain") return bytesOfNumbers(B.grain);
-    if (name == "blocked") return bytesOfNumbers(B.blocked);
-    throw InputError("body array '" + name +
-                     "': allowed x, y, theta, vx, vy, omega, fx, fy, torque, mass, inertia, nDisks, firstDisk, grain, blocked");
+    using B = RigidBodyArrays;
+    return namedArray(s.bodies, "body", name, field("x", &B::x), field("y", &B::y), field("theta", &B::theta),
+                      field("vx", &B::vx), field("vy", &B::vy), field("omega", &B::omega), field("fx", &B::fx),
+                      field("fy", &B::fy), field("torque", &B::torque), field("mass", &B::mass),
+                      field("inertia", &B::inertia), field("nDisks", &B::nDisks), field("firstDisk", &B::firstDisk),
+                      field("grain", &B::grain), field("blocked", &B::blocked));
 }
 
 // ------------------------------------------------------------------ running
