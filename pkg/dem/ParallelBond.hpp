@@ -29,10 +29,10 @@ struct ParallelBond {
     std::uint8_t intact = 1;
     std::uint8_t brokeNow = NotBroken;  // set in the step it breaks, for the event log
 
-    // Columns of the bond table (_rockfill.BOND_COLUMNS).
+    // Columns of the bond table (_rockfill.BOND_COLUMNS): x, y the bond point, nx, ny its normal.
     static constexpr std::array<const char*, 20> tableColumns{
-        "a",  "b",  "grain", "intact", "x",  "y",  "nx",      "ny",    "fn",             "fs",
-        "moment", "sigma", "tau", "kn", "ks", "tensile", "shear", "strengthFactor", "damage", "radius"};
+        "a",      "b",     "grain", "intact", "x",  "y",       "nx",    "ny",             "fn",     "fs",
+        "moment", "sigma", "tau",   "kn",     "ks", "tensile", "shear", "strengthFactor", "damage", "radius"};
 };
 
 // Strengths of a bond now. f1: the E1 factor of the current suction (passed in so that loops
@@ -56,8 +56,8 @@ struct BondBreakEvent {
     double sigma, tau, damage;   // at the break
 
     // Columns of the break table (_rockfill.BREAK_EVENT_COLUMNS), the fields in this order.
-    static constexpr std::array<const char*, 14> tableColumns{"iter", "time", "labTime", "stage", "bond",  "a",   "b",
-                                                              "grain", "mode", "x",      "y",     "sigma", "tau", "damage"};
+    static constexpr std::array<const char*, 14> tableColumns{
+        "iter", "time", "labTime", "stage", "bond", "a", "b", "grain", "mode", "x", "y", "sigma", "tau", "damage"};
 };
 
 }  // namespace rockfill
