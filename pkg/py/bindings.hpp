@@ -5,8 +5,10 @@
 #include <Python.h>
 #include <boost/python.hpp>
 #include <cstring>
+#include <initializer_list>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 #include "../core/Error.hpp"
 #include "../core/Scene.hpp"
@@ -22,6 +24,18 @@ void exportMaterials();
 void exportEngines();
 SceneClass exportScene();
 void exportTables(SceneClass& scene);
+
+// ------------------------------------------------------------------ lists of fields
+// A class with many plain fields of one type is bound from a list of (name, member) pairs, not a
+// chain of .def_readwrite; the same for methods of one signature.
+template <class Member, class Class>
+void defReadWrite(Class& c, std::initializer_list<std::pair<const char*, Member>> fields) {
+    for (const auto& f : fields) c.def_readwrite(f.first, f.second);
+}
+template <class Method, class Class>
+void defMethods(Class& c, std::initializer_list<std::pair<const char*, Method>> methods) {
+    for (const auto& m : methods) c.def(m.first, m.second);
+}
 
 // ------------------------------------------------------------------ GIL
 struct ReleaseGIL {

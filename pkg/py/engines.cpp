@@ -154,7 +154,8 @@ void exportEngines() {
             if (v < 1) throw InputError("PyRunner.iterPeriod = " + str(v) + ": must be >= 1");
             r.iterPeriod = v;
         });
-    py::class_<OedometerServo, py::bases<Engine>, std::shared_ptr<OedometerServo>, boost::noncopyable>("OedometerServo")
+    py::class_<OedometerServo, py::bases<Engine>, std::shared_ptr<OedometerServo>, boost::noncopyable> servo("OedometerServo");
+    servo
         .def_readwrite("topWall", &OedometerServo::topWall)
         .def_readwrite("bottomWall", &OedometerServo::bottomWall)
         .def_readwrite("leftWall", &OedometerServo::leftWall)
@@ -180,15 +181,12 @@ void exportEngines() {
             o.stepGain = v;
         })
         .def_readwrite("active", &OedometerServo::active)
-        .def_readwrite("lateral", &OedometerServo::lateral)
-        .def("verticalStress", &OedometerServo::verticalStress)
-        .def("topStress", &OedometerServo::topStress)
-        .def("bottomStress", &OedometerServo::bottomStress)
-        .def("lateralStress", &OedometerServo::lateralStress)
-        .def("leftStress", &OedometerServo::leftStress)
-        .def("rightStress", &OedometerServo::rightStress)
-        .def("width", &OedometerServo::width)
-        .def("height", &OedometerServo::height);
+        .def_readwrite("lateral", &OedometerServo::lateral);
+    using O = OedometerServo;
+    defMethods<double (O::*)(const Scene&) const>(servo, {
+        {"verticalStress", &O::verticalStress}, {"topStress", &O::topStress}, {"bottomStress", &O::bottomStress},
+        {"lateralStress", &O::lateralStress}, {"leftStress", &O::leftStress}, {"rightStress", &O::rightStress},
+        {"width", &O::width}, {"height", &O::height}});
     py::class_<StabilityGuard, py::bases<Engine>, std::shared_ptr<StabilityGuard>, boost::noncopyable>("StabilityGuard")
         .add_property("interval", getGuard<long, &StabilityGuard::interval>, setGuard<long, &StabilityGuard::interval>)
         .add_property("maxOverlap", getGuard<double, &StabilityGuard::maxOverlap>, setGuard<double, &StabilityGuard::maxOverlap>)

@@ -25,12 +25,10 @@ void exportMaterials() {
     py::enum_<MaterialType>("MaterialType")
         .value("FrictMat", MaterialType::FrictMat)
         .value("BondedClumpMat", MaterialType::BondedClumpMat);
-    py::class_<Material>("Material")
-        .def_readwrite("type", &Material::type)
-        .def_readwrite("density", &Material::density)
-        .def_readwrite("kn", &Material::kn)
-        .def_readwrite("ks", &Material::ks)
-        .def_readwrite("mu", &Material::mu)
+    py::class_<Material> material("Material");
+    defReadWrite<double Material::*>(material, {{"density", &Material::density}, {"kn", &Material::kn},
+                                                {"ks", &Material::ks}, {"mu", &Material::mu}});
+    material.def_readwrite("type", &Material::type)
         .add_property("bondKn", +[](Material& m) { return m.bond.kn; }, +[](Material& m, double v) { m.bond.kn = v; })
         .add_property("bondKs", +[](Material& m) { return m.bond.ks; }, +[](Material& m, double v) { m.bond.ks = v; })
         .add_property("bondTensile", +[](Material& m) { return m.bond.tensile; }, +[](Material& m, double v) { m.bond.tensile = v; })
@@ -39,20 +37,16 @@ void exportMaterials() {
                       +[](Material& m, double v) { m.bond.radiusMultiplier = v; })
         .def("validate", &Material::validate);
 
-    py::class_<EffectParams>("EffectParams")
-        .def_readwrite("weakeningLoss", &EffectParams::weakeningLoss)
-        .def_readwrite("weakeningSuction", &EffectParams::weakeningSuction)
-        .def_readwrite("corrosionRate", &EffectParams::corrosionRate)
-        .def_readwrite("corrosionExponent", &EffectParams::corrosionExponent)
-        .def_readwrite("corrosionThreshold", &EffectParams::corrosionThreshold)
-        .def_readwrite("corrosionSuction", &EffectParams::corrosionSuction)
-        .def_readwrite("weibullModulus", &EffectParams::weibullModulus)
-        .def_readwrite("weibullSize", &EffectParams::weibullSize)
-        .def_readwrite("weibullSeed", &EffectParams::weibullSeed)
-        .def_readwrite("sideWallFriction", &EffectParams::sideWallFriction)
-        .def_readwrite("rollingCoefficient", &EffectParams::rollingCoefficient)
-        .def_readwrite("rollingStiffness", &EffectParams::rollingStiffness)
-        .def("validate", &EffectParams::validate);
+    py::class_<EffectParams> effects("EffectParams");
+    using E = EffectParams;
+    defReadWrite<double E::*>(effects, {
+        {"weakeningLoss", &E::weakeningLoss}, {"weakeningSuction", &E::weakeningSuction},
+        {"corrosionRate", &E::corrosionRate}, {"corrosionExponent", &E::corrosionExponent},
+        {"corrosionThreshold", &E::corrosionThreshold}, {"corrosionSuction", &E::corrosionSuction},
+        {"weibullModulus", &E::weibullModulus}, {"weibullSize", &E::weibullSize},
+        {"sideWallFriction", &E::sideWallFriction}, {"rollingCoefficient", &E::rollingCoefficient},
+        {"rollingStiffness", &E::rollingStiffness}});
+    effects.def_readwrite("weibullSeed", &E::weibullSeed).def("validate", &E::validate);
     py::def("weibullStrengthFactor", +[](const EffectParams& p, long grain, double d) {
         return weibullStrengthFactor(p, std::uint64_t(grain), d);
     });

@@ -2,6 +2,7 @@
 // shear at tau_c A, bending stiffness kn I, the moment term in the peak stress, survival just
 // below the strengths, bonding only within grains, and fragments.
 #include <gtest/gtest.h>
+#include <algorithm>
 #include <cmath>
 #include "BondFixture.hpp"
 
@@ -11,6 +12,17 @@ using namespace rockfill::test;
 namespace {
 // R = 0.5 r, A = 2 R, I = 2/3 R^3 for the fixture's r = 0.01.
 constexpr double kR = 0.005, kA = 0.01, kI = 2.0 / 3.0 * kR * kR * kR;
+
+// Steps until the bond breaks (at most 200000 steps); returns the largest value() while it held.
+template <class Quantity>
+double peakWhileIntact(BondedPair& p, Quantity value) {
+    double peak = 0.0;
+    for (int i = 0; i < 200000 && p.bond().intact; ++i) {
+        p.s.step();
+        if (p.bond().intact) peak = std::max(peak, value());
+    }
+    return peak;
+}
 }  // namespace
 
 TEST(ParallelBond, GeometryFromRadiusMultiplier) {
@@ -28,11 +40,7 @@ TEST(ParallelBond, BreaksInTensionAtSigmaCTimesArea) {
     // Pull b along +x; force grows by kn A v dt per step: keep that under 1e-4 of the strength.
     const double v = 1e-4 * sc / (kn * p.s.dt());
     p.s.setBodyVelocity(p.b, Vec2(v, 0.0), 0.0);
-    double maxTension = 0.0;
-    for (int i = 0; i < 200000 && p.bond().intact; ++i) {
-        p.s.step();
-        if (p.bond().intact) maxTension = std::max(maxTension, -p.bond().fn);
-    }
+    const double maxTension = peakWhileIntact(p, [&] { return -p.bond().fn; });
     ASSERT_FALSE(p.bond().intact);
     ASSERT_EQ(model(p.s).bonds.breakEvents.size(), 1u);
     EXPECT_EQ(model(p.s).bonds.breakEvents[0].mode, BrokenTension);
@@ -49,11 +57,7 @@ TEST(ParallelBond, BreaksInShearAtTauCTimesArea) {
     p.s.setDt(1e-6);  // both bodies have prescribed motion: dt only sets the increment
     const double v = 1e-4 * tc / (ks * p.s.dt());
     p.s.setBodyVelocity(p.b, Vec2(0.0, v), 0.0);
-    double maxShear = 0.0;
-    for (int i = 0; i < 200000 && p.bond().intact; ++i) {
-        p.s.step();
-        if (p.bond().intact) maxShear = std::max(maxShear, std::fabs(p.bond().fs));
-    }
+    const double maxShear = peakWhileIntact(p, [&] { return std::fabs(p.bond().fs); });
     ASSERT_EQ(model(p.s).bonds.breakEvents.size(), 1u);
     EXPECT_EQ(model(p.s).bonds.breakEvents[0].mode, BrokenShear);
     EXPECT_NEAR(maxShear / (tc * kA), 1.0, 0.005);
@@ -82,11 +86,7 @@ TEST(ParallelBond, PureBendingBreaksAtSigmaCIOverR) {
     const double mBreak = sc * kI / kR;
     const double w = 1e-4 * mBreak / (kn * kI * p.s.dt());  // moment step 1e-4 of the break moment
     p.s.setBodyVelocity(p.b, Vec2(), w);
-    double maxMoment = 0.0;
-    for (int i = 0; i < 200000 && p.bond().intact; ++i) {
-        p.s.step();
-        if (p.bond().intact) maxMoment = std::max(maxMoment, std::fabs(p.bond().moment));
-    }
+    const double maxMoment = peakWhileIntact(p, [&] { return std::fabs(p.bond().moment); });
     ASSERT_EQ(model(p.s).bonds.breakEvents.size(), 1u);
     EXPECT_EQ(model(p.s).bonds.breakEvents[0].mode, BrokenTension);
     // Normal force stays ~0 under pure rotation about b's centre, so the moment term alone breaks it.
