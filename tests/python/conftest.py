@@ -1,6 +1,8 @@
+import math
 import os
 import shutil
 
+import numpy as np
 import pytest
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -32,3 +34,32 @@ def small_specimen(tmp_path_factory):
     path = tmp_path_factory.mktemp("specimen") / "small.npz"
     spec.save(str(path))
     return p, spec, str(path)
+
+
+# ---------------------------------------------------------------- shared by the statistics tests
+def _binomial_se(p, n):
+    return math.sqrt(p * (1 - p) / n)
+
+
+@pytest.fixture
+def binomial_se():
+    """The standard error of a proportion p over n trials, binomial_se(p, n): the tolerances of the
+    statistics tests, which allow a few of them."""
+    return _binomial_se
+
+
+def _all_or_nothing(seed):
+    """18 runs at strength 0 (the base's: exactly 0) and 12 above it that collapse by 15 where the
+    strength exceeds the calibration input, in 4 of 5 packings: the DEM's flooding collapse."""
+    rng = np.random.default_rng(seed)
+    X0 = np.column_stack([rng.uniform(size=18), np.zeros(18)])
+    X1 = rng.uniform(size=(12, 2))
+    hit = (X1[:, 0] < X1[:, 1]) & (rng.uniform(size=12) < 0.8)
+    return np.vstack([X0, X1]), np.concatenate([np.zeros(18), np.where(hit, 15.0, 0.0)])
+
+
+@pytest.fixture
+def all_or_nothing():
+    """all_or_nothing(seed) -> (X, y): two-input runs (calibration, strength) of an effect that acts
+    all or nothing (test_diagnosis_emulator.py, test_diagnosis_designs.py)."""
+    return _all_or_nothing
