@@ -12,7 +12,8 @@ for a gap, locates it (test x phase x stress band), says which candidates are te
 one explains the gap and how far it shrinks. Writes OUT/report.md, report.html, report.json
 and OUT/figures/. DEM runs go through the study runner (local pool, or --scheduler for dask)
 into --cache, and a rerun reuses every finished run.
-Exit status: 0 done, 2 bad input, 3 the emulator check failed (the report says why).
+Exit status: 0 done, 1 the replicate runs failed (one line on stderr names a failed run and the log
+that holds its traceback), 2 bad input, 3 the emulator check failed (the report says why).
 """
 import argparse
 import os
@@ -21,6 +22,7 @@ import sys
 
 from rockfill.inputs import labdata, params
 from rockfill.diagnosis.model import candidates, designs, runs, stand_in
+from rockfill.diagnosis.model.runs import RunFailed
 from rockfill.diagnosis.analysis import facts
 from rockfill.diagnosis.data import observations
 from rockfill.diagnosis import pipeline
@@ -168,6 +170,9 @@ def main(argv):
     except InputFileError as e:
         print(f"diagnose: error: {e}", file=sys.stderr)
         return 2
+    except RunFailed as e:
+        print(f"diagnose: error: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

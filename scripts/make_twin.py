@@ -10,6 +10,8 @@ seed-to-seed noise), adds lab noise N(0, sigma_e) to each reading of eps_v, and 
 with its sidecar OUT.json (rockfill-lab/1: rockfill.inputs.labdata.load_lab reads it) and the truth,
 OUT.truth.json (effect, strength, seeds, noise levels), which the diagnosis never reads.
 --replicates N also runs N other seeds and records their spread in the truth file.
+Exit status: 0 done, 1 the twin's run failed (one line on stderr names the run and the log that
+holds its traceback), 2 bad input.
 """
 import argparse
 import os
@@ -17,6 +19,7 @@ import sys
 
 
 from rockfill.diagnosis.model import candidates, runs, stand_in, twin
+from rockfill.diagnosis.model.runs import RunFailed
 from rockfill.inputs.params import InputFileError
 
 
@@ -78,6 +81,9 @@ def main(argv):
     except InputFileError as e:
         print(f"make_twin: error: {e}", file=sys.stderr)
         return 2
+    except RunFailed as e:
+        print(f"make_twin: error: {e}", file=sys.stderr)
+        return 1
     base = os.path.splitext(a.out)[0]
     log(f"make_twin: {truth['test']}: {len(truth['clean_eps_v'])} readings; table {a.out}, sidecar {base}.json, "
         f"truth {base}.truth.json (hidden: {truth['hidden_effect'] or 'none'})")

@@ -8,7 +8,8 @@ TABLE: the format yade-batch reads (a header of column names, one row per run; c
 study parameters like test.friction, and test, seed, scale, effect.NAME). SWEEP: a JSON
 rockfill-sweep/1 file (grid or Latin hypercube). Each row runs in OUT/runs/KEY/; OUT/results.csv
 gathers the rows and OUT/summary.png plots them. A rerun skips the finished rows.
-Exit status: 0 all rows ok, 1 some rows failed (see results.csv), 2 bad input.
+Exit status: 0 all rows ok, 1 some rows failed (one line each on stderr, with the log that holds
+the traceback of a failed run: OUT/runs/KEY/run.log), 2 bad input.
 """
 import argparse
 import os
@@ -52,7 +53,7 @@ def main(argv):
         return 2
     for r in rep.results:
         if r["status"] != "ok":
-            print(f"study: row {r['index']} failed: {r['error']}", file=sys.stderr)
+            print(f"study: {runner.failure_line(r)}", file=sys.stderr)
     print(f"study: {len(rep.results) - len(rep.failed)} of {len(rep.results)} rows ok ({len(rep.ran)} run now, "
           f"{len(rep.skipped)} finished earlier); results: {rep.out}/results.csv, plot: {rep.out}/summary.png")
     return 1 if rep.failed else 0

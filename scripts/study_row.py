@@ -46,7 +46,8 @@ def main(argv):
         print(f"study_row: error: {e}", file=sys.stderr)
         return 2
     print(f"study_row: {path} line {line}: {res['status']} (key {res['key']}, e_final {res['e_final']}, "
-          f"broken bonds {res['broken_bonds']}){': ' + res['error'] if res['error'] else ''}")
+          f"broken bonds {res['broken_bonds']}){': ' + res['error'] if res['error'] else ''}"
+          f"{'; traceback in ' + res['log'] if res.get('log') else ''}")
     return 0 if res["status"] == "ok" else 1
 
 

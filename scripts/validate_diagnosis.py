@@ -12,6 +12,9 @@ and emulators; writes OUT/twins.json and OUT/twins.md (confusion matrix, run tim
 heldout: twins of DU50.1, DU50.2 and DU50.3 with the hidden effect; the diagnosis calibrates and
 chooses on DU50.1 and DU50.3 and predicts DU50.2; writes OUT/heldout.json.
 Model options (--scale, --cache, --candidate, --calibrate, design sizes) as in diagnose.py.
+Exit status: 0 done, 1 a model run failed (one line on stderr for each twin not made, naming the
+run and the log that holds its traceback; the twins made are still diagnosed), 2 bad input,
+3 the held-out diagnosis was refused.
 """
 import argparse
 import json
@@ -23,6 +26,7 @@ import diagnose as cli
 from rockfill.common.atomic import atomic_write_text
 from rockfill.diagnosis.report import writer
 from rockfill.diagnosis.analysis import validation
+from rockfill.diagnosis.model.runs import RunFailed
 from rockfill.inputs.params import InputFileError
 
 
@@ -59,6 +63,13 @@ def _seeds(text):
     return [int(s) for s in text.split(",") if s.strip()]
 
 
+def _failed(failures):
+    """Each twin not made, one line on stderr; whether there was any."""
+    for f in failures:
+        print(f"validate_diagnosis: not made: {f}", file=sys.stderr)
+    return bool(failures)
+
+
 def main(argv):
     a = parse_args(argv)
     log = (lambda m: None) if a.quiet else (lambda m: print(m, flush=True))
@@ -68,17 +79,21 @@ def main(argv):
         folder = os.path.join(a.out, "twins" if a.mode == "twins" else "heldout-twins")
         os.makedirs(folder, exist_ok=True)
         if a.mode == "twins":
-            twins = validation.make_twins(evaluator, folder, a.test, hidden, _seeds(a.seeds), _seeds(a.null_seeds),
-                                          calibration, a.sigma_e, log)
+            twins, failures = validation.make_twins(evaluator, folder, a.test, hidden, _seeds(a.seeds),
+                                                    _seeds(a.null_seeds), calibration, a.sigma_e, log)
+            if _failed(failures) and not twins:
+                return 1
             summary = validation.validate_twins(evaluator, space, options, twins, log)
             atomic_write_text(os.path.join(a.out, "twins.json"), json.dumps(writer.jsonable(summary), indent=1) + "\n")
             atomic_write_text(os.path.join(a.out, "twins.md"), validation.markdown(summary) + "\n")
             log(validation.markdown(summary))
-            return 0
+            return 1 if failures else 0
         paths = []
         for test in ("DU50.1", "DU50.3", "DU50.2"):
-            made = validation.make_twins(evaluator, folder, test, hidden, _seeds(a.seeds)[:1], [], calibration,
-                                         a.sigma_e, log)
+            made, failures = validation.make_twins(evaluator, folder, test, hidden, _seeds(a.seeds)[:1], [],
+                                                   calibration, a.sigma_e, log)
+            if _failed(failures):
+                return 1
             paths.append(made[0][0])
         res = validation.validate_heldout(evaluator, space, options, paths, "DU50.2", log)
         atomic_write_text(os.path.join(a.out, "heldout.json"), json.dumps(writer.jsonable(res), indent=1) + "\n")
@@ -87,6 +102,9 @@ def main(argv):
     except InputFileError as e:
         print(f"validate_diagnosis: error: {e}", file=sys.stderr)
         return 2
+    except RunFailed as e:  # the runs the diagnosis cannot do without (its replicates)
+        print(f"validate_diagnosis: error: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 import math
 import os
+import re
 import shutil
 
 import numpy as np
@@ -34,6 +35,26 @@ def small_specimen(tmp_path_factory):
     path = tmp_path_factory.mktemp("specimen") / "small.npz"
     spec.save(str(path))
     return p, spec, str(path)
+
+
+@pytest.fixture
+def failed_run_log():
+    """check(stderr, start, *in_log) -> the log path: stderr is one line, beginning with `start` and
+    ending '; traceback in LOG', with no Python traceback; LOG holds the traceback and each of
+    in_log (test_study.py, test_diagnosis_twin.py)."""
+    def check(err, start, *in_log):
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(start), err
+        assert "Traceback" not in err, err
+        m = re.search(r"; traceback in (.+)$", lines[0])
+        assert m, lines[0]
+        with open(m.group(1)) as f:
+            text = f.read()
+        assert "Traceback (most recent call last)" in text, text
+        for part in in_log:
+            assert part in text, (part, text)
+        return m.group(1)
+    return check
 
 
 # ---------------------------------------------------------------- shared by the statistics tests

@@ -2,10 +2,9 @@
 the DEM (rockfill.diagnosis.model.stand_in: same evaluator interface, seconds per diagnosis): a
 hidden effect in a twin is ranked first and flagged, a null twin flags nothing, an untestable
 candidate is reported as such and not mistaken for another, a failed emulator check stops the
-diagnosis. The DEM evaluator (through the study runner) and the twin generator run once on a
-tiny specimen. Bad inputs give errors naming the file, the row and the field."""
+diagnosis. Bad inputs give errors naming the file, the row and the field (the model runs, the
+twins, the facts mode, attribution and candidates have their own test_diagnosis_*.py)."""
 import json
-import math
 import os
 import re
 import subprocess
@@ -15,8 +14,7 @@ import numpy as np
 import pytest
 
 from rockfill.inputs import labdata
-from rockfill.diagnosis.model import candidates, designs, runs, stand_in, twin
-from rockfill.diagnosis.analysis import facts
+from rockfill.diagnosis.model import candidates, designs, stand_in, twin
 from rockfill.diagnosis.data import observations
 from rockfill.diagnosis import pipeline
 from rockfill.diagnosis.report import writer
@@ -99,31 +97,6 @@ def test_a_second_flagged_candidate_that_adds_nothing_beside_the_best_is_not_att
     assert any(s.startswith("Not testable with these data") and "rollingCoefficient" in s for s in c)
     ratio = res.doc["how_far"]["by_phase"]["all"]["rmse_ratio"]
     assert c[-1].startswith("How far, in-sample") and f"(ratio {ratio:.3g})" in c[-1]
-
-
-def _row(name, flagged, lam=10.0):
-    return {"candidate": name, "flagged": flagged, "Lambda": lam}
-
-
-def _pair(a, b, flagged, lam=8.0, p=0.01):
-    return {"pair": [a, b], "flagged": flagged, "Lambda_vs_best_single": lam, "p_holm": p}
-
-
-def test_attribution_names_the_best_and_only_the_testable_partners_a_flagged_pair_needs():
-    from rockfill.diagnosis.analysis.attribution import attribution
-    ranked = [_row("E1", True), _row("E3", True), _row("E2", False), _row("E4", False)]
-    pairs = [_pair("E1", "E3", True), _pair("E1", "E2", False, 0.3, 0.6), _pair("E1", "E4", True)]
-    a = attribution(ranked, pairs, True, {"E1": True, "E2": True, "E3": True, "E4": False})
-    assert a["effects"] == ["E1", "E3"] and a["explained_by_best"] == [] and a["joint_pairs"] == [["E1", "E3"]]
-    assert a["statement"].startswith("Attributed to E1 together with E3.") and "run both to confirm" in a["statement"]
-    assert "E4 is not testable with these data" in a["statement"] and "A gap remains after E1." in a["statement"]
-    # the same gain, explained: E3's pair with E1 adds nothing
-    b = attribution(ranked, [_pair("E1", "E3", False, 0.5, 0.4)], False, {})
-    assert b["effects"] == ["E1"] and b["explained_by_best"] == ["E3"] and "remains" not in b["statement"]
-    # nothing flagged alone: nothing attributed, a flagged pair is a hint to run both
-    c = attribution([_row("E1", False), _row("E3", False)], [_pair("E1", "E3", True)], False, {})
-    assert c["effects"] == [] and c["joint_pairs"] == [["E1", "E3"]]
-    assert c["statement"].startswith("No candidate is attributed") and "reason to run both" in c["statement"]
 
 
 def test_null_twin_flags_nothing(folder):
@@ -211,138 +184,7 @@ def test_report_files_and_cli(folder, hidden, tmp_path):  # hidden: makes e1.csv
     assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
 
 
-def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot_evaluate(tmp_path):
-    """The stand-in's base collapses too little on flooding; E1 (weakening) can reproduce the
-    collapse and the bend together, E5 (moves nothing) cannot."""
-    opts = pipeline.Options(sizes=designs.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
-    sp = designs.Space(candidates.parse_calibrations(None),
-                         candidates.parse_candidates(["weakeningLoss=0.8", "rollingCoefficient=0.5"]))
-    doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.2"], sp, stand_in.synthetic_evaluator, opts, lambda m: None,
-                               confirm_runs=4)
-    assert doc["status"] == "done"
-    assert {m["model"]: m["reproduces"] for m in doc["models"]} == {"base": False, "weakeningLoss": True,
-                                                                    "rollingCoefficient": False}
-    e1 = next(m for m in doc["models"] if m["model"] == "weakeningLoss")
-    assert all(abs(z) <= facts.Z_OK for z in e1["best_z"].values()) and 0 < e1["region"]["weakeningLoss"][0] < 1
-    for m in doc["models"]:  # one specimen scatters at least as much as the seed spread says
-        assert m["share_within_scatter"] >= m["share_reproducing"] and (m["within_scatter"] or not m["reproduces"])
-        assert all(m["within_scatter_best"]["scatter"][n] >= m["best_spread"][n] for n in doc["features"])
-    assert set(doc["facts_evaluated"]) == {"DU50.2.collapse_on_flooding", "DU50.2.clastic_yield", "broken_bonds_at_1MPa"}
-    assert "DU50.3" in doc["facts_not_evaluated"]["compressibility_order"]
-    assert "flooded" in doc["facts_not_evaluated"]["DU50.3.no_swelling_on_flooding"] or \
-        "DU50.3" in doc["facts_not_evaluated"]["DU50.3.no_swelling_on_flooding"]
-    assert any("not evaluated" in c for c in doc["conclusions"])
-    # run directly at its best point on packings the design never used, E1 shows the collapse in
-    # single specimens and the base in none; what the runs give is what the emulator predicted there
-    conf = {e["model"]: e for e in doc["confirmation"]["models"]}
-    assert doc["confirmation"]["packings"] == [1001, 1002, 1003, 1004]
-    collapse = "DU50.2.collapse_on_flooding"
-    assert conf["base"]["facts"][collapse]["shown"] == 0 and conf["weakeningLoss"]["facts"][collapse]["shown"] >= 3
-    assert conf["base"]["facts"][collapse]["below"] == 4 and conf["base"]["facts"][collapse]["above"] == 0
-    assert conf["weakeningLoss"]["facts"]["all_lab_facts"]["of"] == 4
-    for e in conf.values():
-        f = e["features"]["DU50.2.collapse_stage19"]
-        assert abs(f["runs_mean"] - f["emulated"]) <= 3 * math.hypot(f["emulated_sd"], f["scatter"] / 2)
-    assert any(c.startswith("Direct DEM runs at each model's best point") and "on 4 packings" in c for c in doc["conclusions"])
-    writer.write_facts_report(doc, str(tmp_path))
-    md = open(tmp_path / "report.md").read()
-    assert "reproduce" in md and "## Confirmation runs" in md
-    assert re.search(r"\| weakeningLoss \| \*\*yes\*\* \|.* \| 4/4 \|\n", md)  # beside the emulated verdict
-    for f in ("facts", "confirmation"):
-        assert os.path.getsize(tmp_path / "figures" / f"{f}.png") > 1000
-
-
-def test_an_order_fact_is_stated_for_every_model_at_its_best_point():
-    """The compressibility order (DU50.3 > DU50.2 > DU50.1) is a sign check: the conclusions say
-    for which models it holds at the best point, with the base's values and their seed spread."""
-    order = labdata.facts_by_id(labdata.load_facts())["compressibility_order"]
-    names = [f"{t}.Cc_eps" for t in order["value"]]
-
-    def model(name, values, holds, share, within):
-        return {"model": name, "best_order_holds": {order["id"]: holds}, "share_order_holds": {order["id"]: share},
-                "share_order_holds_within_scatter": {order["id"]: within},
-                "best_features": dict(zip(names, values)), "best_spread": dict.fromkeys(names, 2e-4)}
-    doc = {"facts_evaluated": [order["id"]], "fact_targets": {order["id"]: names},
-           "models": [model("base", [4.8e-4, 4.9e-4, 5.0e-4], False, 0.0, None),
-                      model("corrosionRate", [6e-4, 5e-4, 4e-4], True, 0.25, 0.5)]}
-    (line,) = facts._order_statements(doc, [order])
-    assert line.startswith("compressibility_order (DU50.3 > DU50.2 > DU50.1")
-    assert "holds for corrosionRate, not for base" in line and "DU50.3.Cc_eps 0.00048 ± 0.0002" in line
-    assert line.endswith("where the mean holds it: base 0%; corrosionRate 25% (50% of its within-scatter region).")
-
-
-def test_confirmation_runs_that_contradict_the_emulator_are_said_to():
-    """A model the emulator has reproducing the facts, whose direct runs show them in no specimen,
-    is named as not borne out, and a feature whose runs' mean is many s.d. from the emulated one
-    is named; agreement within the emulator's s.d. is not."""
-    def entry(model, shown, runs_mean):
-        feat = {"runs_mean": runs_mean, "emulated": 3e-4, "emulated_sd": 5e-5, "scatter": 2e-4}
-        return {"model": model, "runs": 8, "facts": {"all_lab_facts": {"shown": shown, "of": 8,
-                                                                       "interval_95": [0.0, 0.37]},
-                                                     "DU50.2.collapse_on_flooding": {
-                                                         "shown": shown, "of": 8, "interval_95": [0.0, 0.37],
-                                                         "below": 8 - shown if model != "weakeningLoss" else 5,
-                                                         "above": 3 if model == "weakeningLoss" else 0}},
-                "features": {"DU50.2.collapse_stage19": feat}}
-    doc = {"models": [{"model": "base", "reproduces": False}, {"model": "weakeningLoss", "reproduces": True},
-                      {"model": "weibullModulus", "reproduces": True}],
-           "fact_targets": {"DU50.2.collapse_on_flooding": ["DU50.2.collapse_stage19"]},
-           "fact_values": {"DU50.2.collapse_on_flooding": {"value": 5.4e-4, "sigma": 1e-4, "relation": "eq"}},
-           "confirmation": {"per_packing_runs": 8, "packings": list(range(1001, 1009)),
-                            "models": [entry("base", 0, 3.5e-4), entry("weakeningLoss", 0, 35e-4),
-                                       entry("weibullModulus", 3, 3.2e-4)]}}
-    # many s.d. off but by less than the fact's s.d.: not a difference that matters
-    doc["confirmation"]["models"][2]["features"]["DU50.2.collapse_stage19"].update(
-        emulated=3.9e-4, emulated_sd=1e-6, scatter=1e-6)
-    assert facts.not_borne_out(doc) == ["weakeningLoss"]
-    first, straddle, unborne, off = facts._confirmation_statements(doc, [])
-    assert straddle.endswith("weakeningLoss DU50.2.collapse_on_flooding (5 below, 0 within, 3 above).")
-    assert "base 0 of 8 (0%-37%); weakeningLoss 0 of 8" in first
-    assert unborne.startswith("Not borne out by the direct runs: weakeningLoss (")
-    assert off.endswith("wrong at that point: weakeningLoss DU50.2.collapse_stage19 (runs 0.0035, emulated 0.0003).")
-
-
-def test_the_order_fact_over_the_box_and_in_single_specimens_on_the_stand_in():
-    """The stand-in's compression index grows as the suction falls (DU50.3 > DU50.2 > DU50.1 by
-    construction): the order holds over the whole box, and in every confirmation specimen."""
-    opts = pipeline.Options(sizes=designs.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
-    sp = designs.Space(candidates.parse_calibrations(None), candidates.parse_candidates(["weakeningLoss=0.8"]))
-    doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.1", "DU50.2", "DU50.3"], sp, stand_in.synthetic_evaluator,
-                               opts, lambda m: None, confirm_runs=3)
-    assert "compressibility_order" in doc["facts_evaluated"]
-    for m in doc["models"]:
-        assert m["share_order_holds"]["compressibility_order"] == 1.0
-    for e in doc["confirmation"]["models"]:
-        assert e["facts"]["compressibility_order"] == {"shown": 3, "of": 3,
-                                                       "interval_95": [pytest.approx(0.025 ** (1 / 3)), 1.0]}
-    assert "compressibility_order in single specimens (the same packing run in every test): base 3/3, " \
-        "weakeningLoss 3/3." in doc["conclusions"]
-
-
-# ---------------------------------------------------------------- twins, readings, protocols
-def test_twin_is_a_lab_table_and_its_truth_is_apart(folder):
-    path = make(folder, "t", "corrosionRate", 5e-3, seed=107)
-    frame, meta = labdata.load_lab(path)
-    assert meta["uncertainty_of"] == "eps_v" and meta["rows"] == len(frame) == 29
-    sidecar = open(path[:-4] + ".json").read()
-    assert "corrosion" not in sidecar and "E2" not in sidecar
-    truth = json.load(open(path[:-4] + ".truth.json"))
-    assert truth["hidden_effect"] == "corrosionRate" and truth["hidden_strength"] == 5e-3 and truth["twin_seed"] == 107
-    noise = frame["eps_v"].to_numpy() - np.array(truth["clean_eps_v"])
-    assert np.std(noise[1:]) == pytest.approx(1e-4, rel=0.5) and noise[0] == 0.0
-    assert list(frame["time_in_stage_h"][frame["stage"] == 20]) == [1.0, 6.0, 24.0, 120.0]
-
-
-def test_sub_protocol_cuts_stages_at_their_readings():
-    protocol = {"format": "rockfill-protocol/1", "name": "x", "initial": {"relative_humidity": 0.5, "stress": 5e3},
-                "stages": [{"phase": "loading", "stress": 1e5, "hours": 24}, {"phase": "hold", "hours": 10},
-                           {"phase": "loading", "stress": 2e5, "hours": 24}]}
-    run, rows = runs.sub_protocol(protocol, [(0, 0.0), (1, 24.0), (2, 1.0), (2, 4.0)])
-    assert [(s["phase"], s.get("hours")) for s in run["stages"]] == [("loading", 24.0), ("hold", 1.0), ("hold", 3.0),
-                                                                     ("hold", 6.0)]
-    assert rows == [0, 1, 2, 3]  # the last stage (not read) is not run
-
-
+# ---------------------------------------------------------------- readings
 def test_void_ratio_table_is_converted_to_strain(folder, tmp_path):
     src = folder / "e1.csv"
     text = open(src).read()
@@ -409,41 +251,6 @@ def test_dataset_for_an_undefined_test_and_a_test_given_twice(folder, tmp_path):
         observations.load_dataset([str(folder / "e1.csv")] * 2)
 
 
-@pytest.mark.parametrize("spec, match", [
-    ("weakening=0.5", r"unknown candidate 'weakening'"),
-    ("weakeningSuction=1e6", r"weakeningSuction shapes an effect but does not switch it on"),
-    ("weakeningLoss=0.2:0.5", r"the range must start at 0"),
-    ("weakeningLoss=abc", r"'abc' is not a number"),
-    ("sideWallFriction=-1", r"the upper end must be > 0"),
-    ("weibullModulus=0", r"give the smallest modulus"),
-    ("weakeningLoss=1", r"outside the engine's range: E1 weakeningLoss = 1: allowed range is \[0, 1\)"),
-])
-def test_bad_candidates_are_named(spec, match):
-    with pytest.raises(InputFileError, match=match):
-        candidates.parse_candidate(spec)
-
-
-def test_e1_strength_is_the_decades_of_flooded_bond_strength_lost():
-    """s = -log10(1 - a): the flooded strength log10(sigma_c (1 - a)) = log10 sigma_c - s is linear in
-    the unit inputs (bond strength on a log scale), and the engine gets back the value a."""
-    c = candidates.parse_candidate("weakeningLoss=0.95")
-    assert c.hi == pytest.approx(-math.log10(0.05))
-    for a in (0.0, 0.3, 0.8, 0.95):
-        assert c.engine_value(c.strength_of(a)) == pytest.approx(a, abs=1e-12)
-    calib = candidates.parse_calibration("test.bond_strength=2e6:3e7:log")
-    space = designs.Space([calib], [c])
-    for ub, us in ((0.2, 0.1), (0.7, 0.5), (0.9, 0.95)):
-        _, effects = space.request_inputs(np.array([ub]), {"weakeningLoss": us})
-        wet = calib.from_unit(ub) * (1 - dict(effects)["weakeningLoss"])
-        assert math.log10(wet) == pytest.approx(math.log10(calib.from_unit(ub)) - us * c.hi, abs=1e-12)
-    # a uniform design puts 69 % of its runs above a = 0.6 (37 % if it were uniform in a)
-    assert 1 - c.strength_of(0.6) / c.hi == pytest.approx(0.694, abs=1e-3)
-    assert c.describe_strength(c.strength_of(0.8)) == "weakeningLoss = 0.8"
-    assert "strength -log10(1 - a) in [0, 1.3]" in c.describe_range()
-    e2 = candidates.parse_candidate("corrosionRate=0.01")  # the others: strength = value
-    assert e2.hi == 0.01 and e2.engine_value(0.004) == 0.004
-
-
 def test_bad_calibration_and_cli_exit_status(folder):
     with pytest.raises(InputFileError, match=r"'grains.count' is not a test parameter"):
         candidates.parse_calibration("grains.count=10:20")
@@ -464,33 +271,12 @@ def test_empty_lab_table_is_refused():
         observations.load_dataset([os.path.join(REPO, "data", "lab", "DU50.2.csv")])
 
 
-# ---------------------------------------------------------------- the DEM, tiny
-TINY_POINTS = ((0, 0.0), (1, 24.0), (2, 24.0))
-
-
-def test_dem_evaluator_runs_through_the_study_runner_and_resumes(tmp_path):
-    ev = runs.DEMEvaluator(str(tmp_path / "cache"), scale=0.02, max_stage_steps=3000, workers=1, progress=False,
-                           log=lambda m: None)
-    reqs = [runs.RunRequest("DU50.1", TINY_POINTS, (("test.bond_strength", 1e7),), (), 1),
-            runs.RunRequest("DU50.1", TINY_POINTS, (("test.bond_strength", 1e7),), (("weakeningLoss", 0.5),), 1)]
-    first = ev(reqs)
-    assert ev.runs_done == 2 and all(r is not None for r in first)
-    assert first[0]["eps_v"][0] == 0.0 and np.all(np.isfinite(first[0]["eps_v"]))
-    again = ev(reqs)
-    assert ev.runs_done == 2  # nothing ran again: both read back from the cache
-    np.testing.assert_array_equal(again[1]["eps_v"], first[1]["eps_v"])
-    path = str(tmp_path / "twin.csv")
-    truth = twin.make_twin(ev, "DU50.1", path, seed=1, calibration={"test.bond_strength": 1e7}, last_stage=2)
-    assert ev.runs_done == 2  # the twin's run is the first request's run
-    assert labdata.load_lab(path)[1]["rows"] == 3 and truth["hidden_effect"] is None
-
-
 def test_an_untestable_candidate_whose_emulator_interpolates_says_where(folder):
     ds = observations.load_dataset([make(folder, "null_readings", seed=103)])
     t = ds.tests[0]
     wet = t.phase.index("wetting")  # 0-based: the increment of the wetting reading
-    assert pipeline._readings(ds, [wet, wet + 1]) == f"DU50.2 readings {wet + 1} (wetting), {wet + 2} (hold)"
-    assert pipeline._readings(ds, []) == ""
+    assert pipeline.describe_readings(ds, [wet, wet + 1]) == f"DU50.2 readings {wet + 1} (wetting), {wet + 2} (hold)"
+    assert pipeline.describe_readings(ds, []) == ""
     c = space().candidate("weakeningLoss")
     row = {"flagged": False, "lrt_significant": False}
     said = pipeline.verdict(row, {"testable": False, "interpolated_in_strength": "DU50.2 readings 20 (wetting)"}, c)

@@ -127,10 +127,10 @@ STUDY_LITERAL = params.load_study(os.path.join(params.DATA, "study-literal.json"
 
 def valid_study(p):
     """The contract of a study file, checked on what the loader accepted."""
-    for k in params._POSITIVE | params._NONNEGATIVE:
-        assert finite(params._lookup(p, k), lo=0.0, lo_open=k in params._POSITIVE), k
+    for k in params.POSITIVE | params.NONNEGATIVE:
+        assert finite(params.lookup(p, k), lo=0.0, lo_open=k in params.POSITIVE), k
     for k in ("preparation.density_scaling", "loading.density_scaling"):
-        assert finite(params._lookup(p, k), lo=1.0, hi=params.MAX_DENSITY_SCALING), k
+        assert finite(params.lookup(p, k), lo=1.0, hi=params.MAX_DENSITY_SCALING), k
     g, prep = p["grains"], p["preparation"]
     assert isinstance(g["count"], int) and not isinstance(g["count"], bool) and g["count"] >= 1
     for k, least in (("max_steps", 1000), ("relax_steps", 0)):
@@ -379,7 +379,7 @@ OPTIONS = {}
 @given(st.tuples(*(st.just(VALID[c]) | TOKENS for c in COLUMNS)))
 def test_table_row_resolution(folder, tokens):
     """A row of random values: a valid run, or a failed row naming the file, line and column."""
-    OPTIONS.setdefault("o", runner._options(folder, 1000, None))
+    OPTIONS.setdefault("o", runner.run_options(folder, 1000, None))
     path = write_bytes(folder, "r.table", (" ".join(COLUMNS) + "\n" + " ".join(tokens) + "\n").encode())
     t, msg = clean_error(lambda: table.read_table(path), path, "resolve_row")
     if t is None:

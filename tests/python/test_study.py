@@ -1,6 +1,7 @@
-"""The study runner (docs/study.md): tables and sweeps, local pool, resuming, failed rows, a real
-dask cluster on loopback, and yade-double-batch. Runs are tiny (scale 0.02-0.03, a three-stage
-protocol, a few thousand steps per stage): the numbers are not physics, only reproducible."""
+"""The study runner (rockfill.study.runner, docs/study.md): local pool, resuming, failed rows, a
+real dask cluster on loopback, and yade-double-batch (the table and sweep formats:
+test_study_table.py). Runs are tiny (scale 0.02-0.03, a three-stage protocol, a few thousand
+steps per stage): the numbers are not physics, only reproducible."""
 import json
 import os
 import re
@@ -18,7 +19,7 @@ from rockfill.inputs import params
 from rockfill.specimen import builder
 from rockfill.study import runner, table as studytable
 from rockfill.inputs.params import InputFileError
-from rockfill.specimen.cache import specimen_for
+from rockfill.specimen.cache import specimen_for, specimen_path
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPTS = os.path.join(REPO, "scripts")
@@ -155,11 +156,90 @@ def test_exception_in_a_run_fails_that_row_only(folder, spec, monkeypatch):
     rep = runner.run_study(path, str(folder / "grid"), workers=1, max_stage_steps=STEPS,
                           specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
     assert [r["status"] for r in rep.results] == ["ok", "failed"] and rep.failed == [2]
-    assert rep.results[1]["error"] == "RuntimeError: boom"
+    assert rep.results[1]["error"] == "RuntimeError: boom" and rep.results[0]["log"] is None
+    assert rep.results[1]["log"] == os.path.join(folder, "grid", "runs", rep.results[1]["key"], "run.log")
+    with open(rep.results[1]["log"]) as f:
+        assert 'raise RuntimeError("boom")' in f.read()  # the traceback, after the run's own messages
     monkeypatch.setattr(oedometer, "run", real)
     rep = runner.run_study(path, str(folder / "grid"), workers=1, max_stage_steps=STEPS,
                           specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
     assert rep.ran == [2] and rep.failed == []  # a failed row runs again on a rerun
+
+
+def _fail(*args, **kw):
+    raise RuntimeError("injected failure")
+
+
+def test_a_failed_run_is_one_line_on_the_command_line_naming_its_log(folder, spec, monkeypatch, capsys,
+                                                                      failed_run_log):
+    """study.py (in this process, one worker, so that the run can be made to raise): exit status 1,
+    one line on stderr naming the row and its log, no traceback; the log holds the traceback."""
+    import study as study_cli
+    path = write(folder / "one.table", "test.friction test scale seed\n0.45 'tiny.json' {scale} {seed}\n".format(**spec))
+    monkeypatch.setattr(oedometer, "run", _fail)
+    code = study_cli.main([path, "--out", str(folder / "one"), "--workers", "1", "--specimens", str(folder / "specimens"),
+                           "--max-stage-steps", str(STEPS), "--quiet"])
+    assert code == 1
+    log = failed_run_log(capsys.readouterr().err, "study: row 1 failed: RuntimeError: injected failure; traceback in ",
+                         'raise RuntimeError("injected failure")')
+    assert log.startswith(str(folder / "one" / "runs"))
+
+
+def test_a_specimen_that_cannot_be_built_fails_its_rows_with_a_log(tmp_path, monkeypatch):
+    monkeypatch.setattr(runner, "specimen_for", _fail)
+    path = write(tmp_path / "two.table", "test.friction test scale seed\n0.3 'tiny.json' 0.02 5\n0.4 = = =\n")
+    (tmp_path / "tiny.json").write_text(json.dumps(TINY))
+    rep = runner.run_study(path, str(tmp_path / "out"), workers=1, max_stage_steps=STEPS,
+                           specimens=str(tmp_path / "specimens"), progress=False, log=lambda m: None)
+    assert rep.failed == [1, 2]
+    for r in rep.results:
+        assert r["error"] == "specimen (scale 0.02, seed 5): RuntimeError: injected failure"
+        assert runner.failure_line(r) == f"row {r['index']} failed: {r['error']}; traceback in {r['log']}"
+        with open(r["log"]) as f:
+            assert 'raise RuntimeError("injected failure")' in f.read()
+
+
+def test_a_broken_cached_specimen_fails_the_rows_in_their_worker_processes(tmp_path, failed_run_log):
+    """study.py with two worker processes, whose runs find their specimen file broken: exit status 1,
+    one line per row naming its log, no traceback on the terminal."""
+    (tmp_path / "specimens").mkdir()
+    with open(specimen_path(params.load_study(), 0.02, 3, str(tmp_path / "specimens")), "wb") as f:
+        f.write(b"not a specimen")
+    (tmp_path / "tiny.json").write_text(json.dumps(TINY))
+    path = write(tmp_path / "two.table", "test.friction test scale seed\n0.3 'tiny.json' 0.02 3\n0.4 = = =\n")
+    r = run_cli(path, "--out", str(tmp_path / "out"), "--workers", "2", "--specimens", str(tmp_path / "specimens"),
+                "--quiet")
+    assert r.returncode == 1 and len(r.stderr.splitlines()) == 2, r.stderr
+    for i, line in enumerate(sorted(r.stderr.splitlines()), start=1):
+        failed_run_log(line, f"study: row {i} failed: InputFileError: ", "not a readable rockfill specimen")
+
+
+class DyingWorkers:
+    """An executor whose worker processes die under every task (as a crashed engine would)."""
+    name = "workers that die"
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        pass
+
+    def map_unordered(self, fn, items):
+        from concurrent.futures.process import BrokenProcessPool
+        for it in items:
+            yield it, None, BrokenProcessPool("A process in the process pool was terminated abruptly")
+
+
+def test_a_worker_that_dies_fails_its_row_with_a_log(folder, spec, tmp_path, monkeypatch):
+    monkeypatch.setattr(runner, "executor", lambda *a, **kw: DyingWorkers())
+    path = write(tmp_path / "one.table", "test.friction test scale seed\n0.55 '{tiny}' {scale} {seed}\n".format(
+        tiny=folder / "tiny.json", **spec))
+    rep = runner.run_study(path, str(tmp_path / "out"), workers=2, max_stage_steps=STEPS,
+                           specimens=str(folder / "specimens"), progress=False, log=lambda m: None)
+    (r,) = rep.results
+    assert r["status"] == "failed" and r["error"].startswith("worker: BrokenProcessPool: A process in the")
+    with open(r["log"]) as f:
+        assert "BrokenProcessPool" in f.read()
 
 
 def test_identical_rows_run_once(folder, spec):
@@ -257,55 +337,7 @@ def test_study_row_outside_yade_batch_says_how_to_run_it():
     assert r.returncode == 2 and "yade-double-batch" in r.stderr
 
 
-# ---------------------------------------------------------------- the table format
-def test_table_header_notes_comments_quotes_and_repeats(tmp_path):
-    t = studytable.read_table(write(tmp_path / "t.table", """
-# comment line
-
-a.b!   c      !OMP_NUM_THREADS   d
-1      'xy'   2                  "q"   # trailing comment
-=      3.5    =                  bare
--2     True   4                  1e3
-"""))
-    assert t.columns == ["a.b", "c", "!OMP_NUM_THREADS", "d"] and t.header_line == 4
-    assert [r.line for r in t.rows] == [5, 6, 7]
-    assert t.rows[0].values == {"a.b": 1, "c": "xy", "!OMP_NUM_THREADS": 2, "d": "q"}
-    assert t.rows[1].values == {"a.b": 1, "c": 3.5, "!OMP_NUM_THREADS": 2, "d": "bare"}
-    assert t.rows[2].values == {"a.b": -2, "c": True, "!OMP_NUM_THREADS": 4, "d": 1000.0}
-    assert type(t.rows[2].values["d"]) is float and type(t.rows[0].values["a.b"]) is int
-    assert [studytable.is_note(c) for c in t.columns] == [False, False, True, False]
-    # With a description column, YADE keeps a trailing '!' in the name.
-    t = studytable.read_table(write(tmp_path / "d.table", "a! description\n1 x\n"))
-    assert t.columns == ["a!", "description"]
-
-
-@pytest.mark.parametrize("text, match", [
-    ("", "empty table: no header"),
-    ("# only comments\n\n", "empty table: no header"),
-    ("a b\n", "line 1: a header but no rows"),
-    ("a b\n1 2\n3\n", "line 3: 1 fields, but the header has 2"),
-    ("a b\n1 2 3\n", "line 2: 3 fields, but the header has 2"),
-    ("a b\n= 2\n", "line 2: column a: '=' on the first row"),
-    ("a b\n1 'x\n", "line 2: column b: .*unterminated or stray quote"),
-    ("a b\n1 x'y\n", "line 2: column b: .*stray quote"),
-    ("a a\n1 2\n", "line 1: column 'a' appears twice"),
-    ("a 'b'\n1 2\n", "line 1: column 2 \"'b'\": not a column name"),
-    ("a 3x\n1 2\n", "line 1: column 2 '3x': not a column name"),
-])
-def test_table_errors_name_file_line_and_field(tmp_path, text, match):
-    path = write(tmp_path / "bad.table", text)
-    with pytest.raises(InputFileError, match=f"^{re.escape(path)}: {match}"):
-        studytable.read_table(path)
-
-
-def test_table_file_errors(tmp_path):
-    with pytest.raises(InputFileError, match="no such file"):
-        studytable.read_table(str(tmp_path / "missing.table"))
-    (tmp_path / "bin.table").write_bytes(b"a b\n\xff\xfe 1\n")
-    with pytest.raises(InputFileError, match="bin.table: not a UTF-8 text file"):
-        studytable.load(str(tmp_path / "bin.table"))
-
-
+# ---------------------------------------------------------------- a table's columns and rows
 def test_unknown_column_named_with_a_suggestion(tmp_path):
     t = studytable.read_table(write(tmp_path / "t.table", "# x\ntest.fricton seed\n0.3 1\n"))
     with pytest.raises(InputFileError, match=r"t.table: line 2: column test.fricton: not a study parameter.*did you mean "
@@ -333,62 +365,10 @@ def test_unknown_column_named_with_a_suggestion(tmp_path):
 def test_bad_row_values_fail_that_row_naming_line_and_field(tmp_path, column, value, match):
     path = write(tmp_path / "t.table", f"{column}\n{value}\n")
     t = studytable.read_table(path)
-    task = runner.resolve_row(t, t.rows[0], params.load_study(), runner._options(tmp_path, STEPS, None))
+    task = runner.resolve_row(t, t.rows[0], params.load_study(), runner.run_options(tmp_path, STEPS, None))
     assert task["status"] == "failed"
     assert task["error"].startswith(f"{path}: line 2: ")
     assert re.search(match, task["error"]), task["error"]
-
-
-# ---------------------------------------------------------------- sweeps
-def test_grid_sweep_rows():
-    t = studytable.sweep_table({"format": "rockfill-sweep/1", "method": "grid",
-                                "parameters": {"test.friction": [0.3, 0.5], "seed": [1, 2, 3]},
-                                "fixed": {"test": "DU50.1", "scale": 0.03}}, "g.json")
-    assert t.columns == ["test.friction", "seed", "test", "scale"] and len(t.rows) == 6
-    assert [(r.values["test.friction"], r.values["seed"]) for r in t.rows] == [
-        (0.3, 1), (0.3, 2), (0.3, 3), (0.5, 1), (0.5, 2), (0.5, 3)]
-    assert all(r.values["scale"] == 0.03 and r.line is None for r in t.rows)
-    assert t.where(t.rows[1]) == "g.json: row 2"
-
-
-def test_latin_hypercube_is_stratified_and_deterministic_per_seed():
-    d = {"format": "rockfill-sweep/1", "method": "lhs", "n": 8, "seed": 5,
-         "parameters": {"test.friction": [0.2, 0.6], "test.bond_strength": [1e5, 1e7]}}
-    a = studytable.sweep_table(d)
-    assert [r.values for r in a.rows] == [r.values for r in studytable.sweep_table(dict(d)).rows]
-    assert [r.values for r in a.rows] != [r.values for r in studytable.sweep_table(dict(d, seed=6)).rows]
-    for name, (lo, hi) in d["parameters"].items():
-        x = np.array([r.values[name] for r in a.rows])
-        assert np.all((x >= lo) & (x <= hi))
-        assert sorted(np.floor((x - lo) / (hi - lo) * 8).astype(int)) == list(range(8))  # one per stratum
-
-
-@pytest.mark.parametrize("change, match", [
-    ({"format": "rockfill-sweep/0"}, "format: 'rockfill-sweep/0'"),
-    ({"method": "random"}, "method: 'random': allowed 'grid', 'lhs'"),
-    ({"paramters": {}}, "top level: unknown field.*paramters"),
-    ({"parameters": {}}, "parameters: empty"),
-    ({"parameters": []}, "parameters: must be an object"),
-    ({"parameters": {"test.friction": []}}, r"parameters.test.friction: a grid needs a non-empty list"),
-    ({"parameters": {"test.friction": [0.3, None]}}, r"parameters.test.friction\[1\]: None: expected"),
-    ({"parameters": {"test.friction": [0.3, float("nan")]}}, r"parameters.test.friction\[1\]: nan"),
-    ({"parameters": {"!x": [1]}}, r"parameters.!x: not a parameter name"),
-    ({"n": 4}, "n: only for method 'lhs'"),
-    ({"seed": 4}, "seed: only for method 'lhs'"),
-    ({"fixed": {"test.friction": 0.3}}, "fixed: test.friction both swept and fixed"),
-    ({"fixed": {"scale": [1]}}, r"fixed.scale: \[1\]: expected a number"),
-    ({"method": "lhs"}, "n: None: must be an integer >= 1"),
-    ({"method": "lhs", "n": 3, "parameters": {"test.friction": [0.5, 0.2]}},
-     r"parameters.test.friction: \[0.5, 0.2\]: LHS needs a range"),
-    ({"method": "lhs", "n": 3, "parameters": {"seed": [1, 4]}}, "parameters.seed: the specimen seed is an integer"),
-    ({"method": "lhs", "n": 3, "seed": -1, "parameters": {"a": [0, 1]}}, "seed: -1: must be an integer >= 0"),
-    ({"parameters": {"a": list(range(400)), "b": list(range(400))}}, "parameters: the grid has 160000 rows"),
-])
-def test_sweep_errors_name_file_and_field(tmp_path, change, match):
-    d = dict({"format": "rockfill-sweep/1", "method": "grid", "parameters": {"test.friction": [0.3]}}, **change)
-    path = write(tmp_path / "s.json", json.dumps(d))
-    with pytest.raises(InputFileError, match=f"^{re.escape(path)}: {match}"):
-        studytable.load(path)
 
 
 # ---------------------------------------------------------------- outputs and keys

@@ -20,6 +20,7 @@ from rockfill.diagnosis.analysis.attribution import attribution, compare_candida
 from rockfill.diagnosis.report.conclusion import conclusion
 from rockfill.diagnosis.model.designs import Design, DesignSizes, fit_emulators, run_points, strain_outputs
 from rockfill.diagnosis.model.emulator import EmulatorInvalid
+from rockfill.diagnosis.model.runs import RunFailed
 from rockfill.diagnosis.statistics.fitting import Likelihood, fit, state_at
 from rockfill.diagnosis.analysis.localise import feature_residuals, where
 from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model
@@ -63,8 +64,10 @@ def replicate_noise(evaluator, space, dataset, sizes, log=print, likelihood="stu
     Y = run_points(evaluator, space, dataset, [(space.nominal, {}, s) for s in seeds], strain_outputs)
     ok = [i for i in range(len(seeds)) if not np.isnan(Y[i]).any()]
     if len(ok) < MIN_REPLICATES:
-        raise RuntimeError(f"replicate runs: only {len(ok)} of seeds {seeds} ran: the noise model needs "
-                           f"{MIN_REPLICATES}")
+        failed = list(getattr(evaluator, "failures", {}).values())
+        more = f" (and {len(failed) - 1} more failed runs)" if len(failed) > 1 else ""
+        raise RunFailed(f"replicate runs: only {len(ok)} of seeds {seeds} ran: the noise model needs {MIN_REPLICATES}"
+                        + (f"; {failed[0]}{more}" if failed else ""))
     if len(ok) < len(seeds):
         log(f"diagnosis: replicate seeds {[seeds[i] for i in range(len(seeds)) if i not in ok]} failed and are dropped")
     sl = dataset.slices()
@@ -110,7 +113,7 @@ def verdict(row, test, candidate):
             f"Holm-adjusted p {row['p_holm']:.3g})")
 
 
-def _readings(dataset, outputs):
+def describe_readings(dataset, outputs):
     """'DU50.2 readings 20 (wetting), 21 (hold)' for output indices (all tests concatenated); '' for none."""
     parts = []
     for name, sl in dataset.slices().items():
@@ -197,7 +200,7 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
                     "features": feature_residuals(dataset, noise, base, options.feature_draws, options.seed)}
     bar.update(4, "where")
     tests = {c.name: dict(testability(em.predictor(c.name), c, lik, base_fit.u, cells_before, options, rng),
-                          interpolated_in_strength=_readings(dataset, em.validation[c.name]["interpolating"][space.p]))
+                          interpolated_in_strength=describe_readings(dataset, em.validation[c.name]["interpolating"][space.p]))
              for c in space.candidates}
     doc["testability"] = tests
     bar.update(5, "testability")

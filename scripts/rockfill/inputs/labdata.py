@@ -12,7 +12,7 @@ import os
 import numpy as np
 
 from rockfill import kelvinSuction, relativeHumidityFromSuction
-from rockfill.inputs.params import DATA, PHASES, InputFileError, _short, finite_number, load_protocol, protocol_names, read_json, read_text
+from rockfill.inputs.params import DATA, PHASES, InputFileError, short_repr, finite_number, load_protocol, protocol_names, read_json, read_text
 
 LAB_DIR = os.path.join(DATA, "lab")
 LAB_FORMAT = "rockfill-lab/1"
@@ -58,7 +58,7 @@ def load_sidecar(path):
     if not isinstance(meta, dict):
         raise InputFileError(f"{path}: top level: must be a JSON object")
     if meta.get("format") != LAB_FORMAT:
-        _bad(path, "sidecar", "format", f"{_short(meta.get('format'))}: expected '{LAB_FORMAT}'")
+        _bad(path, "sidecar", "format", f"{short_repr(meta.get('format'))}: expected '{LAB_FORMAT}'")
     unknown = sorted(set(meta) - set(SIDECAR_FIELDS))
     if unknown:
         _bad(path, "sidecar", unknown[0], f"unknown field (allowed: {', '.join(SIDECAR_FIELDS)})")
@@ -68,7 +68,7 @@ def load_sidecar(path):
             _bad(path, "sidecar", field, "missing or empty (a text)")
     if meta.get("uncertainty_of") not in OBSERVABLES:
         _bad(path, "sidecar", "uncertainty_of",
-             f"{_short(meta.get('uncertainty_of'))}: allowed {', '.join(OBSERVABLES)} (the observable sigma_e is the s.d. of)")
+             f"{short_repr(meta.get('uncertainty_of'))}: allowed {', '.join(OBSERVABLES)} (the observable sigma_e is the s.d. of)")
     _check_units(path, meta.get("units"))
     _check_specimen(path, meta.get("specimen", {}))
     return meta
@@ -80,7 +80,7 @@ def _check_specimen(path, specimen):
         _bad(path, "sidecar", "specimen", "must be an object of size_mm: value")
     for k, v in specimen.items():
         if not k.endswith("_mm") or not finite_number(v) or v <= 0:
-            _bad(path, "sidecar", f"specimen.{k}", f"{_short(v)}: sizes are NAME_mm: a number > 0")
+            _bad(path, "sidecar", f"specimen.{k}", f"{short_repr(v)}: sizes are NAME_mm: a number > 0")
 
 
 def _check_units(path, units):
@@ -91,13 +91,13 @@ def _check_units(path, units):
         if col not in UNITS:
             _bad(path, "sidecar", f"units.{col}", f"not a numeric column (known: {', '.join(UNITS)})")
         if unit != UNITS[col]:
-            _bad(path, "sidecar", f"units.{col}", f"{_short(unit)}: this column is in {UNITS[col]!r} (no conversion)")
+            _bad(path, "sidecar", f"units.{col}", f"{short_repr(unit)}: this column is in {UNITS[col]!r} (no conversion)")
 
 
 def _check_known_test(path, where, test):
     known = protocol_names()
     if test not in known:
-        _bad(path, where, "test", f"{_short(test)}: no protocol for this test (known: {', '.join(known)})")
+        _bad(path, where, "test", f"{short_repr(test)}: no protocol for this test (known: {', '.join(known)})")
     return test
 
 
@@ -142,9 +142,9 @@ def _number(path, where, field, text, allow_nan=False):
     try:
         v = float(text)
     except ValueError:
-        _bad(path, where, field, f"{_short(text)} is not a number")
+        _bad(path, where, field, f"{short_repr(text)} is not a number")
     if not math.isfinite(v):
-        _bad(path, where, field, f"{_short(text)} is not finite")
+        _bad(path, where, field, f"{short_repr(text)} is not finite")
     return v
 
 
@@ -152,7 +152,7 @@ def _integer(path, where, field, text):
     try:
         return int(text)
     except ValueError:
-        _bad(path, where, field, f"{_short(text)} is not an integer")
+        _bad(path, where, field, f"{short_repr(text)} is not an integer")
 
 
 def _parse_row(path, i, cells, uncertainty_of):
@@ -166,9 +166,9 @@ def _parse_row(path, i, cells, uncertainty_of):
         optional = field != uncertainty_of
         row[field] = _number(path, where, field, cells[field], allow_nan=optional) if field in cells else math.nan
     if row["kind"] not in ROW_KINDS:
-        _bad(path, where, "kind", f"{_short(row['kind'])}: allowed {', '.join(ROW_KINDS)}")
+        _bad(path, where, "kind", f"{short_repr(row['kind'])}: allowed {', '.join(ROW_KINDS)}")
     if row["phase"] not in LAB_PHASES:
-        _bad(path, where, "phase", f"{_short(row['phase'])}: unknown phase label (allowed: {', '.join(LAB_PHASES)})")
+        _bad(path, where, "phase", f"{short_repr(row['phase'])}: unknown phase label (allowed: {', '.join(LAB_PHASES)})")
     if row["sigma_e"] <= 0:
         _bad(path, where, "sigma_e", f"{row['sigma_e']!r}: an uncertainty (1 s.d.) must be > 0")
     if row["sigma_v_kPa"] < 0:
@@ -193,7 +193,7 @@ def _check_against_protocol(path, i, row, test, protocol):
     where = f"row {i}"
     if row["test"] != test:
         _check_known_test(path, where, row["test"])
-        _bad(path, where, "test", f"{_short(row['test'])}: the sidecar says this table is {test}")
+        _bad(path, where, "test", f"{short_repr(row['test'])}: the sidecar says this table is {test}")
     n = len(protocol["stages"])
     if not 0 <= row["stage"] <= n:
         _bad(path, where, "stage", f"{row['stage']}: outside the protocol of {test} (0 = seating, 1..{n})")
@@ -279,7 +279,7 @@ def load_facts(path=FACTS_FILE):
     if not isinstance(doc, dict):
         raise InputFileError(f"{path}: top level: must be a JSON object")
     if doc.get("format") != FACTS_FORMAT:
-        _bad(path, "document", "format", f"{_short(doc.get('format'))}: expected '{FACTS_FORMAT}'")
+        _bad(path, "document", "format", f"{short_repr(doc.get('format'))}: expected '{FACTS_FORMAT}'")
     if not isinstance(doc.get("source"), str) or not doc["source"].strip():
         _bad(path, "document", "source", "missing or empty (a text)")
     facts = doc.get("facts")
@@ -311,9 +311,9 @@ def _check_fact(path, i, fact):
     for field in ("quantity", "quote", "uncertainty_note"):
         _fact_text(path, where, fact, field)
     if fact.get("kind") != "reported":
-        _bad(path, where, "kind", f"{_short(fact.get('kind'))}: a fact is a statement of the study: 'reported'")
+        _bad(path, where, "kind", f"{short_repr(fact.get('kind'))}: a fact is a statement of the study: 'reported'")
     if fact.get("origin") not in FACT_ORIGINS:
-        _bad(path, where, "origin", f"{_short(fact.get('origin'))}: allowed {', '.join(FACT_ORIGINS)} "
+        _bad(path, where, "origin", f"{short_repr(fact.get('origin'))}: allowed {', '.join(FACT_ORIGINS)} "
              "(lab: the study's tests; numerical: the study's own DEM)")
     tests = fact.get("tests")
     if not isinstance(tests, list) or not tests:
@@ -323,36 +323,36 @@ def _check_fact(path, i, fact):
     _check_fact_stages(path, where, fact.get("stages"), tests)
     sv = fact.get("sigma_v_kPa")
     if sv is not None and (not finite_number(sv) or sv <= 0):
-        _bad(path, where, "sigma_v_kPa", f"{_short(sv)}: a stress in kPa > 0, or null")
+        _bad(path, where, "sigma_v_kPa", f"{short_repr(sv)}: a stress in kPa > 0, or null")
     _check_fact_value(path, where, fact)
 
 
 def _check_fact_stages(path, where, stages, tests):
     if not isinstance(stages, list):
-        _bad(path, where, "stages", f"{_short(stages)}: a list of stage numbers of the protocol")
+        _bad(path, where, "stages", f"{short_repr(stages)}: a list of stage numbers of the protocol")
     for test in tests:
         n = len(load_protocol(test)["stages"])
         for s in stages:
             if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= n:
-                _bad(path, where, "stages", f"{_short(s)}: outside the protocol of {test} (0 = seating, 1..{n})")
+                _bad(path, where, "stages", f"{short_repr(s)}: outside the protocol of {test} (0 = seating, 1..{n})")
 
 
 def _check_fact_value(path, where, fact):
     rel, value, sigma = fact.get("relation"), fact.get("value"), fact.get("sigma")
     if rel not in FACT_RELATIONS:
-        _bad(path, where, "relation", f"{_short(rel)}: allowed {', '.join(FACT_RELATIONS)}")
+        _bad(path, where, "relation", f"{short_repr(rel)}: allowed {', '.join(FACT_RELATIONS)}")
     if rel == "order":
         known = protocol_names()
         if not isinstance(value, list) or len(value) < 2 or len(set(map(str, value))) != len(value) \
                 or any(v not in known for v in value):
-            _bad(path, where, "value", f"{_short(value)}: an ordering is a list of two or more distinct test ids")
+            _bad(path, where, "value", f"{short_repr(value)}: an ordering is a list of two or more distinct test ids")
         if sigma is not None:
             _bad(path, where, "sigma", "an ordering has no numeric uncertainty: null (say why in uncertainty_note)")
         return
     if not finite_number(value):
-        _bad(path, where, "value", f"{_short(value)} is not a finite number")
+        _bad(path, where, "value", f"{short_repr(value)} is not a finite number")
     if not finite_number(sigma) or sigma <= 0:
-        _bad(path, where, "sigma", f"{_short(sigma)}: an uncertainty (1 s.d.) must be a finite number > 0")
+        _bad(path, where, "sigma", f"{short_repr(sigma)}: an uncertainty (1 s.d.) must be a finite number > 0")
     if not isinstance(fact.get("unit"), str):
         _bad(path, where, "unit", "missing (a text; '-' for a ratio)")
 

@@ -45,7 +45,7 @@ def read_json(path):
 
 def _num(path, where, v, lo=None, hi=None, lo_open=False):
     if not finite_number(v):
-        _bad(path, where, f"{_short(v)} is not a finite number")
+        _bad(path, where, f"{short_repr(v)} is not a finite number")
     if lo is not None and (v < lo or (lo_open and v == lo)):
         _bad(path, where, f"{v!r} out of range: must be {'>' if lo_open else '>='} {lo}")
     if hi is not None and v > hi:
@@ -63,7 +63,7 @@ def finite_number(v):
         return False
 
 
-def _short(v, n=60):
+def short_repr(v, n=60):
     """repr(v), cut to n characters (an input's bad value can be a whole document)."""
     try:
         r = repr(v)
@@ -73,7 +73,7 @@ def _short(v, n=60):
 
 
 # ---------------------------------------------------------------- study parameters
-_POSITIVE = {
+POSITIVE = {
     "box.height", "box.width", "grains.radius_min", "grains.radius_max", "grains.undersize", "grains.subdisk_ratio",
     "grains.clump_size", "density", "generation.normal_stiffness", "generation.wall_stiffness",
     "preparation.normal_stiffness", "preparation.wall_stiffness", "preparation.bond_stiffness",
@@ -82,47 +82,47 @@ _POSITIVE = {
     "test.wall_stiffness", "test.bond_strength", "test.radius_multiplier", "loading.wall_speed",
     "loading.stress_tolerance", "loading.unbalanced_force", "loading.servo_band", "loading.max_inertial_number"}
 # Density scaling factors: 1 (off) up to this (docs/engine.md).
-_SCALING = {"preparation.density_scaling", "loading.density_scaling"}
+SCALING = {"preparation.density_scaling", "loading.density_scaling"}
 MAX_DENSITY_SCALING = 1e8
 # Bond units: stiffness and strength in one convention (docs/study-parameters.md).
 BOND_UNITS = {"N/m": "N", "Pa/m": "Pa"}
-_NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation.friction", "preparation.coordination",
-                "preparation.shear_stiffness", "test.friction", "test.shear_stiffness", "test.wall_friction",
-                "grains.clump_size_tolerance", "loading.damping"}
+NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation.friction", "preparation.coordination",
+               "preparation.shear_stiffness", "test.friction", "test.shear_stiffness", "test.wall_friction",
+               "grains.clump_size_tolerance", "loading.damping"}
 
 
-_MISSING = object()
+MISSING = object()
 
 
-def _lookup(p, dotted):
-    """p["a"]["b"] for "a.b", or _MISSING where a group is absent or not an object."""
+def lookup(p, dotted):
+    """p["a"]["b"] for "a.b", or MISSING where a group is absent or not an object."""
     node = p
     for k in dotted.split("."):
         if not isinstance(node, dict) or k not in node:
-            return _MISSING
+            return MISSING
         node = node[k]
     return node
 
 
 def has_parameter(p, name):
     """Whether the dotted name ('test.friction') is a parameter of p, not a group."""
-    v = _lookup(p, name)
-    return v is not _MISSING and not isinstance(v, dict)
+    v = lookup(p, name)
+    return v is not MISSING and not isinstance(v, dict)
 
 
 def validate_study(p, path="study parameters"):
     if not isinstance(p, dict):
         _bad(path, "top level", "must be a JSON object")
     if p.get("format") != "rockfill-study/1":
-        _bad(path, "format", f"{_short(p.get('format'))}: expected 'rockfill-study/1'")
-    flat = {k: _lookup(p, k) for k in _POSITIVE | _NONNEGATIVE | _SCALING}
+        _bad(path, "format", f"{short_repr(p.get('format'))}: expected 'rockfill-study/1'")
+    flat = {k: lookup(p, k) for k in POSITIVE | NONNEGATIVE | SCALING}
     for k in sorted(flat):
-        if flat[k] is _MISSING:
+        if flat[k] is MISSING:
             _bad(path, k, "missing")
-        if k in _SCALING:
+        if k in SCALING:
             _num(path, k, flat[k], lo=1.0, hi=MAX_DENSITY_SCALING)
         else:
-            _num(path, k, flat[k], lo=0.0, lo_open=k in _POSITIVE)
+            _num(path, k, flat[k], lo=0.0, lo_open=k in POSITIVE)
     if flat["grains.radius_min"] > flat["grains.radius_max"]:
         _bad(path, "grains.radius_min", f"{flat['grains.radius_min']} > radius_max {flat['grains.radius_max']}")
     if flat["grains.undersize"] > 1:
@@ -136,22 +136,22 @@ def validate_study(p, path="study parameters"):
     for k, least in (("max_steps", 1000), ("relax_steps", 0)):
         ms = p["preparation"].get(k)
         if isinstance(ms, bool) or not isinstance(ms, int) or ms < least:
-            _bad(path, f"preparation.{k}", f"{_short(ms)}: must be an integer >= {least}")
+            _bad(path, f"preparation.{k}", f"{short_repr(ms)}: must be an integer >= {least}")
     if flat["preparation.coordination"] > 12:
         _bad(path, "preparation.coordination", f"{flat['preparation.coordination']}: must be in [0, 12] contacts per grain")
 
     if p["loading"].get("stage_end") not in ("stress", "equilibrium"):
-        _bad(path, "loading.stage_end", f"{_short(p['loading'].get('stage_end'))}: allowed 'stress' (a stage ends when the "
+        _bad(path, "loading.stage_end", f"{short_repr(p['loading'].get('stage_end'))}: allowed 'stress' (a stage ends when the "
              f"walls carry its target, at the loading rate) or 'equilibrium' (and the packing is at rest)")
     c = p["grains"].get("count")
     if isinstance(c, bool) or not isinstance(c, int) or c < 1:
-        _bad(path, "grains.count", f"{_short(c)}: must be an integer >= 1")
+        _bad(path, "grains.count", f"{short_repr(c)}: must be an integer >= 1")
     if p["grains"].get("radius_distribution") not in ("log-uniform", "uniform"):
-        _bad(path, "grains.radius_distribution", f"{_short(p['grains'].get('radius_distribution'))}: allowed 'log-uniform', 'uniform'")
+        _bad(path, "grains.radius_distribution", f"{short_repr(p['grains'].get('radius_distribution'))}: allowed 'log-uniform', 'uniform'")
     _check_bond_units(p, path)
     bst = p.get("bond_stiffness_by_test", {})
     if not isinstance(bst, dict):
-        _bad(path, "bond_stiffness_by_test", f"{_short(bst)}: must be an object of test name: stiffness")
+        _bad(path, "bond_stiffness_by_test", f"{short_repr(bst)}: must be an object of test name: stiffness")
     for name, v in bst.items():
         _num(path, f"bond_stiffness_by_test.{name}", v, lo=0.0, lo_open=True)
     return p
@@ -162,13 +162,13 @@ def _check_bond_units(p, path):
     stiffness and breaking force of a bond of the specimen's mean size) or per area (Pa/m, Pa:
     the law's stress per displacement and stress). Mixing them is what made a bond's breaking
     stretch sigma_c / k_n 28 mm, ten sub-disk radii (docs/study-parameters.md)."""
-    ks, fs = p.get("bond_stiffness_units", _MISSING), p.get("bond_strength_units", _MISSING)
+    ks, fs = p.get("bond_stiffness_units", MISSING), p.get("bond_strength_units", MISSING)
     for name, v, allowed in (("bond_stiffness_units", ks, tuple(BOND_UNITS)), ("bond_strength_units", fs,
                                                                                 tuple(BOND_UNITS.values()))):
-        if v is _MISSING:
+        if v is MISSING:
             _bad(path, name, f"missing: the unit of the bond {name.split('_')[1]} values ({', '.join(map(repr, allowed))})")
         if v not in allowed:
-            _bad(path, name, f"{_short(v)}: allowed {', '.join(map(repr, allowed))}")
+            _bad(path, name, f"{short_repr(v)}: allowed {', '.join(map(repr, allowed))}")
     if BOND_UNITS[ks] != fs:
         _bad(path, "bond_strength_units", f"{fs!r} with bond_stiffness_units {ks!r}: inconsistent; a stiffness in {ks} goes "
              f"with a strength in {BOND_UNITS[ks]!r} (per bond N/m and N, or per area Pa/m and Pa)")
@@ -223,7 +223,7 @@ def validate_protocol(p, path="protocol"):
     if not isinstance(p, dict):
         _bad(path, "top level", "must be a JSON object")
     if p.get("format") != "rockfill-protocol/1":
-        _bad(path, "format", f"{_short(p.get('format'))}: expected 'rockfill-protocol/1'")
+        _bad(path, "format", f"{short_repr(p.get('format'))}: expected 'rockfill-protocol/1'")
     if not isinstance(p.get("name"), str) or not p["name"]:
         _bad(path, "name", "missing or empty")
     init = p.get("initial")
@@ -243,7 +243,7 @@ def validate_protocol(p, path="protocol"):
             _bad(path, where, "must be an object")
         ph = s.get("phase")
         if ph not in PHASES:
-            _bad(path, f"{where}.phase", f"{_short(ph)}: allowed {', '.join(PHASES)}")
+            _bad(path, f"{where}.phase", f"{short_repr(ph)}: allowed {', '.join(PHASES)}")
         unknown = set(s) - {"phase", "stress", "relative_humidity", "hours", "label"}
         if unknown:
             _bad(path, where, f"unknown field(s) {', '.join(sorted(unknown))}")

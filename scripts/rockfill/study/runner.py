@@ -13,6 +13,7 @@ import multiprocessing
 import os
 import shutil
 import time
+import traceback
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,7 @@ EFFECT = "effect."
 OUTPUTS = ("e0", "e_final", "Cc", "Cs", "broken_bonds", "unconverged_stages", "run_seconds", "status", "error")
 MAX_STAGE_STEPS = 2_000_000
 DASK_HINT = "do the dask workers have this checkout's scripts/ folder on PYTHONPATH? (docs/study.md)"
+RUN_LOG = "run.log"  # in a row's folder: the run's messages, and the traceback of a failure
 
 
 # ---------------------------------------------------------------- columns
@@ -174,7 +176,9 @@ def finished(task):
 
 
 def _result(task, **kw):
-    r = {"index": task["index"], "line": task["line"], "key": task["key"], "values": task["values"]}
+    """A row's result: its outputs, status and error, and `log`, the run's log file when the run
+    failed after it started (None otherwise; not a column of results.csv)."""
+    r = {"index": task["index"], "line": task["line"], "key": task["key"], "values": task["values"], "log": None}
     r.update({o: None for o in OUTPUTS})
     r.update(kw)
     return r
@@ -193,11 +197,28 @@ def _preparation_kb(task):
     return preparation_bond_stiffness(task["p"], task["protocol"]["name"])
 
 
+def run_log(task):
+    """The log file of a row's run (in its folder)."""
+    return os.path.join(task["rundir"], RUN_LOG)
+
+
+def log_failure(task, text):
+    """Append a failure's traceback to the row's log (the folder is made if the run never started);
+    returns the log's path, or None where it cannot be written (the error then says all there is)."""
+    try:
+        os.makedirs(task["rundir"], exist_ok=True)
+        with open(run_log(task), "a") as f:
+            f.write(f"row {task['index']} (key {task['key']}) failed:\n{text}")
+        return run_log(task)
+    except OSError:
+        return None
+
+
 def _run(task):
     rundir = task["rundir"]
     shutil.rmtree(rundir, ignore_errors=True)
     os.makedirs(rundir)
-    with open(os.path.join(rundir, "run.log"), "w") as logf, contextlib.redirect_stderr(logf):
+    with open(run_log(task), "w") as logf, contextlib.redirect_stderr(logf):
         def log(m):
             print(m, file=logf, flush=True)
         spec, spath = specimen_for(task["p"], task["scale"], task["seed"], task["specimens"], log,
@@ -211,24 +232,26 @@ def _run(task):
 
 def run_row(task):
     """Run one pending row (in a worker). Never raises: a failure comes back as status 'failed'
-    with the error, and the other rows go on."""
+    with the error and the log that holds its traceback, and the other rows go on."""
     t0 = time.perf_counter()
     try:
         rf.setNumThreads(task["threads"])
         return _run(task)
     except Exception as e:  # noqa: BLE001 - any failure of one run is that row's result
-        return _result(task, status="failed", error=f"{type(e).__name__}: {e}", run_seconds=time.perf_counter() - t0)
+        return _result(task, status="failed", error=f"{type(e).__name__}: {e}", run_seconds=time.perf_counter() - t0,
+                       log=log_failure(task, traceback.format_exc()))
 
 
 def build_specimen(task):
-    """Build (or find) the cached specimen of a row (in a worker); an error message or None."""
+    """Build (or find) the cached specimen of a row (in a worker): None, or (error message,
+    traceback) if it failed."""
     try:
         rf.setNumThreads(task["threads"])
         specimen_for(task["p"], task["scale"], task["seed"], task["specimens"], lambda m: None,
                      bond_stiffness=_preparation_kb(task))
         return None
     except Exception as e:  # noqa: BLE001 - reported on the rows that need this specimen
-        return f"specimen (scale {task['scale']:g}, seed {task['seed']}): {type(e).__name__}: {e}"
+        return f"specimen (scale {task['scale']:g}, seed {task['seed']}): {type(e).__name__}: {e}", traceback.format_exc()
 
 
 # ---------------------------------------------------------------- where the rows run
@@ -377,7 +400,9 @@ class Report:
         return [r["index"] for r in self.results if r["status"] != "ok"]
 
 
-def _options(out, max_stage_steps, specimens, threads=1):
+def run_options(out, max_stage_steps, specimens, threads=1):
+    """What resolve_row needs besides the table: the study folder, the step cap, the specimen cache,
+    the engine threads per run and the code version (of the run keys)."""
     return {"out": os.path.abspath(out), "max_stage_steps": int(max_stage_steps), "threads": threads,
             "specimens": os.path.abspath(specimens or os.path.join("out", "specimens")),
             "code_version": manifest.engine_version()}
@@ -409,13 +434,15 @@ def _prebuild(ex, tasks, results, groups):
         by_path.setdefault(specimen_path(t["p"], t["scale"], t["seed"], t["specimens"], _preparation_kb(t)), []).append(t)
     missing = [ts[0] for path, ts in by_path.items() if not os.path.exists(path)]
     broken = set()
-    for t, err, exc in ex.map_unordered(build_specimen, missing):
-        err = err or (exc and f"specimen: {_worker_error(exc)}")
-        if err:
+    for t, failure, exc in ex.map_unordered(build_specimen, missing):
+        if exc is not None:
+            failure = f"specimen: {_worker_error(exc)}", _traceback_of(exc)
+        if failure:
+            err, text = failure
             path = specimen_path(t["p"], t["scale"], t["seed"], t["specimens"], _preparation_kb(t))
             broken.add(path)
             for u in by_path[path]:
-                _record(results, groups[u["key"]], _result(u, status="failed", error=err))
+                _record(results, groups[u["key"]], _result(u, status="failed", error=err, log=log_failure(u, text)))
     return [t for path, ts in by_path.items() if path not in broken for t in ts]
 
 
@@ -424,12 +451,28 @@ def _worker_error(exc):
     return f"worker: {type(exc).__name__}: {exc}{hint}"
 
 
+def _traceback_of(exc):
+    return "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+
+
+def _worker_failure(task, exc):
+    """The result of a row whose worker died or could not run it (the run's own failures come back
+    from run_row); the exception goes to the row's log."""
+    return _result(task, status="failed", error=_worker_error(exc), log=log_failure(task, _traceback_of(exc)))
+
+
+def failure_line(result):
+    """One line on a failed row: which row, the error, and the log that holds the traceback."""
+    log = f"; traceback in {result['log']}" if result.get("log") else ""
+    return f"row {result['index']} failed: {result['error']}{log}"
+
+
 def _run_pending(ex, groups, results, save, progress):
     """Run one row per key (after the specimens they need), saving the results after each."""
     bar = Progress(len(groups), "study", force=progress)
     todo = _prebuild(ex, [g[0] for g in groups.values()], results, groups)
     for n, (task, res, exc) in enumerate(ex.map_unordered(run_row, todo), start=len(groups) - len(todo) + 1):
-        _record(results, groups[task["key"]], res or _result(task, status="failed", error=_worker_error(exc)))
+        _record(results, groups[task["key"]], res or _worker_failure(task, exc))
         save()
         bar.update(n, f"row {task['index']} {results[task['index']]['status']}")
     bar.close()
@@ -442,7 +485,7 @@ def run_study(source, out, base=None, workers=None, scheduler=None, max_stage_st
     table = studytable.load(source) if isinstance(source, (str, os.PathLike)) else source
     base = params.load_study() if base is None else base
     check_columns(table, base)
-    options = _options(out, max_stage_steps, specimens)
+    options = run_options(out, max_stage_steps, specimens)
     tasks = [resolve_row(table, r, base, options) for r in table.rows]
     results = {t["index"]: initial_result(t) for t in tasks}
     pending = [t for t in tasks if results[t["index"]]["status"] == "pending"]
@@ -485,6 +528,6 @@ def run_line(source, line, out, base=None, max_stage_steps=MAX_STAGE_STEPS, spec
         _same_reading(table, row, host_values)
     base = params.load_study() if base is None else base
     check_columns(table, base)
-    task = resolve_row(table, row, base, _options(out, max_stage_steps, specimens, threads))
+    task = resolve_row(table, row, base, run_options(out, max_stage_steps, specimens, threads))
     res = initial_result(task)
     return run_row(task) if res["status"] == "pending" else res

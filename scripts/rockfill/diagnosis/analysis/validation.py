@@ -11,13 +11,15 @@ from rockfill.diagnosis.statistics.fitting import Likelihood, state_at
 from rockfill.diagnosis.data.observations import load_dataset
 from rockfill.diagnosis.pipeline import diagnose, prepare
 from rockfill.diagnosis.analysis.gap_shrinkage import shrinkage
+from rockfill.diagnosis.model.runs import RunFailed
 from rockfill.diagnosis.model.twin import make_twin
 
 
 def make_twins(evaluator, folder, test, hidden, seeds, null_seeds, calibration, sigma_e=1e-4, log=print):
-    """Twins [(path, hidden name or None, strength, seed, seconds)]: each hidden effect on every
-    seed, and null twins on null_seeds."""
-    out = []
+    """(twins, failures): twins [(path, hidden name or None, strength, seed, seconds)], each hidden
+    effect on every seed and null twins on null_seeds; failures, one line per twin whose run failed
+    (naming the run and its log)."""
+    out, failures = [], []
     jobs = [(name, value, s) for name, value in hidden for s in seeds] + [(None, 0.0, s) for s in null_seeds]
     for name, value, s in jobs:
         path = os.path.join(folder, f"{test}_{name or 'null'}_{s}.csv")
@@ -25,12 +27,12 @@ def make_twins(evaluator, folder, test, hidden, seeds, null_seeds, calibration, 
         try:
             make_twin(evaluator, test, path, effect=name, strength=value, seed=s, sigma_e=sigma_e, noise_seed=s,
                       calibration=calibration)
-        except RuntimeError as e:  # the twin's run failed (e.g. a specimen seed that does not prepare)
-            log(f"validation: twin {os.path.basename(path)} not made: {e}")
+        except RunFailed as e:  # the twin's run failed (e.g. a specimen seed that does not prepare)
+            failures.append(str(e))
             continue
         out.append((path, name, value, s, time.perf_counter() - t))
         log(f"validation: twin {os.path.basename(path)} made in {out[-1][-1]:.0f} s")
-    return out
+    return out, failures
 
 
 def outcome(doc, hidden):

@@ -24,6 +24,11 @@ from rockfill.diagnosis.model.candidates import SWITCHES
 OUTPUTS = ("eps_v", "e", "sigma_v_kPa", "broken_fraction")
 
 
+class RunFailed(RuntimeError):
+    """A model run that the caller cannot do without failed; the message names the run and, for
+    a DEM run, the log file that holds its traceback."""
+
+
 @dataclass(frozen=True)
 class RunRequest:
     test: str                 # test name (a protocol of data/protocols)
@@ -75,6 +80,12 @@ def sub_protocol(protocol, points):
     return run, [row_of[(int(s), float(t))] for s, t in points]
 
 
+def failure_of(evaluator, request):
+    """What an evaluator says of a request it returned None for (DEMEvaluator: the run, its error
+    and its log, one line), or None if it says nothing (the stand-in)."""
+    return getattr(evaluator, "failures", {}).get(request)
+
+
 def at_points(curve_rows, rows):
     """The outputs of a run (curve rows as dicts) at the curve rows of the points."""
     return {k: np.array([float(curve_rows[i][k]) for i in rows]) for k in OUTPUTS}
@@ -99,6 +110,7 @@ class DEMEvaluator:
         self.settings = dict(settings or {})
         self.progress, self.log = progress, log
         self.runs_done = 0
+        self.failures = {}  # RunRequest -> one line: the run, its error, its log (the last call's failures)
 
     def _protocol_file(self, protocol):
         text = json.dumps(protocol, indent=1, sort_keys=True)
@@ -116,7 +128,7 @@ class DEMEvaluator:
         values = {"test": protocol_path, "seed": int(request.seed), "scale": self.scale}
         c = dict(request.calibration)
         for name in calib:
-            values[name] = float(c[name]) if name in c else params._lookup(self.base, name)
+            values[name] = float(c[name]) if name in c else params.lookup(self.base, name)
         e = dict(self.settings, **request.effect_values())
         for name in effects:
             values["effect." + name] = float(e.get(name, 0.0))
@@ -137,11 +149,15 @@ class DEMEvaluator:
                               scheduler=self.scheduler, max_stage_steps=self.max_stage_steps,
                               specimens=self.specimens, progress=self.progress, log=self.log)
         self.runs_done += len(rep.ran)
-        return [self._outputs(res, m) for res, m in zip(rep.results, maps)]
+        return [self._outputs(req, res, m) for req, res, m in zip(requests, rep.results, maps)]
 
-    def _outputs(self, result, point_rows):
+    def _outputs(self, request, result, point_rows):
+        self.failures.pop(request, None)
         if result["status"] != "ok":
-            self.log(f"diagnosis: DEM run {result['key']} failed: {result['error']}")
+            log = f"; traceback in {result['log']}" if result.get("log") else ""
+            self.failures[request] = (f"DEM run {result['key']} ({request.test}, seed {request.seed}) failed: "
+                                      f"{result['error']}{log}")
+            self.log(f"diagnosis: {self.failures[request]}")
             return None
         curve = csv_table.read_table(os.path.join(self.out, "dem", "runs", result["key"], "curve.csv")).rows()
         return at_points(curve, point_rows)

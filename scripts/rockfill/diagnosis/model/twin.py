@@ -20,7 +20,7 @@ from rockfill.common import csv_table
 from rockfill.common.atomic import atomic_write_text
 from rockfill.inputs.params import InputFileError, load_protocol, protocol_names
 from rockfill.diagnosis.model.candidates import SWITCHES
-from rockfill.diagnosis.model.runs import RunRequest
+from rockfill.diagnosis.model.runs import RunFailed, RunRequest, failure_of
 
 TRUTH_FORMAT = "rockfill-twin-truth/1"
 HOLD_READINGS_H = (1.0, 6.0, 24.0, 120.0)
@@ -95,7 +95,8 @@ def check_effect(effect, strength):
 def make_twin(evaluator, test, out_csv, effect=None, strength=0.0, seed=101, sigma_e=1e-4, noise_seed=0,
               calibration=None, settings=None, replicate_seeds=(), last_stage=None, hold_readings=HOLD_READINGS_H):
     """Write a twin table (and sidecar) and its truth file (out_csv minus .csv plus .truth.json).
-    Returns the truth document."""
+    Returns the truth document. Raises RunFailed, naming the run and its log, if the twin's run
+    fails (a replicate run that fails is left out of the spread)."""
     if not (math.isfinite(sigma_e) and sigma_e > 0):
         raise InputFileError(f"--sigma-e {sigma_e!r}: a lab uncertainty must be > 0")
     name = check_test(test)
@@ -104,9 +105,11 @@ def make_twin(evaluator, test, out_csv, effect=None, strength=0.0, seed=101, sig
     points = tuple(reading_points(protocol, last_stage, hold_readings))
     calib = tuple(sorted((calibration or {}).items()))
     seeds = [int(seed)] + [int(s) for s in replicate_seeds]
-    runs = evaluator([RunRequest(name, points, calib, tuple(sorted(effects.items())), s) for s in seeds])
+    requests = [RunRequest(name, points, calib, tuple(sorted(effects.items())), s) for s in seeds]
+    runs = evaluator(requests)
     if runs[0] is None:
-        raise RuntimeError(f"the twin's run (seed {seed}) failed: see the evaluator's log")
+        raise RunFailed(f"twin {out_csv}: " + (failure_of(evaluator, requests[0])
+                                               or f"its run (seed {seed}) failed (the evaluator gave no reason)"))
     rng = np.random.default_rng(noise_seed)
     clean = np.asarray(runs[0]["eps_v"], float)
     noisy = clean + sigma_e * rng.standard_normal(len(clean))
