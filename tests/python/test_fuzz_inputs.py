@@ -1,36 +1,76 @@
-"""Input hardening (docs/study.md, "Input hardening"): every loader of user files, fed malformed
-and random input (fields deleted or of the wrong type, NaN, infinities, negative numbers,
-truncated files, random bytes), either accepts something valid or raises InputFileError whose
-message names the file and the field; never another exception, never a hang.
+"""Input hardening (docs/study.md, "Input hardening"): every loader of user files (study
+parameters, protocols, lab tables and their sidecars, the study's facts, specimens, study tables
+and sweeps, case files, checkpoints), fed malformed and random input (fields deleted or of the
+wrong type, NaN, infinities, negative numbers, truncated files, random bytes), either accepts
+something valid or raises its own error (InputFileError; ValueError for case files and
+checkpoints) whose message names the file and the field; never another exception, never a hang.
 
-The number of examples per loader is printed at the end (pytest -s shows it)."""
+Each fuzz test runs CASES cases, 200 in the default suite and 1000 with ROCKFILL_FUZZ=long
+(ROCKFILL_FUZZ=long /usr/bin/python3 -m pytest tests/python/test_fuzz_inputs.py), and fails if
+fewer reached its loader. The cases are derandomized (Hypothesis's seed is fixed per test): a
+failure repeats on every run, and Hypothesis prints the failing case ("Falsifying example") and
+a @reproduce_failure line that replays it."""
 import collections
 import contextlib
 import copy
+import csv
+import functools
 import io
 import json
 import math
 import os
+import re
 import signal
+import struct
 import tempfile
 import zipfile
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from hypothesis.configuration import set_hypothesis_home_dir
 
-from rockfill.inputs import params
+import rockfill as rf
+from rockfill.inputs import labdata, params
 from rockfill.specimen import builder
 from rockfill.study import runner, table
+from rockfill.engines import case_format
+from rockfill.diagnosis.model import twin
 from rockfill.inputs.params import InputFileError
 
 set_hypothesis_home_dir(os.path.join(tempfile.gettempdir(), "rockfill-hypothesis"))  # not in the checkout
-EXAMPLES = collections.Counter()
-FUZZ = settings(max_examples=200, deadline=None, database=None, derandomize=True,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-FEW = settings(FUZZ, max_examples=100)
+
+
+def fuzz_cases():
+    """Cases per fuzz test: 1000 with ROCKFILL_FUZZ=long, else 200 (the environment is read once,
+    when this module is imported)."""
+    mode = os.environ.get("ROCKFILL_FUZZ", "")
+    if mode not in ("", "long"):
+        raise ValueError(f"ROCKFILL_FUZZ={mode!r}: allowed 'long' (1000 cases per fuzz test) or unset (200)")
+    return 1000 if mode == "long" else 200
+
+
+CASES = fuzz_cases()
+REACHED = collections.Counter()  # cases that reached each loader (clean_error)
+SETTINGS = settings(max_examples=CASES, deadline=None, database=None, derandomize=True, print_blob=True,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+def fuzz(*strategies):
+    """A fuzz test: Hypothesis runs it on CASES cases drawn from `strategies` (derandomized), then
+    at least CASES of them must have reached a loader (through clean_error)."""
+    def decorate(test):
+        cases = SETTINGS(given(*strategies)(test))
+
+        @functools.wraps(cases)
+        def run(*args, **kwargs):
+            before = sum(REACHED.values())
+            cases(*args, **kwargs)
+            reached = sum(REACHED.values()) - before
+            assert reached >= CASES, f"{test.__name__}: {reached} fuzz cases reached the loader, {CASES} required"
+        return run
+    return decorate
 
 scalars = (st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8)
            | st.sampled_from([math.nan, math.inf, -math.inf, -1, 0, -0.0, 1e308, 10 ** 30, "1", "DU50.1"]))
@@ -53,16 +93,19 @@ def time_limit(seconds=10):
         signal.signal(signal.SIGALRM, old)
 
 
-def clean_error(call, where, loader):
-    """call() returns a value or raises InputFileError starting with `where`; anything else fails.
-    Returns (value, None) or (None, message)."""
-    EXAMPLES[loader] += 1
+def clean_error(call, where, loader, errors=(InputFileError,)):
+    """call() returns a value or raises one of `errors` whose message starts with `where` (or one of
+    several places: a table and its sidecar) and says more, or matches `where` if it is a regular
+    expression; anything else fails. Returns (value, None) or (None, message)."""
+    REACHED[loader] += 1
+    places = (where,) if isinstance(where, (str, re.Pattern)) else tuple(where)
     try:
         with time_limit():
             return call(), None
-    except InputFileError as e:
+    except errors as e:
         msg = str(e)
-        assert msg.startswith(f"{where}: ") and len(msg) > len(where) + 8, msg
+        assert any(w.match(msg) if isinstance(w, re.Pattern) else msg.startswith(f"{w}: ") and len(msg) > len(w) + 8
+                   for w in places), msg
         return None, msg
 
 
@@ -144,8 +187,7 @@ def valid_study(p):
     assert all(finite(v, lo=0.0, lo_open=True) for v in p.get("bond_stiffness_by_test", {}).values())
 
 
-@FUZZ
-@given(mutations([STUDY, STUDY_LITERAL]))
+@fuzz(mutations([STUDY, STUDY_LITERAL]))
 def test_validate_study(m):
     check_mutated(m, params.validate_study, valid_study, "validate_study")
 
@@ -174,8 +216,7 @@ def valid_protocol(p):
         valid_stage(s)
 
 
-@FUZZ
-@given(mutations(PROTOCOLS))
+@fuzz(mutations(PROTOCOLS))
 def test_validate_protocol(m):
     check_mutated(m, params.validate_protocol, valid_protocol, "validate_protocol")
 
@@ -193,24 +234,28 @@ def write_bytes(folder, name, data):
     return path
 
 
-JSON_LOADERS = {"load_study": (params.load_study, valid_study, json.dumps(STUDY)),
-                "load_protocol": (params.load_protocol, valid_protocol, json.dumps(PROTOCOLS[1]))}
+JSON_LOADERS = {"load_study": (params.load_study, valid_study, [STUDY, STUDY_LITERAL]),
+                "load_protocol": (params.load_protocol, valid_protocol, PROTOCOLS)}
 
 
-@FEW
-@given(st.sampled_from(sorted(JSON_LOADERS)), mutations([STUDY] + PROTOCOLS))
-def test_json_files_mutated(folder, loader, m):
-    load, valid, _ = JSON_LOADERS[loader]
-    path = write_bytes(folder, "doc.json", json.dumps(m[1]).encode())
-    ok, _ = clean_error(lambda: load(path), path, loader)
+@pytest.mark.parametrize("loader", sorted(JSON_LOADERS))
+@fuzz(st.data())
+def test_json_files_mutated(folder, loader, data):
+    load, valid, docs = JSON_LOADERS[loader]
+    where, doc = data.draw(mutations(docs))
+    path = write_bytes(folder, "doc.json", json.dumps(doc).encode())
+    ok, msg = clean_error(lambda: load(path), path, loader)
     if ok is not None:
         valid(ok)
+    else:
+        assert names_field(msg, where), (where, msg)
 
 
-@FEW
-@given(st.sampled_from(sorted(JSON_LOADERS)), st.data())
+@pytest.mark.parametrize("loader", sorted(JSON_LOADERS))
+@fuzz(st.data())
 def test_json_files_truncated_or_random(folder, loader, data):
-    load, _, text = JSON_LOADERS[loader]
+    load, _, docs = JSON_LOADERS[loader]
+    text = json.dumps(docs[1])
     blob = data.draw(st.binary(max_size=400) | st.integers(0, len(text) - 2).map(lambda k: text[:k].encode())
                      | st.sampled_from([b"\xff\xfe" + text.encode(), b"[" * 100000, b'{"a": ' + b"1" * 5000 + b"}"]))
     path = write_bytes(folder, "doc.json", blob)
@@ -258,9 +303,13 @@ BREAKS = {
     "longer": lambda a, k, i: a.__setitem__(k, np.concatenate([a[k].reshape(-1), a[k].reshape(-1)[:1]])),
     "text": lambda a, k, i: a.__setitem__(k, np.array(["x"] * a[k].size)),
 }
-VALUE_BREAKS = [("disk_r", -0.01), ("disk_r", 0.0), ("disk_clump", 5), ("disk_clump", -1), ("bond_a", 3),
-                ("bond_b", -2), ("bond_intact", 0.5), ("bond_damage", 1.5), ("clump_grain", -1),
-                ("grain_radius", 0.0), ("grain_radius", -0.03)]
+BAD_DISK = st.integers(3, 2 ** 62) | st.integers(-2 ** 62, -1)  # the tiny specimen has disks 0-2
+VALUE_BREAKS = {  # values that are out of range wherever they go in these arrays
+    "disk_r": st.floats(max_value=0.0, allow_nan=False), "grain_radius": st.floats(max_value=0.0, allow_nan=False),
+    "disk_clump": st.integers(2, 2 ** 62) | st.integers(-2 ** 62, -1), "clump_grain": st.integers(-2 ** 62, 2 ** 62).filter(bool),
+    "bond_a": BAD_DISK, "bond_b": BAD_DISK,
+    "bond_intact": st.floats(allow_nan=False).filter(lambda v: v not in (0.0, 1.0)),
+    "bond_damage": st.floats(allow_nan=False).filter(lambda v: not 0.0 <= v <= 1.0)}
 ONE_D = [k for k in builder.ARRAYS if k != "wall_point"]  # "2d" makes these two-dimensional
 
 
@@ -275,22 +324,27 @@ def test_tiny_specimen_is_accepted(folder):
     assert spec.n_disks == 3 and spec.n_bonds == 1
 
 
-@FUZZ
-@given(st.data())
+@fuzz(st.data())
 def test_specimen_arrays_broken(folder, data):
+    """One to three breaks, each enough to make the specimen invalid (three cannot mend a group of
+    arrays: no group of equal-length arrays has fewer than four members but the single ones, whose
+    lengths are checked against the others)."""
     spec = tiny_specimen()
     a = spec.a
-    if data.draw(st.booleans()):
-        kind = data.draw(st.sampled_from(sorted(BREAKS)))
-        name = data.draw(st.sampled_from(_float_array(a) if kind == "nan" else ONE_D if kind == "2d" else builder.ARRAYS))
-        BREAKS[kind](a, name, data.draw(st.integers(0, 10)))
-    else:
-        name, value = data.draw(st.sampled_from(VALUE_BREAKS))
-        a[name] = a[name].copy()
-        a[name][data.draw(st.integers(0, len(a[name]) - 1))] = value
+    names = []
+    for _ in range(data.draw(st.integers(1, 3))):
+        if data.draw(st.booleans()):
+            kind = data.draw(st.sampled_from(sorted(BREAKS)))
+            name = data.draw(st.sampled_from(_float_array(a) if kind == "nan" else ONE_D if kind == "2d" else builder.ARRAYS))
+            BREAKS[kind](a, name, data.draw(st.integers(0, 100)))
+        else:
+            name = data.draw(st.sampled_from(sorted(VALUE_BREAKS)))
+            a[name] = a[name].copy()
+            a[name][data.draw(st.integers(0, len(a[name]) - 1))] = data.draw(VALUE_BREAKS[name])
+        names.append(name)
     path = save(spec, folder)
     ok, msg = clean_error(lambda: builder.load(path), path, "specimen.load")
-    assert msg is not None, name
+    assert msg is not None, names
 
 
 def _archive(members):
@@ -307,8 +361,7 @@ def _npy(arr):
     return buf.getvalue()
 
 
-@FUZZ
-@given(st.data())
+@fuzz(st.data())
 def test_specimen_files_broken(folder, data):
     blob = open(save(tiny_specimen(), folder, "valid.npz"), "rb").read()
     with zipfile.ZipFile(io.BytesIO(blob)) as z:
@@ -351,9 +404,8 @@ def valid_table(t):
         assert all(isinstance(v, (int, float, str, bool)) for v in r.values.values())
 
 
-@FUZZ
-@given(st.lists(st.lists(TOKENS, min_size=0, max_size=6), min_size=0, max_size=6)
-       | st.text(max_size=200).map(lambda s: [s.split(" ")]))
+@fuzz(st.lists(st.lists(TOKENS, min_size=0, max_size=6), min_size=0, max_size=6)
+      | st.text(max_size=200).map(lambda s: [s.split(" ")]))
 def test_table_parser(folder, lines):
     path = write_bytes(folder, "t.table", "\n".join(" ".join(f) for f in lines).encode("utf-8", "surrogatepass"))
     ok, msg = clean_error(lambda: table.read_table(path), path, "read_table")
@@ -363,8 +415,7 @@ def test_table_parser(folder, lines):
         assert "line " in msg or "empty table" in msg or "UTF-8" in msg, msg
 
 
-@FUZZ
-@given(st.binary(max_size=300))
+@fuzz(st.binary(max_size=300))
 def test_table_random_bytes(folder, blob):
     path = write_bytes(folder, "t.table", blob)
     ok, _ = clean_error(lambda: table.load(path), path, "read_table")
@@ -375,8 +426,7 @@ def test_table_random_bytes(folder, blob):
 OPTIONS = {}
 
 
-@FUZZ
-@given(st.tuples(*(st.just(VALID[c]) | TOKENS for c in COLUMNS)))
+@fuzz(st.tuples(*(st.just(VALID[c]) | TOKENS for c in COLUMNS)))
 def test_table_row_resolution(folder, tokens):
     """A row of random values: a valid run, or a failed row naming the file, line and column."""
     OPTIONS.setdefault("o", runner.run_options(folder, 1000, None))
@@ -408,20 +458,362 @@ def valid_sweep(t):
         assert all(isinstance(v, (str, bool)) or finite(v) for v in r.values.values())
 
 
-@FUZZ
-@given(mutations(SWEEPS))
+@fuzz(mutations(SWEEPS))
 def test_sweep(m):
     check_mutated(m, table.sweep_table, valid_sweep, "sweep", also=("n:", "seed:"))
 
 
-@FEW
-@given(st.binary(max_size=300) | st.integers(0, 150).map(lambda k: json.dumps(SWEEPS[1])[:k].encode()))
+@fuzz(st.binary(max_size=300) | st.integers(0, 150).map(lambda k: json.dumps(SWEEPS[1])[:k].encode()))
 def test_sweep_files_random_or_truncated(folder, blob):
     path = write_bytes(folder, "s.json", blob)
     ok, msg = clean_error(lambda: table.load_sweep(path), path, "sweep")
     assert msg is not None
 
 
-def test_report_example_counts(capsys):
-    with capsys.disabled():
-        print("\nfuzz examples per loader: " + ", ".join(f"{k} {v}" for k, v in sorted(EXAMPLES.items())))
+# ---------------------------------------------------------------- lab tables and their sidecars
+LAB_PROTOCOL = params.load_protocol("DU50.2")
+LAB_POINTS = twin.reading_points(LAB_PROTOCOL)
+LAB_ROWS = list(csv.reader(io.StringIO(twin.table_text(LAB_PROTOCOL, LAB_POINTS, np.linspace(0.0, 0.01, len(LAB_POINTS)),
+                                                       0.3, 1e-4, "a, quoted note"))))
+LAB_SIDECAR = twin.sidecar("DU50.2", "lab.csv")
+CELLS = (st.sampled_from(["", " ", "nan", "NaN", "inf", "-inf", "-1", "0", "-0", "1e400", "1e-300", "2.5", "9" * 400,
+                          "True", "75", "26", "2.5", "-3", '"', "x,y", "\ufeff", "e", "rh"] + list(labdata.LAB_PHASES)
+                         + list(labdata.ROW_KINDS) + ["DU50.1", "DU50.2", "DU50.9"] + list(labdata.COLUMNS))
+         | st.floats().map(repr) | st.integers(-5, 40).map(str) | st.text(max_size=6))
+
+
+def _csv(rows):
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
+
+
+@st.composite
+def lab_inputs(draw):
+    """(what was broken, table bytes, sidecar bytes): a valid twin table of DU50.2 and its sidecar,
+    one of them broken (cells, columns, rows, truncation, random bytes; a sidecar field)."""
+    rows = copy.deepcopy(LAB_ROWS)
+    sidecar = json.dumps(LAB_SIDECAR).encode()
+    how = draw(st.sampled_from(["cell", "cells", "ragged", "drop column", "repeat column", "rows", "truncated", "bytes",
+                                "sidecar", "sidecar bytes", "blank lines"]))
+    if how in ("cell", "cells"):
+        for _ in range(1 if how == "cell" else draw(st.integers(2, 6))):
+            r = draw(st.integers(0, len(rows) - 1))
+            rows[r][draw(st.integers(0, len(rows[r]) - 1))] = draw(CELLS)
+    elif how == "ragged":
+        r = draw(st.integers(0, len(rows) - 1))
+        rows[r] = rows[r][:-1] if draw(st.booleans()) else rows[r] + [draw(CELLS)]
+    elif how in ("drop column", "repeat column"):
+        c = draw(st.integers(0, len(rows[0]) - 1))
+        rows = [r[:c] + r[c + 1:] if how == "drop column" else r + [r[c]] for r in rows]
+    elif how == "rows":
+        i, j = draw(st.integers(1, len(rows) - 1)), draw(st.integers(1, len(rows) - 1))
+        op = draw(st.sampled_from(["swap", "drop", "repeat", "header only"]))
+        if op == "swap":
+            rows[i], rows[j] = rows[j], rows[i]
+        elif op == "drop":
+            del rows[i]
+        elif op == "repeat":
+            rows.insert(j, list(rows[i]))
+        else:
+            rows = rows[:1]
+    text = _csv(rows).encode()
+    if how == "truncated":
+        text = text[:draw(st.integers(0, len(text) - 1))]
+    elif how == "bytes":
+        text = draw(st.binary(max_size=400) | st.sampled_from([b"\xff\xfe" + text, b"\xef\xbb\xbf" + text, b""]))
+    elif how == "blank lines":
+        text = text.replace(b"\n", b"\n\n,,,\n", draw(st.integers(1, 3)))
+    elif how == "sidecar":
+        sidecar = json.dumps(draw(mutations([LAB_SIDECAR]))[1]).encode()
+    elif how == "sidecar bytes":
+        sidecar = draw(st.binary(max_size=200) | st.integers(0, len(sidecar) - 1).map(lambda k: sidecar[:k]))
+    return how, text, sidecar
+
+
+def valid_lab(frame, meta):
+    """The contract of a lab table, checked on what the loader accepted."""
+    n = len(LAB_PROTOCOL["stages"])
+    assert list(frame.columns) == list(labdata.COLUMNS) and len(frame) == meta["rows"]  # 0: a header only, as shipped
+    assert meta["test"] == "DU50.2" and (frame["test"] == "DU50.2").all() and frame["stage"].dtype.kind == "i"
+    for r in frame.to_dict("records"):
+        assert 0 <= r["stage"] <= n and r["kind"] in labdata.ROW_KINDS
+        assert r["phase"] == ("seating" if r["stage"] == 0 else LAB_PROTOCOL["stages"][r["stage"] - 1]["phase"])
+        assert finite(r["sigma_e"], lo=0.0, lo_open=True) and finite(r["sigma_v_kPa"], lo=0.0)
+        assert finite(r["time_in_stage_h"], lo=0.0) and finite(r[meta["uncertainty_of"]])
+        assert finite(r["rh"], lo=0.0, hi=1.0) and finite(r["suction_MPa"], lo=0.0)
+    stages = frame["stage"].to_list()
+    assert stages == sorted(stages)
+
+
+LAB_PLACE = r": (row \d+: .+?: |header: .*?: |sidecar: .+?: |top level: |empty file|not valid JSON|not a UTF-8)"
+
+
+@fuzz(lab_inputs())
+def test_lab_tables_broken(folder, case):
+    how, text, sidecar = case
+    path = write_bytes(folder, "lab.csv", text)
+    side = write_bytes(folder, "lab.json", sidecar)
+    ok, msg = clean_error(lambda: labdata.load_lab(path), (path, side), "load_lab")
+    if ok is not None:
+        valid_lab(*ok)
+    else:
+        assert re.match(f"(?:{re.escape(path)}|{re.escape(side)})" + LAB_PLACE, msg), (how, msg)
+
+
+def test_the_lab_fuzzer_starts_from_a_valid_table(folder):
+    frame, meta = labdata.load_lab(write_bytes(folder, "valid.csv", _csv(LAB_ROWS).encode()),
+                                   write_bytes(folder, "valid.json", json.dumps(LAB_SIDECAR).encode()))
+    valid_lab(frame, meta)
+    assert meta["rows"] == len(LAB_POINTS) == 29
+
+
+# ---------------------------------------------------------------- the study's facts
+FACTS = labdata.load_facts()
+
+
+def valid_facts(doc):
+    """The contract of a facts file, checked on what the loader accepted."""
+    known = params.protocol_names()
+    assert doc["format"] == labdata.FACTS_FORMAT and doc["source"].strip() and doc["facts"]
+    ids = [f["id"] for f in doc["facts"]]
+    assert len(set(ids)) == len(ids)
+    for f in doc["facts"]:
+        assert set(f) <= set(labdata.FACT_FIELDS) and f["kind"] == "reported" and f["origin"] in labdata.FACT_ORIGINS
+        assert all(isinstance(f[k], str) and f[k].strip() for k in ("id", "quantity", "quote", "uncertainty_note"))
+        assert f["tests"] and all(t in known for t in f["tests"])
+        assert all(isinstance(k, int) and not isinstance(k, bool) and k >= 0 for k in f["stages"])
+        assert f.get("sigma_v_kPa") is None or finite(f["sigma_v_kPa"], lo=0.0, lo_open=True)
+        if f["relation"] == "order":
+            assert len(f["value"]) >= 2 and all(t in known for t in f["value"]) and f.get("sigma") is None
+        else:
+            assert f["relation"] in labdata.FACT_RELATIONS and finite(f["value"]) and isinstance(f["unit"], str)
+            assert finite(f["sigma"], lo=0.0, lo_open=True)
+
+
+FACTS_PLACE = r": (document: \w+: |fact \d+( \(.*?\))?: .+?: |top level: |not valid JSON|not a UTF-8)"
+
+
+@fuzz(mutations([FACTS]) | st.binary(max_size=300).map(lambda b: (None, b))
+      | st.integers(0, 2000).map(lambda k: (None, json.dumps(FACTS).encode()[:k])))
+def test_facts_files_broken(folder, case):
+    where, doc = case
+    path = write_bytes(folder, "facts.json", doc if where is None else json.dumps(doc).encode())
+    ok, msg = clean_error(lambda: labdata.load_facts(path), path, "load_facts")
+    if ok is not None:
+        valid_facts(ok)
+    else:
+        assert re.match(re.escape(path) + FACTS_PLACE, msg), (where, msg)
+        if where and where[0] == "facts" and len(where) > 1 and "fact " in msg:
+            assert "given twice" in msg or f"fact {where[1] + 1}" in msg, (where, msg)
+
+
+# ---------------------------------------------------------------- case files (the YADE cross-checks)
+CASES_FILES = [case_format._jsonable(c) for c in (case_format.two_disk_collision(), case_format.bonded_pair_tension())]
+
+
+def valid_case(c):
+    """The contract of a case file, checked on what the loader accepted."""
+    d = c["disks"]
+    n = len(d["x"])
+    assert c["format"] == case_format.FORMAT and n >= 1
+    assert all(len(d[k]) == n for k in ("x", "y", "r", "clump", "vx", "vy", "omega", "fixed") if k in d)
+    assert all(finite(v) for k in ("x", "y", "vx", "vy", "omega") if k in d for v in d[k])
+    assert all(finite(v, lo=0.0, lo_open=True) for v in d["r"]) and all(v == int(v) and v >= -1 for v in d["clump"])
+    assert finite(c["dt"], lo=0.0, lo_open=True) and finite(c.get("damping", 0.0), lo=0.0, hi=1.0)
+    assert all(0 <= t < n for t in c.get("track", []))
+    for w in c.get("walls", []):
+        assert abs(math.hypot(*w["normal"]) - 1) <= 1e-9 and finite(w["kn"], lo=0.0, lo_open=True)
+    for i, j in c.get("bonds", {}).get("pairs", []):
+        assert 0 <= i < n and 0 <= j < n and i != j
+
+
+CASE_FIELD = re.compile(r"case: [A-Za-z_][\w.\[\]]*( \(length\))? = ")
+# json's own errors, for a file that is not JSON (load_case reads it with json.load: they do not
+# name the file)
+NOT_JSON = re.compile(r".*(: line \d+ column \d+ \(char \d+\)$|codec can't decode|integer string conversion)")
+
+
+DISK_ARRAYS = ("x", "y", "r", "clump", "vx", "vy", "omega")
+
+
+def known_case_bug(doc):
+    """An input that rockfill.engines.case_format.validate_case is known to mishandle (the xfail
+    tests below; remove this and them when it is fixed): a disk array holding lists (a ragged one
+    raises numpy's ValueError, which names no field; a regular one, 2-D, is accepted) or true/false
+    (accepted as 0 and 1, where a single number that is true is refused), or a pair (gravity, a
+    wall's point, normal, velocity) given as an object (KeyError)."""
+    d = doc.get("disks") if isinstance(doc, dict) else None
+    nested = isinstance(d, dict) and any(isinstance(d.get(k), list) and any(isinstance(v, (list, bool)) for v in d[k])
+                                         for k in DISK_ARRAYS)
+    walls = doc.get("walls") if isinstance(doc, dict) and isinstance(doc.get("walls"), list) else []
+    pairs = [doc.get("gravity") if isinstance(doc, dict) else None] + [
+        w.get(k) for w in walls if isinstance(w, dict) for k in ("point", "normal", "velocity")]
+    return nested or any(isinstance(v, dict) for v in pairs)
+
+
+@fuzz(st.data())
+def test_case_files_broken(folder, data):
+    if data.draw(st.booleans()):
+        _, doc = data.draw(mutations(CASES_FILES))
+        assume(not known_case_bug(doc))
+        blob, expected = json.dumps(doc).encode(), CASE_FIELD
+    else:
+        text = json.dumps(CASES_FILES[1]).encode()
+        blob = data.draw(st.binary(max_size=300) | st.integers(0, len(text) - 1).map(lambda k: text[:k]))
+        expected = (CASE_FIELD, NOT_JSON)
+    path = write_bytes(folder, "case.json", blob)
+    ok, msg = clean_error(lambda: case_format.load_case(path), expected, "load_case", errors=(ValueError,))
+    if ok is not None:
+        valid_case(ok)
+
+
+def _case_with(path, value):
+    return mutate(CASES_FILES[1], path, "replace", value)
+
+
+@pytest.mark.xfail(raises=RecursionError, strict=True,
+                   reason="rockfill.engines.case_format.load_case lets json's RecursionError through (deeply nested "
+                          "arrays); params.read_json turns it into InputFileError")
+def test_a_case_file_nested_too_deep_is_a_value_error(folder):
+    with pytest.raises(ValueError):
+        case_format.load_case(write_bytes(folder, "case.json", b"[" * 100000))
+
+
+@pytest.mark.xfail(strict=True, reason="known_case_bug: validate_case lets numpy's ValueError (no field named) through "
+                                       "for a ragged disk array, and KeyError for a pair given as an object")
+@pytest.mark.parametrize("path, value", [(("disks", "x", 0), []), (("disks", "r", 1), [0.01]),
+                                         (("gravity",), {"a": 0.0, "b": 0.0})])
+def test_a_case_whose_arrays_are_not_flat_lists_is_refused_naming_the_field(path, value):
+    doc = _case_with(path, value)
+    assert known_case_bug(doc)
+    with pytest.raises(ValueError, match=CASE_FIELD.pattern):
+        case_format.validate_case(doc)
+
+
+@pytest.mark.xfail(strict=True, reason="known_case_bug: validate_case accepts 2-D disk arrays, and true/false in them")
+@pytest.mark.parametrize("path, value", [(("disks", "x"), [[-0.01], [0.01]]), (("disks", "x", 0), False)])
+def test_a_case_whose_disk_array_is_2d_or_boolean_is_refused(path, value):
+    doc = _case_with(path, value)
+    assert known_case_bug(doc)
+    with pytest.raises(ValueError, match=r"case: disks\.x"):
+        case_format.validate_case(doc)
+
+
+# ---------------------------------------------------------------- checkpoints
+HEADER_BYTES = 36  # magic 8, version 4, byte order 4, sizes 4, payload size 8, checksum 8 (pkg/core/ArchiveIO.cpp)
+
+
+def fnv1a64(data):
+    h = 0xcbf29ce484222325
+    for b in data:
+        h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def small_scene():
+    """Walls, two free disks and a bonded two-disk clump, its engines, 20 steps run."""
+    S = rf.Scene()
+    m = S.addMaterial(rf.BondedClumpMat(density=2052, kn=5e8, ks=5e8, mu=0.5, bondKn=1e12, bondKs=1e12,
+                                        bondTensile=1e6, bondShear=1e6, radiusMultiplier=1.0))
+    rf.box(S, 0.0, 0.0, 0.1, 0.1, m)
+    S.addDisk(0.03, 0.03, 0.01, m)
+    S.addDisk(0.05, 0.03, 0.01, m)
+    S.appendClumped([(0.03, 0.07), (0.05, 0.07)], [0.01, 0.01], m)
+    S.engines = rf.defaultEngines(damping=0.7, gravity=(0.0, -9.81), timeStepper=0.5) + [rf.StabilityGuard()]
+    S.dt = 0.5 * S.criticalDt()
+    S.run(20)
+    return S
+
+
+@pytest.fixture(scope="module")
+def checkpoint_bytes(folder):
+    path = os.path.join(folder, "valid.checkpoint")
+    small_scene().saveCheckpoint(path, b'{"runner": "state"}')
+    with open(path, "rb") as f:
+        return f.read()
+
+
+@st.composite
+def checkpoint_damage(draw, blob):
+    """A checkpoint damaged in its frame (header, length, checksum: truncated, bytes changed, random
+    bytes) or in its payload with the frame made right again (so that the reader's own checks of
+    sizes, indices and values are what stands between the file and the engine)."""
+    if draw(st.booleans()):
+        how = draw(st.sampled_from(["truncated", "bytes changed", "random"]))
+        if how == "truncated":
+            return how, blob[:draw(st.integers(0, len(blob) - 1))]
+        if how == "random":
+            return how, draw(st.binary(max_size=200))
+        b = bytearray(blob)
+        for _ in range(draw(st.integers(1, 4))):
+            b[draw(st.integers(0, len(b) - 1))] = draw(st.integers(0, 255))
+        return how, bytes(b)
+    p = bytearray(blob[HEADER_BYTES:])
+    how = "payload " + draw(st.sampled_from(["bytes changed", "count changed", "cut", "inserted"]))
+    i = draw(st.integers(0, len(p) - 8))
+    if how == "payload bytes changed":
+        for _ in range(draw(st.integers(1, 4))):
+            p[draw(st.integers(0, len(p) - 1))] = draw(st.integers(0, 255))
+    elif how == "payload count changed":  # a size, an index, a float's bits
+        p[i:i + 8] = struct.pack("<Q", draw(st.sampled_from([0, 1, 2, 7, 1000, 2 ** 31, 2 ** 63, 2 ** 64 - 1])
+                                            | st.integers(0, 2 ** 64 - 1)))
+    elif how == "payload cut":
+        del p[i:draw(st.integers(i, len(p)))]
+    else:
+        p[i:i] = draw(st.binary(min_size=1, max_size=16))
+    return how, blob[:20] + struct.pack("<QQ", len(p), fnv1a64(p)) + bytes(p)
+
+
+def test_the_checkpoint_fuzzer_frames_payloads_as_the_engine_does(checkpoint_bytes):
+    p = checkpoint_bytes[HEADER_BYTES:]
+    assert checkpoint_bytes[:20] + struct.pack("<QQ", len(p), fnv1a64(p)) + p == checkpoint_bytes
+
+
+# The engine's reader puts the section name it found in a damaged file into its message as raw
+# bytes (pkg/core/ArchiveIO.cpp): bytes that are not UTF-8 leave the ValueError without a message,
+# a zero byte cuts it. Such a refusal is counted here (the xfail test below; remove both when
+# it is fixed).
+TAG_IN_MESSAGE = re.compile(r"(checkpoint .*: expected section '[a-z ]+', found ')?$")
+KNOWN = collections.Counter()
+
+
+def checkpoint_error(msg, path):
+    """A refusal of a damaged checkpoint names the file, or has the known defect above."""
+    if TAG_IN_MESSAGE.fullmatch(msg):
+        KNOWN["section name in the message"] += 1
+        return True
+    return msg.startswith(f"checkpoint {path}: ") and len(msg) > len(path) + 20
+
+
+@fuzz(st.data())
+def test_checkpoints_damaged(folder, checkpoint_bytes, data):
+    """Scene.loadCheckpoint (engines recreated) and restoreCheckpoint (into a scene with the same
+    engines, which a refused file leaves as it was)."""
+    how, blob = data.draw(checkpoint_damage(checkpoint_bytes))
+    path = write_bytes(folder, "damaged.checkpoint", blob)
+    anything = re.compile(".*", re.DOTALL)  # the message is checked below
+    if data.draw(st.booleans()):
+        S, msg = clean_error(lambda: rf.Scene.loadCheckpoint(path), anything, "checkpoint", errors=(ValueError,))
+    else:
+        S = small_scene()
+        before = (S.iter, S.diskPositions().tolist(), len(S.bonds()["a"]))
+        _, msg = clean_error(lambda: S.restoreCheckpoint(path), anything, "checkpoint", errors=(ValueError,))
+        if msg is not None:
+            assert (S.iter, S.diskPositions().tolist(), len(S.bonds()["a"])) == before, how
+    assert msg is None or checkpoint_error(msg, path), (how, msg)
+    if msg is None:  # a damage the reader cannot see (a float's bits): a scene whose arrays agree
+        n = S.nDisks
+        assert S.diskPositions().shape == (n, 2) and len(S.diskBodies()) == n and S.bodyPositions().shape[1] == 2
+        assert all(0 <= k < n for k in S.contacts()["a"]) and all(0 <= k < n for k in S.bonds()["b"])
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="the engine's reader puts a damaged section name into its message as raw bytes "
+                                       "(pkg/core/ArchiveIO.cpp): not UTF-8, the ValueError has no message")
+def test_a_checkpoint_whose_section_name_is_damaged_is_refused_naming_the_file(folder, checkpoint_bytes):
+    p = bytearray(checkpoint_bytes[HEADER_BYTES:])
+    p[8:16] = b"\xff" * 8  # the first section's name ("materials", after its length)
+    path = write_bytes(folder, "damaged.checkpoint", checkpoint_bytes[:20] + struct.pack("<QQ", len(p), fnv1a64(p)) + p)
+    with pytest.raises(ValueError) as e:
+        rf.Scene.loadCheckpoint(path)
+    assert str(e.value).startswith(f"checkpoint {path}: "), repr(str(e.value))

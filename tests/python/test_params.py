@@ -66,7 +66,8 @@ def test_mixed_bond_units_refused(study, stiffness, strength):
 
 @pytest.mark.parametrize("stiffness,strength", [("N/m", "N"), ("Pa/m", "Pa")])
 def test_consistent_bond_units_accepted(study, stiffness, strength):
-    params.validate_study(dict(copy.deepcopy(study), bond_stiffness_units=stiffness, bond_strength_units=strength))
+    p = params.validate_study(dict(copy.deepcopy(study), bond_stiffness_units=stiffness, bond_strength_units=strength))
+    assert (p["bond_stiffness_units"], p["bond_strength_units"]) == (stiffness, strength)
 
 
 @pytest.mark.parametrize("name,bad,good", [
