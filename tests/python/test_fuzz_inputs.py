@@ -306,7 +306,8 @@ BREAKS = {
 BAD_DISK = st.integers(3, 2 ** 62) | st.integers(-2 ** 62, -1)  # the tiny specimen has disks 0-2
 VALUE_BREAKS = {  # values that are out of range wherever they go in these arrays
     "disk_r": st.floats(max_value=0.0, allow_nan=False), "grain_radius": st.floats(max_value=0.0, allow_nan=False),
-    "disk_clump": st.integers(2, 2 ** 62) | st.integers(-2 ** 62, -1), "clump_grain": st.integers(-2 ** 62, 2 ** 62).filter(bool),
+    "disk_clump": st.integers(2, 2 ** 62) | st.integers(-2 ** 62, -1),
+    "clump_grain": st.integers(-2 ** 62, 2 ** 62).filter(bool),
     "bond_a": BAD_DISK, "bond_b": BAD_DISK,
     "bond_intact": st.floats(allow_nan=False).filter(lambda v: v not in (0.0, 1.0)),
     "bond_damage": st.floats(allow_nan=False).filter(lambda v: not 0.0 <= v <= 1.0)}
@@ -473,8 +474,8 @@ def test_sweep_files_random_or_truncated(folder, blob):
 # ---------------------------------------------------------------- lab tables and their sidecars
 LAB_PROTOCOL = params.load_protocol("DU50.2")
 LAB_POINTS = twin.reading_points(LAB_PROTOCOL)
-LAB_ROWS = list(csv.reader(io.StringIO(twin.table_text(LAB_PROTOCOL, LAB_POINTS, np.linspace(0.0, 0.01, len(LAB_POINTS)),
-                                                       0.3, 1e-4, "a, quoted note"))))
+LAB_TEXT = twin.table_text(LAB_PROTOCOL, LAB_POINTS, np.linspace(0.0, 0.01, len(LAB_POINTS)), 0.3, 1e-4, "a, quoted note")
+LAB_ROWS = list(csv.reader(io.StringIO(LAB_TEXT)))  # a valid table of DU50.2 (its eps_v rising)
 LAB_SIDECAR = twin.sidecar("DU50.2", "lab.csv")
 CELLS = (st.sampled_from(["", " ", "nan", "NaN", "inf", "-inf", "-1", "0", "-0", "1e400", "1e-300", "2.5", "9" * 400,
                           "True", "75", "26", "2.5", "-3", '"', "x,y", "\ufeff", "e", "rh"] + list(labdata.LAB_PHASES)
@@ -808,8 +809,9 @@ def test_checkpoints_damaged(folder, checkpoint_bytes, data):
         assert all(0 <= k < n for k in S.contacts()["a"]) and all(0 <= k < n for k in S.bonds()["b"])
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="the engine's reader puts a damaged section name into its message as raw bytes "
-                                       "(pkg/core/ArchiveIO.cpp): not UTF-8, the ValueError has no message")
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the engine's reader puts a damaged section name into its message as raw bytes "
+                          "(pkg/core/ArchiveIO.cpp): not UTF-8, the ValueError has no message")
 def test_a_checkpoint_whose_section_name_is_damaged_is_refused_naming_the_file(folder, checkpoint_bytes):
     p = bytearray(checkpoint_bytes[HEADER_BYTES:])
     p[8:16] = b"\xff" * 8  # the first section's name ("materials", after its length)

@@ -1,15 +1,18 @@
 """The run manifest (parameters, seed, code version) and the version keys of cached runs."""
+from __future__ import annotations
+
 import json
 import os
 import subprocess
 import sys
 import time
+from typing import Any
 
 from rockfill import __version__, repoRoot
 from rockfill.common.atomic import atomic_write_text
 
 
-def code_version():
+def code_version() -> str:
     """rockfill version plus the git commit of the checkout (and '+dirty' if modified)."""
     try:
         root = repoRoot()
@@ -30,7 +33,7 @@ ENGINE_SOURCES = ("CMakeLists.txt", "pkg", "scripts/rockfill")
 NOT_ENGINE = ("scripts/rockfill/diagnosis",)
 
 
-def engine_version(root=None):
+def engine_version(root: str | None = None) -> str:
     """rockfill version plus a hash of the contents of ENGINE_SOURCES (less NOT_ENGINE): the code
     part of a cached run's key. Unlike code_version() it does not change with a commit that
     touches only docs, tests or the diagnosis, so those do not throw the cached runs away; the
@@ -50,7 +53,8 @@ def engine_version(root=None):
     return f"{__version__}+e{h.hexdigest()[:12]}"
 
 
-def write_manifest(outdir, params, seed, extra=None):
+def write_manifest(outdir: str, params: Any, seed: Any, extra: dict | None = None) -> dict:
+    """Write outdir/manifest.json (code version, seed, parameters, time, Python, and `extra`); returns it."""
     m = {"code_version": code_version(), "seed": seed, "parameters": params,
          "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
          "python": sys.version.split()[0]}

@@ -1,10 +1,13 @@
 """Plots people would rather look at than read (kept out of the engine)."""
+from __future__ import annotations
+
 import io
+from typing import Mapping, Sequence
 
 from rockfill.common.atomic import atomic_write_bytes
 
 
-def curve_plot(rows, path, title, lab=None):
+def curve_plot(rows: Sequence[Mapping], path: str, title: str, lab: object = None) -> None:
     """e against sigma_v in natural and log scale, and e/e0 (the study's Figures 2 and 5)."""
     import matplotlib
     matplotlib.use("Agg")

@@ -11,7 +11,10 @@
 7. HOW FAR: RMSE ratio, chi2/n and coverage per phase, on held-out tests.
 
 The model is an injectable evaluator (diagnosis.runs): the DEM in scripts, a stand-in in tests."""
+from __future__ import annotations
+
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -20,12 +23,19 @@ from rockfill.diagnosis.analysis.attribution import attribution, compare_candida
 from rockfill.diagnosis.report.conclusion import conclusion
 from rockfill.diagnosis.model.designs import Design, DesignSizes, fit_emulators, run_points, strain_outputs
 from rockfill.diagnosis.model.emulator import EmulatorInvalid
-from rockfill.diagnosis.model.runs import RunFailed
+from rockfill.diagnosis.model.runs import Evaluator, RunFailed
 from rockfill.diagnosis.statistics.fitting import Likelihood, fit, state_at
 from rockfill.diagnosis.analysis.localise import feature_residuals, where
 from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model
 from rockfill.diagnosis.analysis.gap_shrinkage import shrinkage
 from rockfill.diagnosis.statistics.hypothesis_tests import sum_of_squares_sf
+
+if TYPE_CHECKING:
+    from rockfill.diagnosis.data.observations import Dataset
+    from rockfill.diagnosis.model.candidates import Candidate
+    from rockfill.diagnosis.model.designs import Space
+    from rockfill.diagnosis.statistics.fitting import State
+    from rockfill.diagnosis.statistics.noise import NoiseModel
 
 FORMAT = "rockfill-diagnosis/1"
 
@@ -44,7 +54,7 @@ class Options:
     feature_draws: int = 200
     seed: int = 0
 
-    def summary(self):
+    def summary(self) -> dict:
         d = dict(self.__dict__)
         d["sizes"] = dict(self.sizes.__dict__)
         return d
@@ -57,7 +67,8 @@ class Result:
 
 
 # ---------------------------------------------------------------- steps
-def replicate_noise(evaluator, space, dataset, sizes, log=print, likelihood="student"):
+def replicate_noise(evaluator: Evaluator, space: Space, dataset: Dataset, sizes: DesignSizes,
+                    log: Callable[[str], object] = print, likelihood: str = "student") -> tuple[NoiseModel, np.ndarray]:
     """Replicate runs at the nominal calibration, specimen seeds 1..R; a seed whose run fails is
     dropped. Returns (NoiseModel, the replicates' readings)."""
     seeds = list(range(1, sizes.replicates + 1))
@@ -75,7 +86,7 @@ def replicate_noise(evaluator, space, dataset, sizes, log=print, likelihood="stu
     return noise, Y[ok]
 
 
-def gap_test(state, dataset, n_parameters, dof=None):
+def gap_test(state: State, dataset: Dataset, n_parameters: int, dof: float | None = None) -> dict:
     """chi2 = sum of squared innovations against its distribution under the noise model with
     n - (fitted parameters) terms: chi2 with that d.o.f., or that many squared unit-variance t
     (dof; stats.sum_of_squares_sf)."""
@@ -85,7 +96,7 @@ def gap_test(state, dataset, n_parameters, dof=None):
     return {"chi2": chi2, "n": dataset.n, "df": df, "chi2_per_n": chi2 / dataset.n, "p": p}
 
 
-def fitted(space, u, candidate=None):
+def fitted(space: Space, u: Sequence[float], candidate: str | None = None) -> dict:
     out = {"u": [float(x) for x in u], "calibration": space.calibration_values(u[:space.p])}
     if candidate is not None:
         c = space.candidate(candidate)
@@ -94,7 +105,7 @@ def fitted(space, u, candidate=None):
     return out
 
 
-def verdict(row, test, candidate):
+def verdict(row: Mapping, test: Mapping, candidate: Candidate) -> str:
     if row["flagged"]:
         return (f"detected: rank {row['rank']}, {candidate.describe_strength(row['strength'])}, Lambda "
                 f"{row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g}")
@@ -113,7 +124,7 @@ def verdict(row, test, candidate):
             f"Holm-adjusted p {row['p_holm']:.3g})")
 
 
-def describe_readings(dataset, outputs):
+def describe_readings(dataset: Dataset, outputs: Iterable[int]) -> str:
     """'DU50.2 readings 20 (wetting), 21 (hold)' for output indices (all tests concatenated); '' for none."""
     parts = []
     for name, sl in dataset.slices().items():
@@ -153,7 +164,8 @@ class Prepared:
     error: Exception = None
 
 
-def prepare(dataset, space, evaluator, options=None, log=print):
+def prepare(dataset: Dataset, space: Space, evaluator: Evaluator, options: Options | None = None,
+            log: Callable[[str], object] = print) -> Prepared:
     """Replicate runs, design runs, emulators and their check (Prepared.error: the refusal)."""
     options = options or Options()
     noise, rep_Y = replicate_noise(evaluator, space, dataset, options.sizes, log, options.likelihood)
@@ -166,7 +178,8 @@ def prepare(dataset, space, evaluator, options=None, log=print):
     return Prepared(noise, em)
 
 
-def diagnose(dataset, space, evaluator, options=None, log=print, progress=True, prepared=None):
+def diagnose(dataset: Dataset, space: Space, evaluator: Evaluator, options: Options | None = None,
+             log: Callable[[str], object] = print, progress: bool = True, prepared: Prepared | None = None) -> Result:
     """Run the diagnosis (prepared: reuse the runs and emulators of an earlier prepare() on the
     same readings); returns a Result (doc: what report.json holds)."""
     options = options or Options()
@@ -200,7 +213,8 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
                     "features": feature_residuals(dataset, noise, base, options.feature_draws, options.seed)}
     bar.update(4, "where")
     tests = {c.name: dict(testability(em.predictor(c.name), c, lik, base_fit.u, cells_before, options, rng),
-                          interpolated_in_strength=describe_readings(dataset, em.validation[c.name]["interpolating"][space.p]))
+                          interpolated_in_strength=describe_readings(dataset,
+                                                                     em.validation[c.name]["interpolating"][space.p]))
              for c in space.candidates}
     doc["testability"] = tests
     bar.update(5, "testability")
@@ -242,7 +256,7 @@ def _how_far(dataset, em, noise, base, best, figures):
     return {"held_out": False, "by_phase": shrinkage(dataset, {t: base for t in dataset.names}, after, dof=noise.dof)}
 
 
-def nominal_from(space, values):
+def nominal_from(space: Space, values: Mapping[str, float]) -> np.ndarray:
     """Unit nominal calibration from {name: value} (default: the centre of the box)."""
     u = np.full(space.p, 0.5)
     for i, c in enumerate(space.calibration):

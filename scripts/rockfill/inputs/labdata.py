@@ -4,15 +4,22 @@ with a JSON sidecar (data/lab/TEST.json, format rockfill-lab/1), and the study's
 
 Every validation error is an InputFileError whose message names the file, the place (data row,
 1-based, or fact) and the field, as the other loaders of rockfill.inputs.params do."""
+from __future__ import annotations
+
 import csv
 import io
 import math
 import os
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 from rockfill import kelvinSuction, relativeHumidityFromSuction
-from rockfill.inputs.params import DATA, PHASES, InputFileError, short_repr, finite_number, load_protocol, protocol_names, read_json, read_text
+from rockfill.inputs.params import (DATA, PHASES, InputFileError, finite_number, load_protocol, protocol_names, read_json,
+                                    read_text, short_repr)
 
 LAB_DIR = os.path.join(DATA, "lab")
 LAB_FORMAT = "rockfill-lab/1"
@@ -48,11 +55,11 @@ def _bad(path, where, field, msg):
 
 
 # ---------------------------------------------------------------- the sidecar
-def sidecar_path(csv_path):
+def sidecar_path(csv_path: str) -> str:
     return os.path.splitext(csv_path)[0] + ".json"
 
 
-def load_sidecar(path):
+def load_sidecar(path: str) -> dict:
     """The JSON sidecar of a lab table, validated (format, test, source, units, uncertainty_of, notes)."""
     meta = read_json(path)
     if not isinstance(meta, dict):
@@ -232,7 +239,7 @@ def _fill_humidity(frame):
     frame["suction_MPa"] = [kelvinSuction(r, LAB_TEMPERATURE_K) / 1e6 if math.isnan(p) else p for r, p in zip(rh, psi)]
 
 
-def load_lab(path, sidecar=None):
+def load_lab(path: str, sidecar: str | None = None) -> tuple[pd.DataFrame, dict]:
     """A lab table and its sidecar: (pandas DataFrame with the columns of COLUMNS, metadata dict).
     Raises InputFileError naming the file, the row (1-based data row) and the field."""
     import pandas as pd
@@ -255,12 +262,12 @@ def load_lab(path, sidecar=None):
                        measured_rows=int((frame["kind"] == "measured").sum()))
 
 
-def lab_tables(folder=LAB_DIR):
+def lab_tables(folder: str = LAB_DIR) -> list[str]:
     """The CSV tables of a lab folder, by file name (each with its sidecar next to it)."""
     return sorted(os.path.join(folder, f) for f in os.listdir(folder) if f.endswith(".csv"))
 
 
-def load_all_lab(folder=LAB_DIR):
+def load_all_lab(folder: str = LAB_DIR) -> dict[str, tuple[pd.DataFrame, dict]]:
     """{test: (DataFrame, metadata)} for every table of the folder; a test given twice is an error."""
     out = {}
     for path in lab_tables(folder):
@@ -272,7 +279,7 @@ def load_all_lab(folder=LAB_DIR):
 
 
 # ---------------------------------------------------------------- the reported facts
-def load_facts(path=FACTS_FILE):
+def load_facts(path: str = FACTS_FILE) -> dict:
     """The study's reported facts (rockfill-facts/1), validated; returns the document (a dict
     whose "facts" is a list of fact objects)."""
     doc = read_json(path)
@@ -357,11 +364,11 @@ def _check_fact_value(path, where, fact):
         _bad(path, where, "unit", "missing (a text; '-' for a ratio)")
 
 
-def facts_by_id(doc):
+def facts_by_id(doc: dict) -> dict[str, dict]:
     return {f["id"]: f for f in doc["facts"]}
 
 
-def fact_zscore(fact, predicted, sigma_model=0.0):
+def fact_zscore(fact: dict, predicted: float, sigma_model: float = 0.0) -> float:
     """How far a prediction sits from a quantitative fact, in standard deviations combining the
     fact's uncertainty and the model's: for 'eq' the signed z, for 'lt'/'gt' the one-sided excess
     (0 when the bound holds)."""
@@ -375,7 +382,7 @@ def fact_zscore(fact, predicted, sigma_model=0.0):
     return z
 
 
-def order_holds(fact, values):
+def order_holds(fact: dict, values: Mapping[str, float]) -> bool:
     """Whether {test: value} ranks the tests as an 'order' fact does (first = largest)."""
     ranked = [values[t] for t in fact["value"]]
     return bool(np.all(np.diff(ranked) < 0))

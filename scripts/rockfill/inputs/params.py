@@ -1,9 +1,12 @@
 """Study parameters (data/study.json) and protocols (data/protocols/*.json): loading with
 validation, and overrides by dotted name. Each error names the file, the field and the value."""
+from __future__ import annotations
+
 import copy
 import json
 import math
 import os
+from typing import Any, Iterable
 
 from rockfill import EFFECT_PARAMETERS, repoRoot
 
@@ -20,7 +23,7 @@ def _bad(path, where, msg):
     raise InputFileError(f"{path}: {where}: {msg}")
 
 
-def read_text(path):
+def read_text(path: str) -> str:
     """A UTF-8 text file's content; InputFileError naming the file if it cannot be read."""
     try:
         with open(path, encoding="utf-8") as f:
@@ -33,7 +36,7 @@ def read_text(path):
         raise InputFileError(f"{path}: cannot be read ({e.strerror or e})") from None
 
 
-def read_json(path):
+def read_json(path: str) -> Any:
     text = read_text(path)
     try:
         return json.loads(text)
@@ -53,7 +56,7 @@ def _num(path, where, v, lo=None, hi=None, lo_open=False):
     return float(v)
 
 
-def finite_number(v):
+def finite_number(v: object) -> bool:
     """A real number (not a bool), finite and within the range of a float."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         return False
@@ -63,7 +66,7 @@ def finite_number(v):
         return False
 
 
-def short_repr(v, n=60):
+def short_repr(v: object, n: int = 60) -> str:
     """repr(v), cut to n characters (an input's bad value can be a whole document)."""
     try:
         r = repr(v)
@@ -94,7 +97,7 @@ NONNEGATIVE = {"generation.friction", "generation.shear_stiffness", "preparation
 MISSING = object()
 
 
-def lookup(p, dotted):
+def lookup(p: dict, dotted: str) -> Any:
     """p["a"]["b"] for "a.b", or MISSING where a group is absent or not an object."""
     node = p
     for k in dotted.split("."):
@@ -104,13 +107,13 @@ def lookup(p, dotted):
     return node
 
 
-def has_parameter(p, name):
+def has_parameter(p: dict, name: str) -> bool:
     """Whether the dotted name ('test.friction') is a parameter of p, not a group."""
     v = lookup(p, name)
     return v is not MISSING and not isinstance(v, dict)
 
 
-def validate_study(p, path="study parameters"):
+def validate_study(p: Any, path: str = "study parameters") -> dict:
     if not isinstance(p, dict):
         _bad(path, "top level", "must be a JSON object")
     if p.get("format") != "rockfill-study/1":
@@ -174,12 +177,12 @@ def _check_bond_units(p, path):
              f"with a strength in {BOND_UNITS[ks]!r} (per bond N/m and N, or per area Pa/m and Pa)")
 
 
-def load_study(path=None):
+def load_study(path: str | None = None) -> dict:
     path = path or os.path.join(DATA, "study.json")
     return validate_study(read_json(path), path)
 
 
-def parse_effects(items):
+def parse_effects(items: Iterable[str] | None) -> dict[str, float]:
     """Effect switches from 'name=value' strings (names in rockfill.EFFECT_PARAMETERS)."""
     out = {}
     for it in items or []:
@@ -195,7 +198,7 @@ def parse_effects(items):
     return out
 
 
-def override(p, assignments):
+def override(p: dict, assignments: Iterable[str] | None) -> dict:
     """Apply 'a.b=value' overrides (value parsed as JSON, else kept as a string) to a copy."""
     q = copy.deepcopy(p)
     for a in assignments or []:
@@ -219,7 +222,7 @@ def override(p, assignments):
 
 
 # ---------------------------------------------------------------- protocols
-def validate_protocol(p, path="protocol"):
+def validate_protocol(p: Any, path: str = "protocol") -> dict:
     if not isinstance(p, dict):
         _bad(path, "top level", "must be a JSON object")
     if p.get("format") != "rockfill-protocol/1":
@@ -266,11 +269,11 @@ def validate_protocol(p, path="protocol"):
     return p
 
 
-def protocol_names():
+def protocol_names() -> list[str]:
     return sorted(f[:-5] for f in os.listdir(PROTOCOLS) if f.endswith(".json"))
 
 
-def load_protocol(name_or_path):
+def load_protocol(name_or_path: str) -> dict:
     """A protocol by name (data/protocols/NAME.json) or by path to a file in the same format."""
     if os.path.exists(name_or_path):
         path = name_or_path

@@ -2,6 +2,8 @@
 run in its own folder <out>/runs/<key>/, the key a hash of everything that sets the run's result.
 The rows run on a local process pool or a dask.distributed cluster; a rerun skips the finished
 rows; one results table (results.csv) and a summary plot (summary.png) are gathered."""
+from __future__ import annotations
+
 import concurrent.futures
 import contextlib
 import csv
@@ -15,6 +17,7 @@ import shutil
 import time
 import traceback
 from dataclasses import dataclass
+from typing import Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -28,7 +31,7 @@ from rockfill.study import table as studytable
 from rockfill.common.atomic import atomic_write_text
 from rockfill.inputs.params import InputFileError
 from rockfill.specimen.cache import preparation_bond_stiffness, specimen_for, specimen_path
-from rockfill.study.table import is_note
+from rockfill.study.table import Row, Table, is_note
 
 DEFAULTS = {"test": "DU50.1", "seed": 1, "scale": 0.05}
 EFFECT = "effect."
@@ -53,7 +56,7 @@ def _known(p, column):
     return column in DEFAULTS or params.has_parameter(p, column)
 
 
-def check_columns(table, p):
+def check_columns(table: Table, p: dict) -> None:
     """Every column is a note, a special column (test, seed, scale, effect.NAME) or a parameter."""
     where = f"{table.path}: line {table.header_line}" if table.header_line else f"{table.path}: parameters"
     for col in table.columns:
@@ -66,7 +69,7 @@ def check_columns(table, p):
                              + (f" (did you mean {', '.join(near)}?)" if near else "") + bang)
 
 
-def parameter_columns(table):
+def parameter_columns(table: Table) -> list[str]:
     return [c for c in table.columns if not is_note(c) and c not in DEFAULTS and not c.startswith(EFFECT)]
 
 
@@ -94,14 +97,15 @@ def _hash(obj):
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=repr).encode()).hexdigest()[:16]
 
 
-def row_key(p, protocol, seed, scale, effects, max_stage_steps, code_version):
+def row_key(p: dict, protocol: dict, seed: int, scale: float, effects: dict, max_stage_steps: int,
+            code_version: str) -> str:
     """The run's identity: parameters after overrides, protocol, seed, scale, effects, the step cap
     and the code version (runio.engine_version: the engine's sources, not the git commit)."""
     return _hash({"parameters": p, "protocol": protocol, "seed": seed, "scale": scale, "effects": effects,
                   "max_stage_steps": max_stage_steps, "code_version": code_version})
 
 
-def resolve_row(table, row, base, options):
+def resolve_row(table: Table, row: Row, base: dict, options: dict) -> dict:
     """The task for one row (all a worker needs, and the key), or a failed task naming the
     file, line and field."""
     task = {"index": row.index, "line": row.line, "values": row.values, "threads": options["threads"]}
@@ -130,7 +134,7 @@ def _branch(rows, phase, with_start):
     return rows[(first - 1 if with_start and first > 0 else first):last + 1]
 
 
-def log_slope(rows):
+def log_slope(rows: Sequence[Mapping]) -> float:
     """-de/dlog10(sigma_v), least squares over the rows with sigma_v > 0 (NaN with fewer than two
     distinct stresses)."""
     pts = [(math.log10(r["sigma_v_kPa"]), r["e"]) for r in rows if r["sigma_v_kPa"] > 0]
@@ -141,12 +145,12 @@ def log_slope(rows):
     return float(-np.sum((x - x.mean()) * (y - y.mean())) / np.sum((x - x.mean()) ** 2))
 
 
-def compression_index(rows):
+def compression_index(rows: Sequence[Mapping]) -> float:
     """Cc: over the stage ends of the first loading branch (seating excluded)."""
     return log_slope(_branch(rows, "loading", with_start=False))
 
 
-def swelling_index(rows):
+def swelling_index(rows: Sequence[Mapping]) -> float:
     """Cs: over the first unloading branch and the stage end it starts from (the peak)."""
     return log_slope(_branch(rows, "unloading", with_start=True))
 
@@ -159,7 +163,7 @@ def _manifest(rundir):
         return None
 
 
-def run_outputs(rundir):
+def run_outputs(rundir: str) -> dict:
     """The row's outputs, from its curve.csv and manifest.json (so a resumed row reads the same)."""
     rows = csv_table.read_table(os.path.join(rundir, "curve.csv")).rows()
     return {"e0": rows[0]["e"], "e_final": rows[-1]["e"], "Cc": compression_index(rows), "Cs": swelling_index(rows),
@@ -168,7 +172,7 @@ def run_outputs(rundir):
             "run_seconds": (_manifest(rundir) or {}).get("run_seconds")}
 
 
-def finished(task):
+def finished(task: dict) -> bool:
     """The row's folder holds a finished run of the same key."""
     m = _manifest(task["rundir"])
     return (m is not None and m.get("status") == "finished" and (m.get("study") or {}).get("key") == task["key"]
@@ -197,12 +201,12 @@ def _preparation_kb(task):
     return preparation_bond_stiffness(task["p"], task["protocol"]["name"])
 
 
-def run_log(task):
+def run_log(task: dict) -> str:
     """The log file of a row's run (in its folder)."""
     return os.path.join(task["rundir"], RUN_LOG)
 
 
-def log_failure(task, text):
+def log_failure(task: dict, text: str) -> str | None:
     """Append a failure's traceback to the row's log (the folder is made if the run never started);
     returns the log's path, or None where it cannot be written (the error then says all there is)."""
     try:
@@ -230,7 +234,7 @@ def _run(task):
     return _result(task, status="ok", **run_outputs(rundir))
 
 
-def run_row(task):
+def run_row(task: dict) -> dict:
     """Run one pending row (in a worker). Never raises: a failure comes back as status 'failed'
     with the error and the log that holds its traceback, and the other rows go on."""
     t0 = time.perf_counter()
@@ -242,7 +246,7 @@ def run_row(task):
                        log=log_failure(task, traceback.format_exc()))
 
 
-def build_specimen(task):
+def build_specimen(task: dict) -> tuple[str, str] | None:
     """Build (or find) the cached specimen of a row (in a worker): None, or (error message,
     traceback) if it failed."""
     try:
@@ -251,7 +255,8 @@ def build_specimen(task):
                      bond_stiffness=_preparation_kb(task))
         return None
     except Exception as e:  # noqa: BLE001 - reported on the rows that need this specimen
-        return f"specimen (scale {task['scale']:g}, seed {task['seed']}): {type(e).__name__}: {e}", traceback.format_exc()
+        error = f"specimen (scale {task['scale']:g}, seed {task['seed']}): {type(e).__name__}: {e}"
+        return error, traceback.format_exc()
 
 
 # ---------------------------------------------------------------- where the rows run
@@ -273,7 +278,7 @@ class InProcess:
     def __exit__(self, *exc):
         rf.setNumThreads(self.threads)
 
-    def map_unordered(self, fn, items):
+    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple]:
         for it in items:
             yield it, fn(it), None
 
@@ -281,7 +286,7 @@ class InProcess:
 class LocalPool:
     """A pool of spawned worker processes, one engine thread each."""
 
-    def __init__(self, workers):
+    def __init__(self, workers: int) -> None:
         self.name = f"{workers} local worker processes"
         self.pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
 
@@ -291,7 +296,7 @@ class LocalPool:
     def __exit__(self, *exc):
         self.pool.shutdown(cancel_futures=True)
 
-    def map_unordered(self, fn, items):
+    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple]:
         futures = {self.pool.submit(fn, it): it for it in items}
         for f in concurrent.futures.as_completed(futures):
             yield (futures[f],) + _outcome(f)
@@ -300,7 +305,7 @@ class LocalPool:
 class DaskCluster:
     """The workers of a running dask.distributed scheduler (docs/study.md)."""
 
-    def __init__(self, address):
+    def __init__(self, address: str) -> None:
         from distributed import Client
         self.name = f"the dask cluster at {address}"
         try:
@@ -314,7 +319,7 @@ class DaskCluster:
     def __exit__(self, *exc):
         self.client.close()
 
-    def map_unordered(self, fn, items):
+    def map_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple]:
         from distributed import as_completed
         futures = [self.client.submit(fn, it, pure=False) for it in items]
         owner = {f.key: it for f, it in zip(futures, items)}
@@ -322,7 +327,8 @@ class DaskCluster:
             yield (owner[f.key],) + _outcome(f)
 
 
-def executor(workers=None, scheduler=None, rows=None):
+def executor(workers: int | None = None, scheduler: str | None = None,
+             rows: int | None = None) -> InProcess | LocalPool | DaskCluster:
     """Where `rows` rows run: the dask cluster, else min(workers, rows) local processes (default
     one per CPU), else this process."""
     if scheduler:
@@ -332,12 +338,12 @@ def executor(workers=None, scheduler=None, rows=None):
 
 
 # ---------------------------------------------------------------- the results table
-def result_columns(table):
+def result_columns(table: Table) -> list[str]:
     return (["index", "key", "line"] + list(table.columns) + [d for d in DEFAULTS if d not in table.columns]
             + list(OUTPUTS))
 
 
-def write_results(table, results, path):
+def write_results(table: Table, results: Iterable[dict], path: str) -> None:
     cols, rows = result_columns(table), []
     for r in sorted(results, key=lambda r: r["index"]):
         row = dict(DEFAULTS)
@@ -347,7 +353,7 @@ def write_results(table, results, path):
     csv_table.write_table(path, cols, rows, digits=None)
 
 
-def read_results(path):
+def read_results(path: str) -> list[dict[str, str]]:
     """results.csv as a list of dicts of strings (csv module: no float reparsing)."""
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
@@ -357,13 +363,13 @@ def _numeric(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def swept_columns(table, results):
+def swept_columns(table: Table, results: Sequence[dict]) -> list[str]:
     ok = [r for r in results if r["status"] == "ok"]
     cols = [c for c in table.columns if not is_note(c)]
     return [c for c in cols if all(_numeric(r["values"].get(c)) for r in ok) and len({r["values"].get(c) for r in ok}) > 1]
 
 
-def summary_plot(table, results, path):
+def summary_plot(table: Table, results: Sequence[dict], path: str) -> None:
     """Each swept parameter against the final void ratio and the broken bonds (ok rows)."""
     import matplotlib
     matplotlib.use("Agg")
@@ -396,11 +402,11 @@ class Report:
     out: str
 
     @property
-    def failed(self):
+    def failed(self) -> list[int]:
         return [r["index"] for r in self.results if r["status"] != "ok"]
 
 
-def run_options(out, max_stage_steps, specimens, threads=1):
+def run_options(out: str, max_stage_steps: int, specimens: str | None, threads: int = 1) -> dict:
     """What resolve_row needs besides the table: the study folder, the step cap, the specimen cache,
     the engine threads per run and the code version (of the run keys)."""
     return {"out": os.path.abspath(out), "max_stage_steps": int(max_stage_steps), "threads": threads,
@@ -408,7 +414,7 @@ def run_options(out, max_stage_steps, specimens, threads=1):
             "code_version": manifest.engine_version()}
 
 
-def initial_result(task):
+def initial_result(task: dict) -> dict:
     """A failed task's result, a finished row's result read from its folder, or 'pending'."""
     if task["status"] == "failed":
         return _result(task, status="failed", error=task["error"])
@@ -461,7 +467,7 @@ def _worker_failure(task, exc):
     return _result(task, status="failed", error=_worker_error(exc), log=log_failure(task, _traceback_of(exc)))
 
 
-def failure_line(result):
+def failure_line(result: Mapping) -> str:
     """One line on a failed row: which row, the error, and the log that holds the traceback."""
     log = f"; traceback in {result['log']}" if result.get("log") else ""
     return f"row {result['index']} failed: {result['error']}{log}"
@@ -478,8 +484,9 @@ def _run_pending(ex, groups, results, save, progress):
     bar.close()
 
 
-def run_study(source, out, base=None, workers=None, scheduler=None, max_stage_steps=MAX_STAGE_STEPS, specimens=None,
-              progress=True, log=print):
+def run_study(source: str | os.PathLike | Table, out: str, base: dict | None = None, workers: int | None = None,
+              scheduler: str | None = None, max_stage_steps: int = MAX_STAGE_STEPS, specimens: str | None = None,
+              progress: bool = True, log: Callable[[str], object] = print) -> Report:
     """Run every row of a table or sweep (a path or a studytable.Table) that is not finished yet;
     write <out>/results.csv (after each row) and <out>/summary.png. Returns a Report."""
     table = studytable.load(source) if isinstance(source, (str, os.PathLike)) else source
@@ -516,8 +523,8 @@ def _same_reading(table, row, host_values):
                                  f"(quote strings, e.g. 'DU50.1', so that both agree)")
 
 
-def run_line(source, line, out, base=None, max_stage_steps=MAX_STAGE_STEPS, specimens=None, threads=1,
-             host_values=None):
+def run_line(source: str, line: int, out: str, base: dict | None = None, max_stage_steps: int = MAX_STAGE_STEPS,
+             specimens: str | None = None, threads: int = 1, host_values: dict | None = None) -> dict:
     """Run the row at `line` of a table here (a yade-batch job), unless finished; its result.
     host_values: the row as the host read it, checked against this reader's."""
     table = studytable.read_table(source)

@@ -1,9 +1,12 @@
 """The inputs of a parametric study (docs/study.md): a parameter table in the format yade-batch
 reads (YADE's TableParamReader), or a sweep description (rockfill-sweep/1) that expands into the
 same rows. Each error names the file, the line (or the field) and the column."""
+from __future__ import annotations
+
 import itertools
 import math
 import re
+from typing import Any, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +23,7 @@ _INT = re.compile(r"[+-]?[0-9]+$")
 @dataclass
 class Row:
     index: int        # 1.. in table order
-    line: int         # line of the table file (yade-batch's job number); None for a sweep
+    line: int | None  # line of the table file (yade-batch's job number); None for a sweep
     values: dict      # column -> value
 
 
@@ -29,13 +32,13 @@ class Table:
     path: str
     columns: list     # in file order (a trailing "!" dropped as YADE does, see _header)
     rows: list = field(default_factory=list)
-    header_line: int = None
+    header_line: int | None = None
 
-    def where(self, row):
+    def where(self, row: Row) -> str:
         return f"{self.path}: line {row.line}" if row.line is not None else f"{self.path}: row {row.index}"
 
 
-def is_note(column):
+def is_note(column: str) -> bool:
     """'description' and '!NAME' columns describe a row (yade-batch reads '!' columns itself);
     they are no parameters."""
     return column == "description" or column.startswith("!")
@@ -64,7 +67,7 @@ def _header(path, lineno, fields):
     return columns
 
 
-def parse_value(token):
+def parse_value(token: str) -> int | float | bool | str:
     """A table value as YADE evaluates it: a quoted string, an int, a float, True/False; other
     words are kept as strings. Raises ValueError for a broken quote."""
     if token[0] in "'\"":
@@ -102,7 +105,7 @@ def _row(path, lineno, columns, fields, previous, index):
     return Row(index, lineno, values)
 
 
-def read_table(path):
+def read_table(path: str) -> Table:
     """A parameter table: the first non-comment line names the columns, then one row per line."""
     table = None
     for lineno, line in enumerate(read_text(path).splitlines(), start=1):
@@ -159,7 +162,7 @@ def _grid(path, parameters):
     return [dict(zip(names, combo)) for combo in itertools.product(*parameters.values())]
 
 
-def latin_hypercube(ranges, n, seed):
+def latin_hypercube(ranges: Mapping[str, tuple[float, float]], n: int, seed: int) -> list[dict[str, float]]:
     """n samples, one per stratum of each range [lo, hi] (NumPy's Generator, deterministic per
     seed): each range is cut into n equal strata, each stratum used once, at a uniform point."""
     rng = np.random.default_rng(seed)
@@ -198,7 +201,7 @@ def _check_sweep_keys(path, d):
              "'fixed' or 'parameters')")
 
 
-def sweep_table(d, path="sweep"):
+def sweep_table(d: Any, path: str = "sweep") -> Table:
     """The rows of a sweep description (already read from JSON)."""
     _check_sweep_keys(path, d)
     parameters, fixed = d.get("parameters"), d.get("fixed", {})
@@ -216,11 +219,11 @@ def sweep_table(d, path="sweep"):
     return Table(path, list(parameters) + list(fixed), rows)
 
 
-def load_sweep(path):
+def load_sweep(path: str) -> Table:
     return sweep_table(read_json(path), path)
 
 
-def load(path):
+def load(path: str) -> Table:
     """A study's rows from a table or a sweep file (JSON: a file whose first character is '{')."""
     text = read_text(path)
     return load_sweep(path) if text.lstrip().startswith("{") else read_table(path)

@@ -12,6 +12,7 @@ import hashlib
 import json
 import os
 from dataclasses import dataclass
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -39,6 +40,10 @@ class RunRequest:
 
     def effect_values(self):
         return dict(self.effects)
+
+
+# An evaluator: RunRequests in, for each a dict of arrays at its points (OUTPUTS) or None (failed).
+Evaluator = Callable[[list[RunRequest]], list[Optional[dict]]]
 
 
 def _reading_times(points, last):
@@ -80,7 +85,7 @@ def sub_protocol(protocol, points):
     return run, [row_of[(int(s), float(t))] for s, t in points]
 
 
-def failure_of(evaluator, request):
+def failure_of(evaluator: Evaluator, request: RunRequest) -> str | None:
     """What an evaluator says of a request it returned None for (DEMEvaluator: the run, its error
     and its log, one line), or None if it says nothing (the stand-in)."""
     return getattr(evaluator, "failures", {}).get(request)

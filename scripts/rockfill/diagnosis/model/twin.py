@@ -7,9 +7,12 @@ reading of eps_v. It is written as a lab table (rockfill-lab/1, read back by
 rockfill.inputs.labdata.load_lab to check it) with a sidecar that does not name the effect; the truth
 (effect, strength, seeds, noise levels) goes to a separate JSON file that the diagnosis never
 reads. Optionally, replicate runs on other seeds record the seed-to-seed spread in the truth."""
+from __future__ import annotations
+
 import json
 import math
 import os
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -20,13 +23,14 @@ from rockfill.common import csv_table
 from rockfill.common.atomic import atomic_write_text
 from rockfill.inputs.params import InputFileError, load_protocol, protocol_names
 from rockfill.diagnosis.model.candidates import SWITCHES
-from rockfill.diagnosis.model.runs import RunFailed, RunRequest, failure_of
+from rockfill.diagnosis.model.runs import Evaluator, RunFailed, RunRequest, failure_of
 
 TRUTH_FORMAT = "rockfill-twin-truth/1"
 HOLD_READINGS_H = (1.0, 6.0, 24.0, 120.0)
 
 
-def reading_points(protocol, last_stage=None, hold_readings=HOLD_READINGS_H):
+def reading_points(protocol: dict, last_stage: int | None = None,
+                   hold_readings: Iterable[float] = HOLD_READINGS_H) -> list[tuple[int, float]]:
     """(stage, time) of the readings a twin has: seating, every stage end (time = its hours), and
     holds read at hold_readings hours too (creep)."""
     n = len(protocol["stages"]) if last_stage is None else int(last_stage)
@@ -40,7 +44,7 @@ def reading_points(protocol, last_stage=None, hold_readings=HOLD_READINGS_H):
     return points
 
 
-def carried(protocol, stage, key):
+def carried(protocol: dict, stage: int, key: str) -> float:
     """The value of `key` (stress, relative_humidity) in force at the end of `stage`: a stage
     that does not set it keeps the one before (the protocol's initial value at seating)."""
     v = protocol["initial"][key]
@@ -49,7 +53,8 @@ def carried(protocol, stage, key):
     return v
 
 
-def table_text(protocol, points, eps, e0, sigma_e, note):
+def table_text(protocol: dict, points: Sequence[tuple[int, float]], eps: Sequence[float], e0: float, sigma_e: float,
+               note: str) -> str:
     """The lab table: nominal (target) stresses, eps_v with noise, e consistent with it."""
     rows = []
     for (stage, t), x in zip(points, eps):
@@ -61,7 +66,7 @@ def table_text(protocol, points, eps, e0, sigma_e, note):
     return csv_table.table_text(labdata.COLUMNS, rows)
 
 
-def sidecar(test, csv_name):
+def sidecar(test: str, csv_name: str) -> dict:
     return {"format": labdata.LAB_FORMAT, "test": test,
             "source": f"synthetic twin {csv_name}, made by scripts/make_twin.py (rockfill DEM or a stand-in); "
                       "what was hidden in it is in a separate truth file",
@@ -71,7 +76,7 @@ def sidecar(test, csv_name):
                      "specimen's void ratio at seating; time_in_stage_h: the reading's time in its stage."}
 
 
-def check_test(test):
+def check_test(test: str) -> str:
     """A twin's test must be one labdata reads (data/protocols/NAME.json)."""
     if os.path.isfile(test):
         name = load_protocol(test)["name"]
@@ -83,7 +88,7 @@ def check_test(test):
     return test
 
 
-def check_effect(effect, strength):
+def check_effect(effect: str | None, strength: float) -> dict[str, float]:
     if effect is None:
         return {}
     if effect not in SWITCHES:
@@ -92,8 +97,10 @@ def check_effect(effect, strength):
     return {effect: float(strength)}
 
 
-def make_twin(evaluator, test, out_csv, effect=None, strength=0.0, seed=101, sigma_e=1e-4, noise_seed=0,
-              calibration=None, settings=None, replicate_seeds=(), last_stage=None, hold_readings=HOLD_READINGS_H):
+def make_twin(evaluator: Evaluator, test: str, out_csv: str, effect: str | None = None, strength: float = 0.0,
+              seed: int = 101, sigma_e: float = 1e-4, noise_seed: int = 0, calibration: dict[str, float] | None = None,
+              settings: dict[str, float] | None = None, replicate_seeds: Iterable[int] = (),
+              last_stage: int | None = None, hold_readings: Iterable[float] = HOLD_READINGS_H) -> dict:
     """Write a twin table (and sidecar) and its truth file (out_csv minus .csv plus .truth.json).
     Returns the truth document. Raises RunFailed, naming the run and its log, if the twin's run
     fails (a replicate run that fails is left out of the spread)."""
@@ -124,7 +131,9 @@ def make_twin(evaluator, test, out_csv, effect=None, strength=0.0, seed=101, sig
     return truth
 
 
-def truth_doc(test, effect, strength, effects, seeds, sigma_e, noise_seed, calibration, runs, clean):
+def truth_doc(test: str, effect: str | None, strength: float, effects: dict[str, float], seeds: Sequence[int],
+              sigma_e: float, noise_seed: int, calibration: dict[str, float] | None, runs: Sequence[dict | None],
+              clean: np.ndarray) -> dict:
     reps = [np.asarray(r["eps_v"], float) for r in runs[1:] if r is not None]
     spread = np.std(reps, axis=0, ddof=1) if len(reps) >= 2 else None
     return {"format": TRUTH_FORMAT, "test": test, "hidden_effect": effect,
