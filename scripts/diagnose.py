@@ -167,12 +167,9 @@ def main(argv):
         space = space_for(a)
         evaluator = evaluator_for(a, log)
         return run_facts(a, space, evaluator, log) if a.facts else run_tables(a, space, evaluator, log)
-    except InputFileError as e:
+    except (InputFileError, RunFailed) as e:
         print(f"diagnose: error: {e}", file=sys.stderr)
-        return 2
-    except RunFailed as e:
-        print(f"diagnose: error: {e}", file=sys.stderr)
-        return 1
+        return 2 if isinstance(e, InputFileError) else 1
 
 
 if __name__ == "__main__":

@@ -78,12 +78,9 @@ def main(argv):
                                sigma_e=a.sigma_e, noise_seed=a.seed if a.noise_seed is None else a.noise_seed,
                                calibration=calibration, settings=candidates.parse_settings(a.effect_setting),
                                replicate_seeds=range(a.seed + 1, a.seed + 1 + a.replicates), last_stage=a.last_stage)
-    except InputFileError as e:
+    except (InputFileError, RunFailed) as e:
         print(f"make_twin: error: {e}", file=sys.stderr)
-        return 2
-    except RunFailed as e:
-        print(f"make_twin: error: {e}", file=sys.stderr)
-        return 1
+        return 2 if isinstance(e, InputFileError) else 1
     base = os.path.splitext(a.out)[0]
     log(f"make_twin: {truth['test']}: {len(truth['clean_eps_v'])} readings; table {a.out}, sidecar {base}.json, "
         f"truth {base}.truth.json (hidden: {truth['hidden_effect'] or 'none'})")

@@ -99,12 +99,9 @@ def main(argv):
         atomic_write_text(os.path.join(a.out, "heldout.json"), json.dumps(writer.jsonable(res), indent=1) + "\n")
         log(json.dumps(writer.jsonable(res), indent=1))
         return 0 if res["status"] == "done" else 3
-    except InputFileError as e:
+    except (InputFileError, RunFailed) as e:  # RunFailed: runs the diagnosis cannot do without (its replicates)
         print(f"validate_diagnosis: error: {e}", file=sys.stderr)
-        return 2
-    except RunFailed as e:  # the runs the diagnosis cannot do without (its replicates)
-        print(f"validate_diagnosis: error: {e}", file=sys.stderr)
-        return 1
+        return 2 if isinstance(e, InputFileError) else 1
 
 
 if __name__ == "__main__":

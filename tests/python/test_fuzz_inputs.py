@@ -629,7 +629,7 @@ def valid_case(c):
         assert 0 <= i < n and 0 <= j < n and i != j
 
 
-CASE_FIELD = re.compile(r"case: [A-Za-z_][\w.\[\]]*( \(length\))? = ")
+CASE_FIELD = re.compile(r"case: .+? = ")  # case: FIELD = VALUE: why (FIELD an unknown key too)
 # json's own errors, for a file that is not JSON (load_case reads it with json.load: they do not
 # name the file)
 NOT_JSON = re.compile(r".*(: line \d+ column \d+ \(char \d+\)$|codec can't decode|integer string conversion)")

@@ -180,8 +180,8 @@ def finished(task: dict) -> bool:
 
 
 def _result(task, **kw):
-    """A row's result: its outputs, status and error, and `log`, the run's log file when the run
-    failed after it started (None otherwise; not a column of results.csv)."""
+    """A row's result: its outputs, status and error, and `log`, the log file that holds the
+    traceback of a failed run, specimen build or worker (None otherwise; not a column of results.csv)."""
     r = {"index": task["index"], "line": task["line"], "key": task["key"], "values": task["values"], "log": None}
     r.update({o: None for o in OUTPUTS})
     r.update(kw)
