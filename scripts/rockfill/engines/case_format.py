@@ -13,6 +13,7 @@ import os
 import numpy as np
 
 from rockfill.common.atomic import atomic_write_text
+from rockfill.common.stiffness import series
 
 FORMAT = "rockfill-case/1"
 
@@ -32,14 +33,6 @@ __all__ = [
 # ----------------------------------------------------------------------------------------
 # small helpers
 # ----------------------------------------------------------------------------------------
-
-def series(ka, kb):
-    """Series combination ``ka*kb/(ka+kb)`` of two per-body stiffnesses (0 if both are 0)."""
-    ka = float(ka)
-    kb = float(kb)
-    s = ka + kb
-    return 0.0 if s == 0.0 else ka * kb / s
-
 
 def _flist(a):
     return [float(v) for v in np.asarray(a, dtype=float).ravel()]
@@ -494,6 +487,23 @@ def _vec2(field, v):
     return [_num("%s[%d]" % (field, k), v[k]) for k in range(2)]
 
 
+def _require(field, d, keys):
+    """d must be a dict holding every one of keys (named field.key when missing)."""
+    if not isinstance(d, dict):
+        _bad(field, d, "must be a dict")
+    for key in keys:
+        if key not in d:
+            _bad(field + "." + key, None, "missing")
+    return d
+
+
+def _contact_properties(field, d):
+    """kn > 0, ks >= 0 and mu >= 0 of a material or a wall."""
+    _num(field + ".kn", d["kn"], lo=0.0, lo_open=True)
+    _num(field + ".ks", d["ks"], lo=0.0)
+    _num(field + ".mu", d["mu"], lo=0.0)
+
+
 def _bool(field, v):
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
@@ -530,9 +540,7 @@ def _validate_bonds(bonds, n, cl):
     for key in bonds:
         if key not in _BOND_KEYS:
             _bad("bonds." + str(key), bonds[key], "unknown key (known: %s)" % ", ".join(_BOND_KEYS))
-    for key in ("pairs", "kn", "ks", "normal_strength", "shear_strength"):
-        if key not in bonds:
-            _bad("bonds." + key, None, "missing")
+    _require("bonds", bonds, ("pairs", "kn", "ks", "normal_strength", "shear_strength"))
     _num("bonds.kn", bonds["kn"], lo=0.0, lo_open=True)
     _num("bonds.ks", bonds["ks"], lo=0.0)
     _num("bonds.normal_strength", bonds["normal_strength"], lo=0.0)
@@ -572,12 +580,7 @@ def validate_case(case):
         _bad("case", case, "must be a dict")
     if case.get("format") != FORMAT:
         _bad("format", case.get("format"), "must be %r" % FORMAT)
-    disks = case.get("disks")
-    if not isinstance(disks, dict):
-        _bad("disks", disks, "must be a dict")
-    for key in ("x", "y", "r", "clump"):
-        if key not in disks:
-            _bad("disks." + key, None, "missing")
+    disks = _require("disks", case.get("disks"), ("x", "y", "r", "clump"))
     n = None
     for key in ("x", "y", "r", "clump", "vx", "vy", "omega"):
         if key not in disks:
@@ -613,33 +616,20 @@ def validate_case(case):
         _validate_fixed(disks, n, cl)
     if "bonds" in case:
         _validate_bonds(case["bonds"], n, cl)
-    mat = case.get("material")
-    if not isinstance(mat, dict):
-        _bad("material", mat, "must be a dict")
-    for key in ("density", "kn", "ks", "mu"):
-        if key not in mat:
-            _bad("material." + key, None, "missing")
+    mat = _require("material", case.get("material"), ("density", "kn", "ks", "mu"))
     _num("material.density", mat["density"], lo=0.0, lo_open=True)
-    _num("material.kn", mat["kn"], lo=0.0, lo_open=True)
-    _num("material.ks", mat["ks"], lo=0.0)
-    _num("material.mu", mat["mu"], lo=0.0)
+    _contact_properties("material", mat)
     walls = case.get("walls", [])
     if not isinstance(walls, list):
         _bad("walls", walls, "must be a list")
     for w, wall in enumerate(walls):
         f = "walls[%d]" % w
-        if not isinstance(wall, dict):
-            _bad(f, wall, "must be a dict")
-        for key in ("point", "normal", "kn", "ks", "mu"):
-            if key not in wall:
-                _bad(f + "." + key, None, "missing")
+        _require(f, wall, ("point", "normal", "kn", "ks", "mu"))
         _vec2(f + ".point", wall["point"])
         nv = _vec2(f + ".normal", wall["normal"])
         if abs(math.hypot(nv[0], nv[1]) - 1.0) > 1e-9:
             _bad(f + ".normal", wall["normal"], "must be a unit vector")
-        _num(f + ".kn", wall["kn"], lo=0.0, lo_open=True)
-        _num(f + ".ks", wall["ks"], lo=0.0)
-        _num(f + ".mu", wall["mu"], lo=0.0)
+        _contact_properties(f, wall)
         if "velocity" in wall:
             _vec2(f + ".velocity", wall["velocity"])
     _num("dt", case.get("dt"), lo=0.0, lo_open=True)

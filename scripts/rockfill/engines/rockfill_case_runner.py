@@ -1,6 +1,6 @@
 """Run an engine-neutral case (docs/case-format.md) with the rockfill engine.
 
-The stock-YADE counterpart is ``yade_case.py``; both return the same columns, so the two
+The stock-YADE counterpart is ``yade_case_runner.py``; both return the same columns, so the two
 engines can be compared on identical input.
 """
 import time as _time
@@ -9,43 +9,44 @@ import numpy as np
 
 import rockfill as rf
 
+from rockfill.engines import rockfill_scene
+
 
 def build_scene(case, bonded_material=False):
-    """A rockfill Scene set up from a case dict (bodies, walls, engines, dt). With
-    bonded_material=True the disks get a BondedClumpMat even if the case lists no bonds (so
-    that S.bondGrains can bond them; bond properties are the material defaults)."""
-    S = rf.Scene()
+    """A rockfill Scene set up from a case dict (bodies, walls, engines, dt), through our one
+    scene builder (rockfill_scene.build_scene). With bonded_material=True the disks get a
+    BondedClumpMat even if the case lists no bonds (so that S.bondGrains can bond them; bond
+    properties are the material defaults). Returns (S, disk_of_input, bodies)."""
     m = case["material"]
     d = case["disks"]
     bonds = case.get("bonds")
+    pairs = None
     if bonds:
         # The case gives bond stiffness and strength as forces (per displacement); ours are
         # stresses: divide by the bond area A = 2 lambda min(rA, rB) (exact when all bonded
         # pairs have the same radii, e.g. a single pair).
         lam = float(bonds.get("radius_multiplier", 0.5))
-        pa, pb = np.asarray(bonds["pairs"], dtype=np.int64).reshape(-1, 2).T
+        pairs = np.asarray(bonds["pairs"], dtype=np.int64).reshape(-1, 2).T
         rr = np.asarray(d["r"], dtype=float)
-        area = float(np.mean(2 * lam * np.minimum(rr[pa], rr[pb])))
-        mat = S.addMaterial(rf.BondedClumpMat(
+        area = float(np.mean(2 * lam * np.minimum(rr[pairs[0]], rr[pairs[1]])))
+        material = rf.BondedClumpMat(
             density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"], bondKn=bonds["kn"] / area,
             bondKs=bonds["ks"] / area, bondTensile=bonds["normal_strength"] / area,
-            bondShear=bonds["shear_strength"] / area, radiusMultiplier=lam))
+            bondShear=bonds["shear_strength"] / area, radiusMultiplier=lam)
     else:
         cls = rf.BondedClumpMat if bonded_material else rf.FrictMat
-        mat = S.addMaterial(cls(density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"]))
-    x, y, r = (np.asarray(d[k], dtype=float) for k in ("x", "y", "r"))
-    clump = np.asarray(d.get("clump", [-1] * len(r)), dtype=float)
-    # Group members of a clump together (the engine wants a clump's disks consecutive).
-    order = _clump_order(clump)
-    bodies = S.addClumps(x[order], y[order], r[order], _relabel(clump[order]), mat)
+        material = cls(density=m["density"], kn=m["kn"], ks=m["ks"], mu=m["mu"])
+    walls = [rockfill_scene.Wall(w["point"], w["normal"], rf.FrictMat(density=m["density"], kn=w["kn"], ks=w["ks"], mu=w["mu"]),
+                                 velocity=w.get("velocity", [0.0, 0.0])) for w in case.get("walls", [])]
+    r = np.asarray(d["r"], dtype=float)
+    built = rockfill_scene.build_scene(d["x"], d["y"], r, d.get("clump", [-1] * len(r)), material, walls, bonds=pairs)
+    S, disk_of_input = built.S, built.disk_of_input
     disk_body = S.diskBodies()
-    disk_of_input = np.empty(len(r), dtype=np.int64)
-    disk_of_input[order] = np.arange(len(r))
     vx = np.asarray(d.get("vx", np.zeros(len(r))), dtype=float)
     vy = np.asarray(d.get("vy", np.zeros(len(r))), dtype=float)
     om = np.asarray(d.get("omega", np.zeros(len(r))), dtype=float)
     seen = set()
-    for i in order:  # first member's value sets the clump's velocity
+    for i in np.argsort(disk_of_input, kind="stable"):  # scene order: the first member's value sets the clump's velocity
         b = int(disk_body[disk_of_input[i]])
         if b in seen:
             continue
@@ -55,15 +56,6 @@ def build_scene(case, bonded_material=False):
     fixed = np.asarray(d.get("fixed", np.zeros(len(r))), dtype=bool)
     for i in np.flatnonzero(fixed):  # prescribed motion: all DOFs blocked, velocity kept
         S.setBodyBlocked(int(disk_body[disk_of_input[i]]), rf.BLOCK_X | rf.BLOCK_Y | rf.BLOCK_ROT)
-    if bonds:
-        S.addBonds(disk_of_input[pa], disk_of_input[pb])
-    walls = []
-    for w in case.get("walls", []):
-        wm = S.addMaterial(rf.FrictMat(density=m["density"], kn=w["kn"], ks=w["ks"], mu=w["mu"]))
-        wid = S.addWall(float(w["point"][0]), float(w["point"][1]), float(w["normal"][0]), float(w["normal"][1]), wm)
-        v = w.get("velocity", [0.0, 0.0])
-        S.setWallVelocity(wid, float(v[0]), float(v[1]))
-        walls.append(wid)
     S.engines = rf.defaultEngines(damping=float(case.get("damping", 0.0)),
                                   gravity=tuple(case.get("gravity", (0.0, 0.0))),
                                   verletDist=float(case.get("verletDist", -0.5)))
@@ -71,7 +63,7 @@ def build_scene(case, bonded_material=False):
         S.setDtUnchecked(float(case["dt"]))  # every body prescribed: no critical step applies
     else:
         S.dt = float(case["dt"])
-    return S, disk_of_input, bodies
+    return S, disk_of_input, built.bodies
 
 
 def _first_of_each_body(disk_body, disk_of_input):
@@ -79,18 +71,6 @@ def _first_of_each_body(disk_body, disk_of_input):
     body_of_input = disk_body[disk_of_input]
     _, first = np.unique(body_of_input, return_index=True)
     return first
-
-
-def _clump_order(clump):
-    free = np.flatnonzero(clump < 0)
-    clumped = np.flatnonzero(clump >= 0)
-    clumped = clumped[np.argsort(clump[clumped], kind="stable")]
-    return np.concatenate([clumped, free]).astype(np.int64)
-
-
-def _relabel(sorted_labels):
-    """Consecutive labels; free disks (< 0) stay free."""
-    return np.where(sorted_labels < 0, -1.0, sorted_labels)
 
 
 def scene_to_case(S, case, steps, wall_velocities=None):

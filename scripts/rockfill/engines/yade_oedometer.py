@@ -79,6 +79,7 @@ from rockfill.protocol import equilibrium
 from rockfill.inputs import params as rparams
 from rockfill.engines import yade_case_runner
 from rockfill.common.atomic import atomic_write_bytes, atomic_write_text
+from rockfill.common.stiffness import series
 from rockfill.engines.yade_case_runner import O
 
 CURVE_COLUMNS = ("stage", "phase", "target_kPa", "sigma_v_kPa", "sigma_h_kPa", "eps_v", "e", "e_over_e0", "height_m",
@@ -159,8 +160,7 @@ def critical_dt(spec, p, bond_stiffness=None):
 def contact_series_stiffness(p):
     """(kn, ks) of a disk-disk contact with the test properties (series rule, N/m)."""
     q = p["test"]
-    kn, ks = float(q["normal_stiffness"]), float(q["shear_stiffness"])
-    return 0.5 * kn, 0.5 * ks
+    return series(q["normal_stiffness"], q["normal_stiffness"]), series(q["shear_stiffness"], q["shear_stiffness"])
 
 
 def yade_bond_stiffness(spec, p, kb, plus_contact=False):

@@ -19,6 +19,8 @@ import numpy as np
 import rockfill as rf
 
 from rockfill.common.atomic import atomic_write_bytes
+from rockfill.common.stiffness import series
+from rockfill.engines import rockfill_scene
 from rockfill.inputs.params import InputFileError
 
 FORMAT = "rockfill-specimen/2"
@@ -162,8 +164,6 @@ class Specimen:
         stock-YADE reference): each wall moved out so that its total contact force stays what it
         was with the preparation's wall stiffness (the test walls are 40 times stiffer). Our
         engine keeps the walls where they are and the forces (scene())."""
-        def series(a, b):
-            return a * b / (a + b) if a + b > 0 else 0.0
         k_prep = series(p["preparation"]["wall_stiffness"], p["preparation"]["normal_stiffness"])
         k_test = series(p["test"]["wall_stiffness"], p["test"]["normal_stiffness"])
         a = self.a
@@ -233,25 +233,21 @@ class Specimen:
             raise ValueError(f"stage = {stage!r}: allowed 'preparation', 'test'")
         if threads:
             rf.setNumThreads(threads)
-        S = rf.Scene()
         grain, wall = self.materials(p, "preparation", bond_stiffness)
-        mat, wmat = S.addMaterial(grain), S.addMaterial(wall)
         a = self.a
-        S.addClumps(a["disk_x"], a["disk_y"], a["disk_r"], a["disk_clump"].astype(float), mat)
-        S.setGrains(a["clump_grain"].astype(float))
         x0, x1, y0, y1 = self.box()
-        walls = rf.box(S, x0, y0, x1, y1, wmat)
-        S.setWallLateral(walls[LEFT], True)
-        S.setWallLateral(walls[RIGHT], True)
+        built = rockfill_scene.build_scene(a["disk_x"], a["disk_y"], a["disk_r"], a["disk_clump"], grain,
+                                           rockfill_scene.box_walls(x0, y0, x1, y1, wall, lateral=True),
+                                           grains=a["clump_grain"], bonds=(a["bond_a"], a["bond_b"]))
+        S = built.S
         if self.n_bonds:
-            S.addBonds(a["bond_a"], a["bond_b"])
             S.setBondState(a["bond_fn"], a["bond_fs"], a["bond_moment"], a["bond_intact"], a["bond_damage"])
         if stage == "test":
             grain, wall = self.materials(p, "test", bond_stiffness)
-            S.setMaterial(mat, grain, keepContactForces=True)
-            S.setMaterial(wmat, wall, keepContactForces=True)
+            S.setMaterial(built.disk_material, grain, keepContactForces=True)
+            S.setMaterial(built.wall_materials[0], wall, keepContactForces=True)
             S.setBondProperties(-1, -1, grain.bondTensile, grain.bondShear)
-        return S, walls
+        return S, tuple(built.walls)
 
     # ---- file
     def _digest(self):
@@ -368,11 +364,10 @@ def _expand_exo_disks(p, xy, R, alpha, width, height, status):
     """Radius expansion of the exo-disks in the box (generation properties, walls fixed): from
     alpha to full size in 10 increments, each cycled towards equilibrium, then cycled again."""
     q = p["generation"]
-    S = rf.Scene()
-    m = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["normal_stiffness"], ks=q["shear_stiffness"], mu=q["friction"]))
-    wm = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["shear_stiffness"], mu=q["friction"]))
-    S.addDisks(xy[:, 0], xy[:, 1], R * alpha, m)
-    rf.box(S, 0.0, 0.0, width, height, wm)
+    disk = rf.FrictMat(density=p["density"], kn=q["normal_stiffness"], ks=q["shear_stiffness"], mu=q["friction"])
+    wall = rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["shear_stiffness"], mu=q["friction"])
+    S = rockfill_scene.build_scene(xy[:, 0], xy[:, 1], R * alpha, np.full(len(R), -1), disk,
+                                   rockfill_scene.box_walls(0.0, 0.0, width, height, wall)).S
     S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)
     S.dt = 0.5 * S.criticalDt()
     thr = p["loading"]["unbalanced_force"]
