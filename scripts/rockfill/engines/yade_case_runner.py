@@ -172,161 +172,190 @@ def _wall_axis_sense(normal, w):
 
 
 def build_scene(case, verlet_dist=None, record=None, bond_check_every=None):
-    """Reset YADE's scene and build the case in it. ``verlet_dist`` (m) defaults to
-    0.2 * smallest radius. ``record``: optional callable run by a PyRunner every
-    record_every steps (from iteration 0) between the InteractionLoop and the Newton
-    integrator. ``bond_check_every`` (cases with bonds): also run scan_bonds every so many
-    steps (from iteration 0), just before the recorder. Returns a Scene."""
+    """Reset YADE's scene and build the case in it: materials, free disks, clumps, walls,
+    engines, dt, then the bonds. ``verlet_dist`` (m) defaults to 0.2 * smallest radius.
+    ``record``: optional callable run by a PyRunner every record_every steps (from iteration 0)
+    between the InteractionLoop and the Newton integrator. ``bond_check_every`` (cases with
+    bonds): also run scan_bonds every so many steps (from iteration 0), just before the
+    recorder. Returns a Scene."""
     _check_case(case)
     O.reset()
     sc = Scene()
-    disks = case["disks"]
-    n = len(disks["x"])
-    xs = [float(v) for v in disks["x"]]
-    ys = [float(v) for v in disks["y"]]
-    rs = [float(v) for v in disks["r"]]
-    cl = [int(v) for v in disks["clump"]]
-    vx = [float(v) for v in disks.get("vx", [0.0] * n)]
-    vy = [float(v) for v in disks.get("vy", [0.0] * n)]
-    om = [float(v) for v in disks.get("omega", [0.0] * n)]
-    fixed = [bool(v) for v in disks.get("fixed", [False] * n)]
-    mat = case["material"]
-    rho = float(mat["density"])
-    kd, ksd, mud = float(mat["kn"]), float(mat["ks"]), float(mat["mu"])
-    rmin = min(rs)
-    sc.rmin = rmin
-    bonds = case.get("bonds")
-    sc.bonded = bonds is not None
+    disks = _Disks(case["disks"])
+    sc.rmin = min(disks.r)
+    sc.bonded = case.get("bonds") is not None
+    mats = _Materials(sc, case["material"], disks.r)
+    mats.add_walls(sc, case.get("walls", []))
+    sc.disk_body = [None] * disks.n
+    sc.sphere_ids = [None] * disks.n
+    _add_free_disks(sc, disks, mats)
+    _add_clumps(sc, disks, mats)
+    _add_walls(sc, case.get("walls", []), mats)
+    O.engines = _engines(sc, case, mats, verlet_dist, record, bond_check_every)
+    O.dt = float(case["dt"])
+    if sc.bonded:
+        _make_bonds(sc, case["bonds"], disks.r)
+    return sc
 
-    # Materials. young/poisson are what YADE's own rule would need for two disks of radius
-    # rmin; the MatchMakers below override them for every pair, so they do not matter.
-    def frict(k, kss, mu, dens, label):
-        return FrictMat(young=k / (2.0 * rmin), poisson=(kss / k if k > 0 else 0.0),
-                        frictionAngle=math.atan(mu), density=dens, label=label)
 
-    # clump_mat(r): the material a clump member of radius r is created with (its density,
-    # rho*3/(4r), makes YADE's clump centre of mass the 2D one); disk_mat(r): the material
-    # a disk of radius r ends with.
-    if not sc.bonded:
-        dmat = O.materials.append(frict(kd, ksd, mud, rho, "rf_disk"))
-        disk_mats = [dmat]
-        dens_mat = {}
+class _Disks(object):
+    """The case's disks as Python lists (x, y, r, clump, vx, vy, omega, fixed)."""
 
-        def clump_mat(r):
-            if r not in dens_mat:
-                dens_mat[r] = O.materials.append(
-                    frict(kd, ksd, mud, rho * 3.0 / (4.0 * r), "rf_clumpdens"))
-            return dens_mat[r]
+    def __init__(self, disks):
+        self.n = n = len(disks["x"])
+        self.x = [float(v) for v in disks["x"]]
+        self.y = [float(v) for v in disks["y"]]
+        self.r = [float(v) for v in disks["r"]]
+        self.clump = [int(v) for v in disks["clump"]]
+        self.vx = [float(v) for v in disks.get("vx", [0.0] * n)]
+        self.vy = [float(v) for v in disks.get("vy", [0.0] * n)]
+        self.omega = [float(v) for v in disks.get("omega", [0.0] * n)]
+        self.fixed = [bool(v) for v in disks.get("fixed", [False] * n)]
 
-        def disk_mat(r):
-            return dmat
-    else:
-        # one CohFrictMat per radius, young*R = kn/2, poisson = ks/kn: YADE's rule then gives
-        # the series values kn/2, ks/2 for any two disks
-        coh_mat = {}
 
-        def disk_mat(r):
-            if r not in coh_mat:
-                coh_mat[r] = O.materials.append(CohFrictMat(
-                    young=kd / (2.0 * r), poisson=ksd / kd, frictionAngle=math.atan(mud),
-                    density=rho * 3.0 / (4.0 * r), isCohesive=True, fragile=True,
-                    momentRotationLaw=False, label="rf_disk_coh"))
-            return coh_mat[r]
+class _Materials(object):
+    """The case's YADE materials, appended in a fixed order (their ids key the MatchMakers): the
+    disks' first, then one FrictMat per wall (add_walls); kn and ks: the MatchMaker entries
+    (material id, material id, series stiffness) of the Ip2_FrictMat_FrictMat_FrictPhys.
 
-        clump_mat = disk_mat
-        for r in sorted(set(rs)):
-            disk_mat(r)
-        disk_mats = [coh_mat[r] for r in sorted(coh_mat)]
-    kn_m = []
-    ks_m = []
-    if not sc.bonded:
-        kn_m.append((dmat, dmat, series(kd, kd)))
-        ks_m.append((dmat, dmat, series(ksd, ksd)))
-    sc.expect[("disk", None)] = (series(kd, kd), series(ksd, ksd), mud)
-    wmats = []
-    for w, wall in enumerate(case.get("walls", [])):
-        kw, ksw, muw = float(wall["kn"]), float(wall["ks"]), float(wall["mu"])
-        wm = O.materials.append(frict(kw, ksw, muw, rho, "rf_wall%d" % w))
-        wmats.append(wm)
-        for dm in disk_mats:
-            kn_m.append((dm, wm, series(kd, kw)))
-            ks_m.append((dm, wm, series(ksd, ksw)))
-        sc.expect[("wall", w)] = (series(kd, kw), series(ksd, ksw), min(mud, muw))
+    Without bonds every disk ends with one FrictMat; a clump member is created with a material
+    of density rho*3/(4r) (clump(r), made on first use), so that YADE's clump centre of mass
+    from the members' 3D volumes is the 2D one. With bonds each radius R gets a CohFrictMat with
+    young*R = kn/2 and poisson = ks/kn, for which YADE's own rule gives the series values kn/2,
+    ks/2 for any two disks; its density is the clump one, so clump(r) = disk(r). young and
+    poisson of a FrictMat are what YADE's rule would need for two disks of radius rmin: the
+    MatchMakers override them for every pair, so they do not matter."""
 
-    sc.disk_body = [None] * n
-    sc.sphere_ids = [None] * n
+    def __init__(self, sc, mat, radii):
+        self.bonded = sc.bonded
+        self.rho = float(mat["density"])
+        self.kn_disk, self.ks_disk, self.mu = float(mat["kn"]), float(mat["ks"]), float(mat["mu"])
+        self.rmin = min(radii)
+        self.kn, self.ks, self.walls = [], [], []
+        self._cohesive, self._clump_density = {}, {}
+        if self.bonded:
+            for r in sorted(set(radii)):
+                self.disk(r)
+            self.disk_ids = [self._cohesive[r] for r in sorted(self._cohesive)]
+        else:
+            self._frict_disk = O.materials.append(self._frict(self.kn_disk, self.ks_disk, self.mu, self.rho, "rf_disk"))
+            self.disk_ids = [self._frict_disk]
+            self.kn.append((self._frict_disk, self._frict_disk, series(self.kn_disk, self.kn_disk)))
+            self.ks.append((self._frict_disk, self._frict_disk, series(self.ks_disk, self.ks_disk)))
+        sc.expect[("disk", None)] = (series(self.kn_disk, self.kn_disk), series(self.ks_disk, self.ks_disk), self.mu)
 
-    # free disks
-    for k in range(n):
-        if cl[k] != -1:
+    def _frict(self, k, ks, mu, density, label):
+        return FrictMat(young=k / (2.0 * self.rmin), poisson=(ks / k if k > 0 else 0.0),
+                        frictionAngle=math.atan(mu), density=density, label=label)
+
+    def disk(self, r):
+        """The material a disk of radius r ends with."""
+        if not self.bonded:
+            return self._frict_disk
+        if r not in self._cohesive:
+            self._cohesive[r] = O.materials.append(CohFrictMat(
+                young=self.kn_disk / (2.0 * r), poisson=self.ks_disk / self.kn_disk,
+                frictionAngle=math.atan(self.mu), density=self.rho * 3.0 / (4.0 * r), isCohesive=True,
+                fragile=True, momentRotationLaw=False, label="rf_disk_coh"))
+        return self._cohesive[r]
+
+    def clump(self, r):
+        """The material a clump member of radius r is created with (its density sets YADE's
+        clump centre of mass)."""
+        if self.bonded:
+            return self.disk(r)
+        if r not in self._clump_density:
+            self._clump_density[r] = O.materials.append(
+                self._frict(self.kn_disk, self.ks_disk, self.mu, self.rho * 3.0 / (4.0 * r), "rf_clumpdens"))
+        return self._clump_density[r]
+
+    def add_walls(self, sc, walls):
+        """One FrictMat per wall, its MatchMaker entries against every disk material, and the
+        contact values check_contacts expects."""
+        for w, wall in enumerate(walls):
+            kw, ksw, muw = float(wall["kn"]), float(wall["ks"]), float(wall["mu"])
+            wm = O.materials.append(self._frict(kw, ksw, muw, self.rho, "rf_wall%d" % w))
+            self.walls.append(wm)
+            for dm in self.disk_ids:
+                self.kn.append((dm, wm, series(self.kn_disk, kw)))
+                self.ks.append((dm, wm, series(self.ks_disk, ksw)))
+            sc.expect[("wall", w)] = (series(self.kn_disk, kw), series(self.ks_disk, ksw), min(self.mu, muw))
+
+    def ip2(self):
+        """The Ip2 functor giving every disk-disk (without bonds) and disk-wall pair its series
+        stiffness (NaN for a pair the case has no entry for, caught by check_contacts)."""
+        return Ip2_FrictMat_FrictMat_FrictPhys(kn=MatchMaker(matches=self.kn, algo="val", val=float("nan")),
+                                               ks=MatchMaker(matches=self.ks, algo="val", val=float("nan")))
+
+
+def _set_motion(state, disks, k):
+    """Blocked DOFs and initial velocities of disk k's body: in the plane (zXY), or all blocked
+    for a fixed disk, which keeps its velocity."""
+    state.blockedDOFs = "xyzXYZ" if disks.fixed[k] else "zXY"
+    state.vel = (disks.vx[k], disks.vy[k], 0.0)
+    state.angVel = (0.0, 0.0, disks.omega[k])
+
+
+def _add_free_disks(sc, disks, mats):
+    """One sphere per free disk (clump -1), with the unit-thickness disk's mass and inertia."""
+    for k in range(disks.n):
+        if disks.clump[k] != -1:
             continue
-        b = utils.sphere((xs[k], ys[k], 0.0), rs[k], material=disk_mat(rs[k]))
-        m = rho * math.pi * rs[k] ** 2
+        r = disks.r[k]
+        b = utils.sphere((disks.x[k], disks.y[k], 0.0), r, material=mats.disk(r))
+        m = mats.rho * math.pi * r ** 2
         b.state.mass = m
-        I = 0.5 * m * rs[k] ** 2
-        b.state.inertia = (I, I, I)
-        b.state.blockedDOFs = "xyzXYZ" if fixed[k] else "zXY"
-        b.state.vel = (vx[k], vy[k], 0.0)
-        b.state.angVel = (0.0, 0.0, om[k])
+        inertia = 0.5 * m * r ** 2
+        b.state.inertia = (inertia, inertia, inertia)
+        _set_motion(b.state, disks, k)
         bid = O.bodies.append(b)
         sc.disk_body[k] = bid
         sc.sphere_ids[k] = bid
         sc.kind[bid] = ("disk", None)
 
-    # clumps, in order of first appearance of their label
+
+def _add_clumps(sc, disks, mats):
+    """The clumps, in order of first appearance of their label: YADE's clump of the member
+    spheres, its centre and mass checked against the 2D ones, its mass and (isotropic) inertia
+    set to the unit-thickness disks' sum with the parallel-axis terms; members then switched to
+    the disk material (their mass is overridden anyway)."""
     groups = {}
-    order = []
-    for k in range(n):
-        if cl[k] == -1:
-            continue
-        if cl[k] not in groups:
-            groups[cl[k]] = []
-            order.append(cl[k])
-        groups[cl[k]].append(k)
-    # YADE computes a clump's mass and centre from the members' 3D volumes and material
-    # density; members get a density rho*3/(4r) so that 4/3 pi r^3 * that = rho pi r^2,
-    # which makes YADE's centre of mass the 2D one. Members are switched to the disk material
-    # right after (mass is overridden anyway).
-    for lab in order:
-        idx = groups[lab]
-        spheres = []
-        for k in idx:
-            spheres.append(utils.sphere((xs[k], ys[k], 0.0), rs[k],
-                                        material=clump_mat(rs[k])))
+    for k in range(disks.n):
+        if disks.clump[k] != -1:
+            groups.setdefault(disks.clump[k], []).append(k)
+    xs, ys, rs, rho = disks.x, disks.y, disks.r, mats.rho
+    for lab, idx in groups.items():
+        spheres = [utils.sphere((xs[k], ys[k], 0.0), rs[k], material=mats.clump(rs[k])) for k in idx]
         cid, mids = O.bodies.appendClumped(spheres, discretization=0)
         c = O.bodies[cid]
         ms = [rho * math.pi * rs[k] ** 2 for k in idx]
         M = sum(ms)
         cx = sum(m * xs[k] for m, k in zip(ms, idx)) / M
         cy = sum(m * ys[k] for m, k in zip(ms, idx)) / M
-        Iz = sum(m * (0.5 * rs[k] ** 2 + (xs[k] - cx) ** 2 + (ys[k] - cy) ** 2)
-                 for m, k in zip(ms, idx))
+        Iz = sum(m * (0.5 * rs[k] ** 2 + (xs[k] - cx) ** 2 + (ys[k] - cy) ** 2) for m, k in zip(ms, idx))
         p = c.state.pos
-        if math.hypot(p[0] - cx, p[1] - cy) > 1e-9 * max(rs[k] for k in idx) or \
-                abs(p[2]) > 1e-12:
+        if math.hypot(p[0] - cx, p[1] - cy) > 1e-9 * max(rs[k] for k in idx) or abs(p[2]) > 1e-12:
             raise RuntimeError("clump %r: YADE put its centre at %r, the 2D centre of mass is "
                                "(%r, %r)" % (lab, p, cx, cy))
         if abs(c.state.mass - M) > 1e-9 * M:
             raise RuntimeError("clump %r: YADE mass %r, expected %r" % (lab, c.state.mass, M))
         c.state.mass = M
         c.state.inertia = (Iz, Iz, Iz)
-        k0 = idx[0]
-        c.state.blockedDOFs = "xyzXYZ" if fixed[k0] else "zXY"
-        c.state.vel = (vx[k0], vy[k0], 0.0)
-        c.state.angVel = (0.0, 0.0, om[k0])
+        _set_motion(c.state, disks, idx[0])
         for k, mid in zip(idx, mids):
-            O.bodies[mid].material = O.materials[disk_mat(rs[k])]
+            O.bodies[mid].material = O.materials[mats.disk(rs[k])]
             sc.disk_body[k] = cid
             sc.sphere_ids[k] = mid
             sc.kind[mid] = ("disk", None)
         sc.n_clumps += 1
 
-    # walls
-    for w, wall in enumerate(case.get("walls", [])):
+
+def _add_walls(sc, walls, mats):
+    """YADE Wall bodies (axis-aligned), all DOFs blocked, moving at the case's velocity."""
+    for w, wall in enumerate(walls):
         axis, sense = _wall_axis_sense(wall["normal"], w)
         pt = wall["point"]
-        b = utils.wall((float(pt[0]), float(pt[1]), 0.0), axis=axis, sense=sense,
-                       material=wmats[w])
+        b = utils.wall((float(pt[0]), float(pt[1]), 0.0), axis=axis, sense=sense, material=mats.walls[w])
         b.state.blockedDOFs = "xyzXYZ"
         vel = wall.get("velocity", [0.0, 0.0])
         b.state.vel = (float(vel[0]), float(vel[1]), 0.0)
@@ -334,11 +363,12 @@ def build_scene(case, verlet_dist=None, record=None, bond_check_every=None):
         sc.wall_ids.append(wid)
         sc.kind[wid] = ("wall", w)
 
-    ip2 = Ip2_FrictMat_FrictMat_FrictPhys(kn=MatchMaker(matches=kn_m, algo="val",
-                                                        val=float("nan")),
-                                          ks=MatchMaker(matches=ks_m, algo="val",
-                                                        val=float("nan")))
-    vd = 0.2 * rmin if verlet_dist is None else float(verlet_dist)
+
+def _engines(sc, case, mats, verlet_dist, record, bond_check_every):
+    """The engine list: ForceResetter, collider, InteractionLoop (the cohesive functors first in
+    cases with bonds), the bond scan and recorder PyRunners if asked, NewtonIntegrator."""
+    ip2 = mats.ip2()
+    vd = 0.2 * sc.rmin if verlet_dist is None else float(verlet_dist)
     if not sc.bonded:
         loop = InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()], [ip2],
                                [Law2_ScGeom_FrictPhys_CundallStrack()])
@@ -353,7 +383,7 @@ def build_scene(case, verlet_dist=None, record=None, bond_check_every=None):
         InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()], verletDist=vd),
         loop,
     ]
-    import __main__
+    import __main__  # PyRunner commands are evaluated in __main__
     if sc.bonded and bond_check_every:
         __main__._rockfill_yade_bondscan = lambda: scan_bonds(sc)
         engines.append(PyRunner(command="_rockfill_yade_bondscan()",
@@ -365,11 +395,7 @@ def build_scene(case, verlet_dist=None, record=None, bond_check_every=None):
     g = case.get("gravity", [0.0, 0.0])
     engines.append(NewtonIntegrator(damping=float(case.get("damping", 0.0)),
                                     gravity=(float(g[0]), float(g[1]), 0.0)))
-    O.engines = engines
-    O.dt = float(case["dt"])
-    if sc.bonded:
-        _make_bonds(sc, bonds, rs)
-    return sc
+    return engines
 
 
 def _make_bonds(sc, bonds, rs):
