@@ -16,7 +16,7 @@ import time
 
 
 import rockfill as rf
-from rockfill.protocol import oedometer
+from rockfill.engines import rockfill_engine
 from rockfill.inputs import params
 from rockfill.specimen import builder
 from rockfill.specimen.cache import specimen_for
@@ -39,7 +39,7 @@ def main(argv):
     rf.setNumThreads(a.threads)
     p = params.load_study()
     spec = builder.load(a.specimen) if a.specimen else specimen_for(p, a.scale, a.seed, "out/specimens", print)[0]
-    oed = oedometer.Oedometer(spec, p)
+    oed = rockfill_engine.RockfillOedometer(spec, p)
     S = oed.S
     oed.servo.targetStress = 50e3
     S.run(2000)  # past the first rebuilds

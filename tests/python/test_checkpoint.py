@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import rockfill as rf
+from rockfill.engines import rockfill_engine
 from rockfill.protocol import checkpoint, oedometer
 from rockfill.inputs import params
 from rockfill.specimen import builder
@@ -185,7 +186,7 @@ def test_unstable_run_stops_and_keeps_the_last_good_checkpoint(tiny, tmp_path, m
     diagnostic; the checkpoint from before is intact and a resume from it finishes the run."""
     p, spec_path, proto_path = tiny
     spec, pr = builder.load(spec_path), params.load_protocol(proto_path)
-    orig = oedometer.Oedometer.equilibrate
+    orig = rockfill_engine.RockfillOedometer.equilibrate
 
     def sabotage(self, target):
         if self.S.stage == 2:
@@ -194,7 +195,7 @@ def test_unstable_run_stops_and_keeps_the_last_good_checkpoint(tiny, tmp_path, m
             S.engines[-1].interval = 10
             S.setDtUnchecked(3 * S.criticalDt())
         return orig(self, target)
-    monkeypatch.setattr(oedometer.Oedometer, "equilibrate", sabotage)
+    monkeypatch.setattr(rockfill_engine.RockfillOedometer, "equilibrate", sabotage)
     out = tmp_path / "unstable"
     rf.setNumThreads(1)
     with pytest.raises(rf.StabilityError) as e:
@@ -209,7 +210,7 @@ def test_unstable_run_stops_and_keeps_the_last_good_checkpoint(tiny, tmp_path, m
     S = rf.Scene.loadCheckpoint(str(ck))
     assert S.iter <= err.step
     S.checkStability()
-    monkeypatch.setattr(oedometer.Oedometer, "equilibrate", orig)
+    monkeypatch.setattr(rockfill_engine.RockfillOedometer, "equilibrate", orig)
     rows = oedometer.run(spec, p, pr, str(out), progress=False, snapshot_stages=[], log=lambda m: None,
                          max_stage_steps=MAX_STAGE_STEPS, checkpoint_every_steps=EVERY, resume=True)
     assert [r["stage"] for r in rows] == [0, 1, 2, 3]
@@ -217,7 +218,7 @@ def test_unstable_run_stops_and_keeps_the_last_good_checkpoint(tiny, tmp_path, m
 
 def test_guard_is_on_in_the_runner_and_its_settings_are_checked(tiny):
     p, spec_path, _ = tiny
-    oed = oedometer.Oedometer(builder.load(spec_path), p)
+    oed = rockfill_engine.RockfillOedometer(builder.load(spec_path), p)
     assert oed.S.engines[-1].className == "StabilityGuard"
     g = rf.StabilityGuard(interval=50, maxOverlap=0.4)
     assert (g.interval, g.maxOverlap) == (50, 0.4)

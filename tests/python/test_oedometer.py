@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from rockfill.engines import rockfill_engine
 from rockfill.protocol import forcechains, oedometer, packing_state
 from rockfill.inputs import params
 from rockfill.specimen import builder
@@ -123,7 +124,7 @@ def test_servo_reaches_targets_and_lateral_walls_stay(small_specimen, tmp_path):
     assert rows[2]["eps_v"] > rows[1]["eps_v"] > 0
     assert rows[3]["eps_v"] < rows[2]["eps_v"]
     # The lateral walls stay where the preparation left them (the study's width) and do not move.
-    oed = oedometer.Oedometer(spec, p)
+    oed = rockfill_engine.RockfillOedometer(spec, p)
     x0, x1, _, _ = spec.box()
     assert oed.S.wallPoint(oed.walls[0])[0] == x0 and oed.S.wallPoint(oed.walls[1])[0] == x1
     oed.S.setRelativeHumidity(0.5)

@@ -14,6 +14,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from rockfill.engines import rockfill_engine
 from rockfill.protocol import oedometer
 from rockfill.inputs import params
 from rockfill.specimen import builder
@@ -34,7 +35,7 @@ def tiny_specimen(tmp_path_factory):
     built = builder.build(p, scale=0.02, seed=1)
     # The preparation ends compacted, its bonds loaded; YADE's bonds start unloaded. Both engines
     # start from our seating at 5 kPa, where the bond forces are small.
-    oed = oedometer.Oedometer(built, p, log=lambda m: None)
+    oed = rockfill_engine.RockfillOedometer(built, p, log=lambda m: None)
     oed.S.setRelativeHumidity(0.5)
     oed.set_bond_strength("preparation")
     assert oed.equilibrate(5e3)[1]
@@ -76,7 +77,7 @@ def test_servo_step_gain_has_one_definition(tiny_specimen):
     p, spec, _ = tiny_specimen
     from rockfill.protocol import equilibrium
     assert equilibrium.SERVO_STEP_GAIN == 0.5
-    assert oedometer.Oedometer(spec, p).servo.stepGain == equilibrium.SERVO_STEP_GAIN
+    assert rockfill_engine.RockfillOedometer(spec, p).servo.stepGain == equilibrium.SERVO_STEP_GAIN
 
 
 YADE_SERVO_CHECK = r'''

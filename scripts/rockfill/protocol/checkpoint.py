@@ -12,6 +12,10 @@ is always the last good state.
     rows = oedometer.run(spec, p, protocol, out, checkpoint_every_steps=50000)  # out/checkpoint.rfck
     rows = oedometer.run(spec, p, protocol, out, resume=True)                    # continues from it
 
+The driver (rockfill.protocol.driver) asks the engine for its positions
+(EngineAdapter.attach_checkpoints): our engine's are RunCheckpoints, the stock-YADE reference's
+NoCheckpoints.
+
 The runner's Python side is deterministic between chunks, so a resumed run repeats exactly what
 the uninterrupted one did: it ends bit-identical (same binary; positions do not depend on the
 thread count, docs/engine.md).
@@ -74,26 +78,51 @@ def run_identity(manifest_extra, p, max_stage_steps, snapshots):
                         "parameters": p, "max_stage_steps": max_stage_steps, "snapshots": sorted(snapshots)})
 
 
-class RunCheckpoints:
-    """The checkpoints of one oedometer run, and its position: the stage in progress (0: seating)
-    and the equilibrium calls within it (0: the stage's own; 1, 2...: the increments of an E2
-    hold). Attaches itself to the Oedometer, whose equilibrium calls go through call()."""
+class NoCheckpoints:
+    """The position of a run on an engine that takes no checkpoints (the stock-YADE reference):
+    every stage runs from its start, and nothing is saved."""
 
-    def __init__(self, oed, outdir, identity, every_steps=None, every_s=None, log=print):
+    def resume(self):
+        raise ValueError("this engine's runs take no checkpoints: there is nothing to resume from")
+
+    def done(self, stage):
+        return False
+
+    def enter(self, stage):
+        return True
+
+    def call(self, equilibrate):
+        return equilibrate()
+
+    def hold_hooks(self):
+        return {}
+
+    def finish(self):
+        pass
+
+    def summary(self, run_seconds):
+        return {"saved": 0, "seconds": 0.0, "share_of_run": 0.0, "path": None}
+
+
+class RunCheckpoints:
+    """The checkpoints of one oedometer run on our engine, and its position: the stage in
+    progress (0: seating) and the equilibrium calls within it (0: the stage's own; 1, 2...: the
+    increments of an E2 hold). The engine's equilibrium calls go through call(); what the run
+    has produced is the driver's RunRecord `record`, saved with the scene and restored into it."""
+
+    def __init__(self, S, record, outdir, identity, every_steps=None, every_s=None, log=print):
         if every_steps is not None and not (int(every_steps) == every_steps and every_steps >= 1):
             raise ValueError(f"checkpoint every {every_steps!r} steps: must be a whole number >= 1")
         if every_s is not None and not (every_s > 0):
             raise ValueError(f"checkpoint every {every_s!r} s: must be > 0")
-        self.oed, self.S, self.log = oed, oed.S, log
+        self.S, self.record, self.log = S, record, log
         self.path = checkpoint_path(outdir)
         self.identity = _normalized(identity)
         self.every_steps, self.every_s = every_steps, every_s
-        self.rows, self.grains, self.strong, self.packing = [], [], [], []
         self.stage, self.results, self.call_state, self.hold_start = None, [], None, None
         self._resume = None  # the position resumed from, until the run reaches it
         self._last_iter, self._last_time = self.S.iter, time.monotonic()
         self.saves, self.seconds = 0, 0.0
-        oed.checkpoints = self
 
     # ---- restart
     def resume(self):
@@ -114,10 +143,10 @@ class RunCheckpoints:
             if mine.get(k) != theirs.get(k):
                 raise ValueError(f"checkpoint {self.path}: written by a run with another {k}; resume with the same "
                                  f"test, specimen, parameters, effects and options")
-        self.rows[:], self.grains[:], self.strong[:] = st["rows"], st["grains"], st["strong"]
-        self.packing[:] = st.get("packing", [])  # absent from checkpoints written before packing.csv
-        self.oed.h0, self.oed.e0, self.oed.bonds0 = st["h0"], st["e0"], st["bonds0"]
-        self.oed.e0_envelope = st["e0_envelope"]
+        rec = self.record
+        rec.rows[:], rec.grains[:], rec.strong[:] = st["rows"], st["grains"], st["strong"]
+        rec.packing[:] = st.get("packing", [])  # absent from checkpoints written before packing.csv
+        rec.h0, rec.e0, rec.bonds0, rec.e0_envelope = st["h0"], st["e0"], st["bonds0"], st["e0_envelope"]
         self._resume = st["position"]
         self._last_iter, self._last_time = self.S.iter, time.monotonic()
         at = "the end of the run" if self._resume == FINISHED else f"stage {self._resume['stage']}"
@@ -196,10 +225,10 @@ class RunCheckpoints:
         if position is None:
             position = {"stage": self.stage, "results": self.results, "call_state": self.call_state,
                         "hold_start": self.hold_start}
-        state = {"format": FORMAT, "identity": self.identity, "position": position, "rows": self.rows,
-                 "grains": self.grains, "strong": self.strong, "packing": self.packing, "h0": self.oed.h0, "e0": self.oed.e0,
-                 "e0_envelope": self.oed.e0_envelope,
-                 "bonds0": self.oed.bonds0, "threads": rf.numThreads()}
+        rec = self.record
+        state = {"format": FORMAT, "identity": self.identity, "position": position, "rows": rec.rows,
+                 "grains": rec.grains, "strong": rec.strong, "packing": rec.packing, "h0": rec.h0, "e0": rec.e0,
+                 "e0_envelope": rec.e0_envelope, "bonds0": rec.bonds0, "threads": rf.numThreads()}
         self.S.saveCheckpoint(self.path, json.dumps(state, default=_plain).encode("utf-8"))
         self.seconds += time.perf_counter() - t
         self.saves += 1

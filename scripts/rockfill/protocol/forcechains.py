@@ -290,11 +290,17 @@ def plot_files(stem, box=None, title=""):
 
 
 def write_all(S, outdir, name, box, title=""):
-    """Contacts CSV, disks CSV, VTP and the two PNGs (drawn from the CSVs) of the scene's force
-    network; returns the strong-network statistics."""
+    """The snapshot files of our engine's scene (write_snapshot); returns the strong-network
+    statistics."""
+    return write_snapshot(snapshot(S), disks(S), outdir, name, box, title)
+
+
+def write_snapshot(snap, dk, outdir, name, box, title=""):
+    """Contacts CSV, disks CSV, VTP and the two PNGs (drawn from the CSVs) of a force network
+    (snap: CSV_COLUMNS, dk: DISK_COLUMNS, from either engine); returns the strong-network
+    statistics."""
     os.makedirs(outdir, exist_ok=True)
     stem = os.path.join(outdir, name)
-    snap, dk = snapshot(S), disks(S)
     write_csv(snap, stem + ".csv")
     write_table(dk, DISK_COLUMNS, stem + "_disks.csv")
     write_vtp(snap, np.column_stack([dk["x"], dk["y"]]), dk["r"], stem + ".vtp")

@@ -7,7 +7,7 @@ of the earlier preparation, 2.7 disk contacts per grain with other grains and a 
 sliding at 5 kPa. These numbers show it without a debugger."""
 import numpy as np
 
-from rockfill.specimen.builder import _grain_coordination, _grain_keys, internal_pressure
+from rockfill.specimen import grain_contacts
 
 COLUMNS = ("stage", "grain_coordination", "inter_grain_contacts", "sliding_fraction", "grains_without_contact",
            "pressure_between_grains_kPa")
@@ -24,16 +24,20 @@ def sliding_fraction(fn, fs, friction, tolerance=1e-6):
 
 
 def packing_row(S, walls, friction, stage):
-    """One row of packing.csv for the scene now: contacts between grains counted by disk pair;
-    grain_coordination also counts wall contacts (as the preparation's jamming test does)."""
-    key = _grain_keys(S)
-    g = key[S.diskBodies()]
-    c = S.contacts()
-    inter = g[c["a"]] != g[c["b"]]
-    touched = np.zeros(int(key.max()) + 1 if key.size else 0, dtype=bool)
-    touched[g[c["a"][inter]]] = touched[g[c["b"][inter]]] = True
-    touched[g[S.wallContacts()["disk"].astype(int)]] = True
-    return {"stage": stage, "grain_coordination": _grain_coordination(S), "inter_grain_contacts": int(np.sum(inter)),
-            "sliding_fraction": sliding_fraction(c["fn"][inter], c["fs"][inter], friction),
+    """One row of packing.csv for our engine's scene now (packing_row_of)."""
+    return packing_row_of(grain_contacts.of_scene(S, walls), friction, stage)
+
+
+def packing_row_of(gc: grain_contacts.GrainContacts, friction: float, stage: int) -> dict:
+    """One row of packing.csv from the grain contacts of either engine: contacts between grains
+    counted by disk pair; grain_coordination also counts wall contacts (as the preparation's
+    jamming test does)."""
+    inter = gc.grain_a != gc.grain_b
+    touched = np.zeros(gc.n_grains, dtype=bool)
+    touched[gc.grain_a[inter]] = touched[gc.grain_b[inter]] = True
+    touched[gc.wall_grain] = True
+    return {"stage": stage, "grain_coordination": grain_contacts.coordination(gc),
+            "inter_grain_contacts": int(np.sum(inter)),
+            "sliding_fraction": sliding_fraction(gc.fn[inter], gc.fs[inter], friction),
             "grains_without_contact": int(np.sum(~touched)),
-            "pressure_between_grains_kPa": internal_pressure(S, walls) / 1e3}
+            "pressure_between_grains_kPa": grain_contacts.pressure(gc) / 1e3}

@@ -21,6 +21,7 @@ import rockfill as rf
 from rockfill.common.atomic import atomic_write_bytes
 from rockfill.common.stiffness import series
 from rockfill.engines import rockfill_scene
+from rockfill.specimen import grain_contacts
 from rockfill.inputs.params import InputFileError
 
 FORMAT = "rockfill-specimen/2"
@@ -470,11 +471,7 @@ def _box_of(S, walls):
 def _grain_coordination(S):
     """Mean number of disk contacts a grain has with other grains and walls (the constraints
     that jam it)."""
-    key = _grain_keys(S)
-    g = key[S.diskBodies()]
-    c = S.contacts()
-    walls = len(S.wallContacts()["disk"])
-    return (2.0 * float(np.sum(g[c["a"]] != g[c["b"]])) + walls) / max(int(key.max()) + 1 if key.size else 0, 1)
+    return grain_contacts.coordination(grain_contacts.of_scene(S))
 
 
 def _set_wall_velocities(S, walls, vertical, lateral):
@@ -486,41 +483,9 @@ def _set_wall_velocities(S, walls, vertical, lateral):
 
 
 def internal_pressure(S, walls):
-    """Mean stress carried between grains (Love-Weber), compression positive:
-    p = sum(f . l) / (2 A) over touching contacts between disks of different grains, f the force
-    on the second disk, l the branch vector between the two grains' centroids (a bonded grain
-    is nearly rigid), A the box area; walls excluded. Forces inside a grain (its contacts and
-    bonds) are left out: in equilibrium their sum is zero (a self-stressed body carries no
-    mean stress), and while the clumps of a grain vibrate they only add noise (measured at scale
-    0.3: a 'pressure' of 5 kPa from grains with one contact each)."""
-    key = _grain_keys(S)
-    g = key[S.diskBodies()]
-    c = S.contacts()
-    k = g[c["a"]] != g[c["b"]]
-    if not np.any(k):
-        return 0.0
-    centre = _grain_centroids(S, key)
-    l = centre[g[c["b"][k]]] - centre[g[c["a"][k]]]
-    total = float(np.sum(c["fx"][k] * l[:, 0] + c["fy"][k] * l[:, 1]))
-    x0, x1 = S.wallPoint(walls[LEFT])[0], S.wallPoint(walls[RIGHT])[0]
-    y0, y1 = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
-    return total / (2.0 * abs((x1 - x0) * (y1 - y0)))
-
-
-def _grain_keys(S):
-    """A grain id per body; a body outside any grain (id -1) is a grain of its own."""
-    grain = S.bodyGrains()
-    alone = grain < 0
-    key = grain.copy()
-    key[alone] = (grain.max() + 1 if grain.size else 0) + np.arange(int(alone.sum()))
-    return key
-
-
-def _grain_centroids(S, key):
-    """Mass centroid of each grain (rows indexed by the bodies' `key`, from _grain_keys)."""
-    pos, mass = S.bodyPositions(), S.bodyMasses()
-    total = np.maximum(np.bincount(key, mass), 1e-300)
-    return np.column_stack([np.bincount(key, mass * pos[:, 0]) / total, np.bincount(key, mass * pos[:, 1]) / total])
+    """Mean stress carried between grains (Love-Weber, compression positive; walls excluded):
+    grain_contacts.pressure."""
+    return grain_contacts.pressure(grain_contacts.of_scene(S, walls))
 
 
 def _affine_grain_velocities(S, walls):
@@ -531,8 +496,8 @@ def _affine_grain_velocities(S, walls):
     yb, yt = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
     vl, vr = S.wallVelocity(walls[LEFT])[0], S.wallVelocity(walls[RIGHT])[0]
     vb, vt = S.wallVelocity(walls[BOTTOM])[1], S.wallVelocity(walls[TOP])[1]
-    key = _grain_keys(S)
-    centre = _grain_centroids(S, key)[key]
+    key = grain_contacts.grain_keys(S)
+    centre = grain_contacts.grain_centroids(S, key)[key]
     x, y = centre[:, 0], centre[:, 1]
     vx = vl + (vr - vl) * (x - xl) / (xr - xl)
     vy = vb + (vt - vb) * (y - yb) / (yt - yb)

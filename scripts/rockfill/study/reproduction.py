@@ -17,7 +17,7 @@ from rockfill.protocol import forcechains
 from rockfill import repoRoot
 from rockfill.inputs import params
 from rockfill.common.atomic import atomic_write_text
-from rockfill.protocol.oedometer import dumps, read_curve
+from rockfill.protocol.outputs import dumps, read_curve
 from rockfill.inputs.params import InputFileError
 
 TESTS = ("DU50.1", "DU50.2", "DU50.3")
