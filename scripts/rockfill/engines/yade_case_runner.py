@@ -97,7 +97,7 @@ FORMAT = "rockfill-case/1"
 REL_TOL = 1e-9
 
 __all__ = ["build_scene", "run_case_yade", "time_steps", "check_contacts", "columns",
-           "scene_stats", "series", "scan_bonds", "set_bond_stiffness", "set_bond_strength"]
+           "scene_stats", "series", "scan_bonds", "set_bond_stiffness", "set_bond_strength", "is_intact_bond"]
 
 
 def columns(case):
@@ -141,6 +141,11 @@ class Scene(object):
 def _is_bond_phys(ph):
     """A bond's CohFrictPhys (ordinary contacts have cohesionDisablesFriction False)."""
     return bool(getattr(ph, "cohesionDisablesFriction", False))
+
+
+def is_intact_bond(ph):
+    """An interaction's physics is a bond still cohesive (not broken in shear)."""
+    return _is_bond_phys(ph) and not ph.cohesionBroken
 
 
 def _check_case(case):

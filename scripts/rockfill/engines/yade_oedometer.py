@@ -66,7 +66,6 @@ Mapping (all choices are recorded in the manifest under "yade"):
   and free disks), as our engine counts touching contacts.
 """
 import hashlib
-import json
 import os
 import sys
 import time
@@ -75,18 +74,16 @@ import numpy as np
 
 import rockfill as rf
 
-from rockfill.protocol import equilibrium
-from rockfill.inputs import params as rparams
-from rockfill.engines import yade_case_runner
-from rockfill.common.atomic import atomic_write_bytes, atomic_write_text
 from rockfill.common.stiffness import series
+from rockfill.engines import yade_case_runner
 from rockfill.engines.yade_case_runner import O
+from rockfill.inputs import params as rparams
+from rockfill.protocol import checkpoint, driver, equilibrium, oedometer
+from rockfill.protocol.driver import ForceNetwork, StageMeasurements
+from rockfill.specimen.grain_contacts import GrainContacts
 
-CURVE_COLUMNS = ("stage", "phase", "target_kPa", "sigma_v_kPa", "sigma_h_kPa", "eps_v", "e", "e_over_e0", "height_m",
-                 "broken_bonds", "broken_fraction", "coordination", "unbalanced", "sim_time_s", "lab_time_s",
-                 "suction_MPa", "steps", "converged")
-BREAK_COLUMNS = ("iter", "intact_iter", "time", "labTime", "stage", "bond", "a", "b", "grain", "mode", "x", "y")
 LEFT, RIGHT, BOTTOM, TOP = range(4)
+STAGE_ENDS = ("stress", "equilibrium")
 UNBREAKABLE = 1e30
 DEFAULT_MAX_STAGE_STEPS = 2_000_000
 
@@ -217,18 +214,31 @@ def specimen_to_case(spec, p, test, unbreakable=False, bond_stiffness=None, dt=N
     }
 
 
-# ---------------------------------------------------------------- the scene
+# ---------------------------------------------------------------- the engine adapter
 class YadeOedometer:
-    """A specimen built in YADE with the servo, measurements and bond bookkeeping."""
+    """A specimen built in YADE with the servo, measurements and bond bookkeeping: stock YADE
+    behind the protocol driver's EngineAdapter (rockfill.protocol.driver)."""
+
+    name = "yade"
 
     def __init__(self, spec, p, test, unbreakable=False, servo_period=1, dt=None, rh=None,
-                 bond_plus_contact=False):
-        self.spec, self.p = spec, p
+                 bond_plus_contact=False, max_stage_steps=DEFAULT_MAX_STAGE_STEPS, check_every=1000, log=print):
+        for what, v in (("max_stage_steps", max_stage_steps), ("check_every", check_every),
+                        ("servo_period", servo_period)):
+            if int(v) != v or v < 1:
+                raise ValueError(f"{what} = {v!r}: must be a whole number >= 1")
         L = p["loading"]
+        if L["stage_end"] not in STAGE_ENDS:
+            raise rparams.InputFileError(f"loading.stage_end = {L['stage_end']!r}: allowed "
+                                         f"{', '.join(map(repr, STAGE_ENDS))}")
+        self.spec, self.p, self.test, self.log = spec, p, test, log or (lambda m: None)
+        self.unbreakable = bool(unbreakable)
+        self.max_stage_steps, self.check_every, self.servo_period = int(max_stage_steps), int(check_every), int(servo_period)
         self.vmax, self.band = float(L["wall_speed"]), float(L["servo_band"])
         self.deadband = 0.5 * float(L["stress_tolerance"])   # as our runner's OedometerServo.deadband
         self.step_gain = float(equilibrium.SERVO_STEP_GAIN)    # as our runner's OedometerServo.stepGain
-        self.kb = bond_stiffness_of_test(p, test, rh)
+        self.kb = self.kb0 = bond_stiffness_of_test(p, test, rh)
+        self.rh = None if rh is None else float(rh)
         self.plus_contact = bool(bond_plus_contact)
         self.case = specimen_to_case(spec, p, test, unbreakable=unbreakable, bond_stiffness=self.kb, dt=dt,
                                      servo_period=servo_period, bond_plus_contact=bond_plus_contact)
@@ -238,13 +248,20 @@ class YadeOedometer:
         self.sc = yade_case_runner.build_scene(self.case, record=self._servo)
         self.walls = list(self.sc.wall_ids)
         self.bond_index = intact_bond_indices(spec)
-        self.grain_of_disk = np.asarray(spec.a["clump_grain"])[np.asarray(spec.a["disk_clump"])]
-        self.solid = float(np.sum(np.pi * np.asarray(spec.a["disk_r"]) ** 2))
+        a = spec.a
+        self.clump_of_disk = np.asarray(a["disk_clump"], dtype=np.int64)
+        self.grain_of_disk = np.asarray(a["clump_grain"], dtype=np.int64)[self.clump_of_disk]
+        self.disk_area = np.pi * np.asarray(a["disk_r"], dtype=float) ** 2
+        self.solid = float(np.sum(self.disk_area))
+        self.envelope = spec.envelope_area()
+        self.disk_of_sphere = {sid: k for k, sid in enumerate(self.sc.sphere_ids)}
         self.n_bodies = len(set(self.sc.disk_body))
         self.sphere_set = set(self.sc.sphere_ids)
         self.width = abs(self._pos(RIGHT)[0] - self._pos(LEFT)[0])
         self.bonds0 = len(self.sc.bond_ids)
-        self.break_stage = []          # stage of each entry of sc.breaks
+        self.stage, self.lab_time = 0, 0.0
+        self.contacts_checked = False
+        self.info = {}  # more entries of the manifest's 'yade' section (run_reference: argv, the file's checksum)
 
     # ---- servo (PyRunner between the InteractionLoop and the NewtonIntegrator)
     def wall_stiffness(self, w):
@@ -316,92 +333,209 @@ class YadeOedometer:
     def void_ratio(self):
         return (self.width * self.height() - self.solid) / self.solid
 
+    def envelope_void_ratio(self):
+        """e on the grains' envelopes (their exo-disks), as our engine's."""
+        return (self.width * self.height() - self.envelope) / self.envelope
+
     def unbalanced(self):
         from yade import utils
         return float(utils.unbalancedForce())
 
-    def coordination(self):
-        """2 x touching disk-disk interactions (between different bodies) / bodies."""
-        n = 0
-        ss = self.sphere_set
-        for i in O.interactions:
-            if i.isReal and i.id1 in ss and i.id2 in ss and i.geom.penetrationDepth > 0.0:
-                n += 1
-        return 2.0 * n / max(self.n_bodies, 1)
+    def box(self):
+        return (self._pos(LEFT)[0], self._pos(RIGHT)[0], self._pos(BOTTOM)[1], self._pos(TOP)[1])
 
-    def scan(self, stage):
-        """Scan the bonds, tag new breaks with the stage; returns broken bonds (cumulative)."""
+    def _contacts(self):
+        """One pass over YADE's real interactions: a table of the disk-disk ones that touch
+        (penetrationDepth > 0) or are intact bonds (disk a, disk b: the case's indices of id1,
+        id2; fn, compression +; fs along the tangent (-ny, nx); fx, fy: the force on b;
+        touching; bonded), and the disks touching a wall."""
+        kind, disk = self.sc.kind, self.disk_of_sphere
+        rows, wall_disks = [], []
+        for i in O.interactions:
+            if not i.isReal:
+                continue
+            pen = i.geom.penetrationDepth
+            if kind[i.id1][0] == "wall" or kind[i.id2][0] == "wall":
+                if pen > 0.0:
+                    wall_disks.append(disk[i.id2] if kind[i.id1][0] == "wall" else disk[i.id1])
+                continue
+            bonded = yade_case_runner.is_intact_bond(i.phys)
+            if pen <= 0.0 and not bonded:
+                continue
+            n, fn, fs = i.geom.normal, i.phys.normalForce, i.phys.shearForce
+            rows.append((disk[i.id1], disk[i.id2], fn.dot(n), fs[1] * n[0] - fs[0] * n[1], fn[0] + fs[0], fn[1] + fs[1],
+                         pen > 0.0, bonded))
+        cols = list(zip(*rows)) if rows else [()] * 8
+        table = {k: np.asarray(v, dtype=np.int64 if k in ("a", "b") else bool if k in ("touching", "bonded") else float)
+                 for k, v in zip(("a", "b", "fn", "fs", "fx", "fy", "touching", "bonded"), cols)}
+        return table, np.asarray(wall_disks, dtype=np.int64)
+
+    def _disk_positions(self):
+        return np.array([(p[0], p[1]) for p in (O.bodies[s].state.pos for s in self.sc.sphere_ids)], dtype=float)
+
+    def _grain_contacts(self, table, wall_disks):
+        g, t = self.grain_of_disk, table["touching"]
+        xy = self._disk_positions()
+        mass = np.bincount(g, self.disk_area, minlength=self.spec.n_grains)
+        centroid = np.column_stack([np.bincount(g, self.disk_area * xy[:, k], minlength=self.spec.n_grains) / mass
+                                    for k in (0, 1)])
+        return GrainContacts(g[table["a"][t]], g[table["b"][t]], table["fn"][t], table["fs"][t], table["fx"][t],
+                             table["fy"][t], g[wall_disks], self.spec.n_grains, centroid, self.width * self.height())
+
+    def _fragments(self):
+        """(grain, equivalent diameter) of each fragment: the clumps joined by intact bonds."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        n = self.spec.n_clumps
+        intact = [pair for pair, state in zip(self.sc.bond_pairs, self.sc.bond_state) if state == "intact"]
+        ci = np.array([self.clump_of_disk[i] for i, _ in intact], dtype=np.int64)
+        cj = np.array([self.clump_of_disk[j] for _, j in intact], dtype=np.int64)
+        count, label = connected_components(coo_matrix((np.ones(len(ci)), (ci, cj)), shape=(n, n)), directed=False)
+        area = np.bincount(label[self.clump_of_disk], weights=self.disk_area, minlength=count)
+        grain = np.empty(count, dtype=np.int64)
+        grain[label] = np.asarray(self.spec.a["clump_grain"], dtype=np.int64)
+        return grain, np.sqrt(4.0 * area / np.pi)
+
+    def measure(self):
+        self.scan()
+        table, wall_disks = self._contacts()
+        grain, diameter = self._fragments()
+        return StageMeasurements(
+            sigma_v=self.sigma_v(), sigma_h=self.sigma_h(), height=self.height(), e=self.void_ratio(),
+            e_envelope=self.envelope_void_ratio(), intact_bonds=self.sc.n_intact,
+            coordination=2.0 * int(np.sum(table["touching"])) / max(self.n_bodies, 1), unbalanced=self.unbalanced(),
+            sim_time=float(O.time), lab_time=self.lab_time, suction=rf.kelvinSuction(self.rh) + 0.0,
+            contacts=self._grain_contacts(table, wall_disks), fragment_grain=grain, fragment_diameter=diameter)
+
+    def force_network(self):
+        table, _ = self._contacts()
+        xy = self._disk_positions()
+        a, b = table["a"], table["b"]
+        snap = {"a": a, "b": b, "xa": xy[a, 0], "ya": xy[a, 1], "xb": xy[b, 0], "yb": xy[b, 1], "fn": table["fn"],
+                "fs": table["fs"], "bonded": table["bonded"].astype(np.int64)}
+        disks = {"x": xy[:, 0], "y": xy[:, 1], "r": np.asarray(self.spec.a["disk_r"], dtype=float),
+                 "clump": self.clump_of_disk, "grain": self.grain_of_disk}
+        return ForceNetwork(snap, disks, self.box())
+
+    # ---- bonds
+    def scan(self):
+        """Scan the bonds and tag new breaks with the stage, the lab time, the DEM time and the
+        bond's place (the midpoint of its disks' centres when the scan saw it broken)."""
         n0 = len(self.sc.breaks)
         yade_case_runner.scan_bonds(self.sc)
         for br in self.sc.breaks[n0:]:
             i, j = br["pair"]
             pa = O.bodies[self.sc.sphere_ids[i]].state.pos
             pb = O.bodies[self.sc.sphere_ids[j]].state.pos
-            br.update(stage=stage, time=br["step"] * O.dt, x=0.5 * (pa[0] + pb[0]), y=0.5 * (pa[1] + pb[1]))
+            br.update(stage=self.stage, lab_time=self.lab_time, time=br["step"] * O.dt, x=0.5 * (pa[0] + pb[0]),
+                      y=0.5 * (pa[1] + pb[1]))
         return self.bonds0 - self.sc.n_intact
 
+    def break_events(self):
+        """The bond-break log in our engine's columns (rockfill.BREAK_COLUMNS): iter is the step of
+        the first scan that saw the bond broken (at most check_every steps after the break),
+        mode 1 (tension: the interaction erased) or 2 (shear: cohesionBroken); sigma and tau
+        are NaN (YADE keeps no bond stress: its law erases a bond at the break and the scan comes
+        after it), damage 0 (no E2)."""
+        breaks, nan = self.sc.breaks, float("nan")
+        values = {"iter": [br["step"] for br in breaks], "time": [br.get("time", br["step"] * O.dt) for br in breaks],
+                  "labTime": [br.get("lab_time", 0.0) for br in breaks],
+                  "stage": [br.get("stage", -1) for br in breaks],
+                  "bond": [self.bond_index[br["bond"]] for br in breaks], "a": [br["pair"][0] for br in breaks],
+                  "b": [br["pair"][1] for br in breaks], "grain": [self.grain_of_disk[br["pair"][0]] for br in breaks],
+                  "mode": [BREAK_MODE_CODES[br["mode"]] for br in breaks], "x": [br.get("x", nan) for br in breaks],
+                  "y": [br.get("y", nan) for br in breaks], "sigma": [nan] * len(breaks), "tau": [nan] * len(breaks),
+                  "damage": [0.0] * len(breaks)}
+        return {c: np.asarray(values[c], dtype=np.int64 if c in rf._INT_COLUMNS else float) for c in rf.BREAK_COLUMNS}
+
     def set_bond_stiffness(self, kb):
-        self.scan(None)
+        self.scan()
         kn, ks = yade_bond_stiffness(self.spec, self.p, kb, self.plus_contact)
         yade_case_runner.set_bond_stiffness(self.sc, kn, ks, keep_force=True)
         self.kb = kb
 
+    # ---- running (driver.EngineAdapter)
+    def begin_stage(self, stage):
+        self.stage = stage
 
-# ---------------------------------------------------------------- output
-def _fmt(v):
-    if isinstance(v, (bool, np.bool_)):
-        return str(int(v))
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, str):
-        return v
-    if v is None:
-        return ""
-    return f"{float(v):.10g}"
+    def set_relative_humidity(self, rh):
+        """The bond stiffness of the new RH on every live bond (bond_stiffness_for_rh), the force
+        kept; nothing to do when the stiffness does not change (the scene was built at the
+        initial RH's)."""
+        rh = float(rh)
+        kb = bond_stiffness_for_rh(self.p, rh) if rh != self.rh else self.kb
+        self.rh = rh
+        if kb == self.kb:
+            return
+        self.set_bond_stiffness(kb)
+        yade_case_runner.check_contacts(self.sc)
+        self.log(f"stage {self.stage}: RH {rh:g}: bond stiffness {kb:.4g} N/m on the live bonds")
+
+    def set_bond_strength(self, which):
+        """The bonds' strength (forces) of the preparation (the seating) or of the test."""
+        if which not in BOND_STRENGTHS:
+            raise ValueError(f"bond strength {which!r}: allowed {', '.join(map(repr, BOND_STRENGTHS))}")
+        force = BOND_STRENGTHS[which](self.spec, self.p, self.unbreakable)
+        self.scan()
+        yade_case_runner.set_bond_strength(self.sc, force, force)
+
+    def _run(self, n):
+        O.run(n, True)
+        self.scan()
+        if not self.contacts_checked:  # the contact values, once contacts exist
+            yade_case_runner.check_contacts(self.sc)
+            self.contacts_checked = True
+
+    def equilibrate(self, target):
+        L = self.p["loading"]
+        self.target = target = float(target)
+        return equilibrium.servo_then_hold(self._run, self.sigma_v, self.unbalanced, self.hold, target,
+                                           float(L["stress_tolerance"]), float(L["unbalanced_force"]),
+                                           self.max_stage_steps, chunk=self.check_every,
+                                           at_rest=L["stage_end"] == "equilibrium")
+
+    def advance_lab_time(self, hours):
+        """Lab time only: stock YADE has no time-dependent bond law (no E2)."""
+        self.lab_time += float(hours) * 3600.0
+        return 0
+
+    def attach_checkpoints(self, outdir, identity, record, every_steps=None, every_s=None, log=print):
+        if every_steps is not None or every_s is not None:
+            raise ValueError("the stock-YADE reference takes no checkpoints (checkpoint_every_steps, "
+                             "checkpoint_every_s must be None)")
+        return checkpoint.NoCheckpoints()
+
+    def finish(self):
+        yade_case_runner.check_contacts(self.sc)
+        self.stop_walls()
+
+    def manifest(self):
+        bonds = self.case["bonds"]
+        yade = {"yade_version": _yade_version(), "dt": self.case["dt"],
+                "dt_rule": "0.5 x rockfill criticalDt of the specimen (test properties, stiffest bond stiffness of the "
+                           "protocol)",
+                "servo_period": self.servo_period, "servo_deadband": self.deadband, "servo_band": self.band,
+                "servo_step_gain": self.step_gain, "stage_end": self.p["loading"]["stage_end"],
+                "check_every": self.check_every, "max_stage_steps": self.max_stage_steps,
+                "unbreakable": self.unbreakable, "bond_stiffness_N_per_m": self.kb0,
+                "bond_plus_contact": self.plus_contact, "bond_kn_N_per_m": bonds["kn"], "bond_ks_N_per_m": bonds["ks"],
+                "bond_normal_strength_N": bonds["normal_strength"], "bond_shear_strength_N": bonds["shear_strength"],
+                "bond_strength_seating_N": seating_bond_strength_force(self.spec, self.p, self.unbreakable),
+                "bond_area_ref_m2": self.spec.bond_area_ref(self.p), "bond_moment": True,
+                "bond_stiffness_by_rh": rh_stiffness_table(self.p), "bonds": len(bonds["pairs"]),
+                "bodies": self.n_bodies, "clumps": self.sc.n_clumps,
+                "bonded_contact_law": "Law2_ScGeom6D_CohFrictPhys_CohesionMoment (bonds: kn, ks of the bond only)",
+                "broken_bonds": "interaction gone (tension, mode 1) or cohesionBroken (shear, mode 2), scanned every "
+                                "check",
+                "effects_note": "stock YADE runs no candidate effect: 'effects' holds our engine's defaults (all off)",
+                "servo_calls": self.servo_calls, "breaks": len(self.sc.breaks)}
+        yade.update(self.info)
+        return {"effects": rf.Scene().effectValues(), "threads": int(O.numThreads) if hasattr(O, "numThreads") else 1,
+                "steps": int(O.iter), "yade": yade}
 
 
-def write_curve(rows, path):
-    lines = [",".join(CURVE_COLUMNS)] + [",".join(_fmt(r[c]) for c in CURVE_COLUMNS) for r in rows]
-    atomic_write_text(path, "\n".join(lines) + "\n")
-
-
-def write_breaks(oed, lab_times, path):
-    lines = [",".join(BREAK_COLUMNS)]
-    for br in oed.sc.breaks:
-        b = int(oed.bond_index[br["bond"]])
-        i, j = br["pair"]
-        st = br.get("stage")
-        row = {"iter": br["step"], "intact_iter": br["intact_step"] if br["intact_step"] is not None else 0,
-               "time": br.get("time", br["step"] * O.dt), "labTime": lab_times.get(st, 0.0),
-               "stage": st if st is not None else -1, "bond": b, "a": i, "b": j,
-               "grain": int(oed.grain_of_disk[i]), "mode": br["mode"], "x": br.get("x"), "y": br.get("y")}
-        lines.append(",".join(_fmt(row[c]) for c in BREAK_COLUMNS))
-    atomic_write_text(path, "\n".join(lines) + "\n")
-
-
-def curve_plot(rows, path, title):
-    """e against sigma_v (natural and log scale) and e/e0, like the study's Figures 2 and 5."""
-    import io
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    s = [max(r["sigma_v_kPa"], 1e-9) for r in rows]
-    fig, ax = plt.subplots(1, 3, figsize=(13, 4))
-    for a, key, lab in ((ax[0], "e", "void ratio e"), (ax[1], "e", "void ratio e"), (ax[2], "e_over_e0", "e / e0")):
-        a.plot(s, [r[key] for r in rows], "s-", ms=3, color="C1", label="stock YADE")
-        a.set_xlabel("vertical stress σv [kPa]")
-        a.set_ylabel(lab)
-        a.grid(True, alpha=0.3)
-        a.legend()
-    ax[1].set_xscale("log")
-    ax[0].set_title(f"{title} (YADE): natural scale")
-    ax[1].set_title("log scale")
-    ax[2].set_title("normalised")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+BOND_STRENGTHS = {"preparation": seating_bond_strength_force, "test": bond_strength_force}
+BREAK_MODE_CODES = {name: code for code, name in rf.BREAK_MODES.items()}
 
 
 def _file_sha256(path):
@@ -423,143 +557,45 @@ def _yade_version():
 # ---------------------------------------------------------------- the run
 def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=DEFAULT_MAX_STAGE_STEPS,
                   test=None, servo_period=1, check_every=1000, overwrite=False, specimen_path=None,
-                  log=print, manifest_extra=None, bond_plus_contact=False):
-    """Run the protocol on the specimen in stock YADE and write outdir/{manifest.json,
-    curve.csv, curve.png, breaks.csv} (docs/run-outputs.md); returns the curve rows (dicts
-    with the keys CURVE_COLUMNS). ``test`` (default protocol["name"]) picks the bond
-    stiffness in bond_stiffness_by_test (a protocol of another name: from its initial RH).
-    ``log``: a callable for the progress lines (None: silent)."""
-    from rockfill.common import manifest
+                  log=print, manifest_extra=None, bond_plus_contact=False, snapshot_stages=None):
+    """Run the protocol on the specimen in stock YADE through the protocol driver
+    (rockfill.protocol.driver.run_protocol) and write outdir's files in the one schema of
+    both engines (docs/run-outputs.md): manifest.json, curve.csv, curve.png, breaks.csv,
+    packing.csv, grain_sizes.csv, strong_network.csv, forcechains/; returns the curve rows.
+    ``test`` (default protocol["name"]) picks the bond stiffness in bond_stiffness_by_test (a
+    protocol of another name: from its initial RH). ``snapshot_stages``: force-chain
+    snapshots (default: driver.default_snapshot_stages). ``log``: a callable for the progress
+    lines (None: silent)."""
     log = log or (lambda m: None)
     t0 = time.perf_counter()
-    max_stage_steps = int(max_stage_steps)
-    check_every = int(check_every)
-    if max_stage_steps < 1 or check_every < 1 or int(servo_period) < 1:
-        raise ValueError(f"max_stage_steps = {max_stage_steps}, check_every = {check_every}, servo_period = "
-                         f"{servo_period}: must be >= 1")
     test = test or protocol["name"]
     if os.path.isdir(outdir) and not overwrite and any(
             os.path.exists(os.path.join(outdir, f)) for f in ("manifest.json", "curve.csv")):
         raise FileExistsError(f"{outdir}: holds a run already (manifest.json/curve.csv); use --overwrite "
                               f"(overwrite=True) or another folder")
-    os.makedirs(outdir, exist_ok=True)
-    L = p["loading"]
-    tol, ubf = float(L["stress_tolerance"]), float(L["unbalanced_force"])
-    stage_end = L["stage_end"]
-    if stage_end not in ("stress", "equilibrium"):
-        raise rparams.InputFileError(f"loading.stage_end = {stage_end!r}: allowed 'stress', 'equilibrium'")
-    init = protocol["initial"]
-    rh = float(init["relative_humidity"])
-    stages = protocol["stages"]
-
+    rh = float(protocol["initial"]["relative_humidity"])
     # dt with the stiffest bonds the protocol will use
-    kb0 = bond_stiffness_of_test(p, test, rh)
-    kbs = [kb0] + [bond_stiffness_for_rh(p, s["relative_humidity"]) for s in stages if "relative_humidity" in s]
+    kbs = [bond_stiffness_of_test(p, test, rh)] + [bond_stiffness_for_rh(p, s["relative_humidity"])
+                                                   for s in protocol["stages"] if "relative_humidity" in s]
     dt = 0.5 * critical_dt(spec, p, bond_stiffness=max(kbs))
     oed = YadeOedometer(spec, p, test, unbreakable=unbreakable, servo_period=servo_period, dt=dt, rh=rh,
-                        bond_plus_contact=bond_plus_contact)
-    bonds = oed.case["bonds"]
-    seat_strength = seating_bond_strength_force(spec, p, unbreakable)
-    yinfo = {"yade_version": _yade_version(), "dt": dt, "dt_rule": "0.5 x rockfill criticalDt of the specimen "
-             "(test properties, stiffest bond stiffness of the protocol)",
-             "servo_period": int(servo_period), "servo_deadband": oed.deadband, "servo_band": oed.band,
-             "servo_step_gain": oed.step_gain, "stage_end": stage_end, "check_every": check_every,
-             "max_stage_steps": max_stage_steps,
-             "unbreakable": bool(unbreakable), "bond_stiffness_N_per_m": kb0,
-             "bond_plus_contact": bool(bond_plus_contact), "bond_kn_N_per_m": bonds["kn"], "bond_ks_N_per_m": bonds["ks"],
-             "bond_normal_strength_N": bonds["normal_strength"], "bond_shear_strength_N": bonds["shear_strength"],
-             "bond_strength_seating_N": seat_strength,
-             "bond_area_ref_m2": spec.bond_area_ref(p), "bond_moment": True,
-             "bond_stiffness_by_rh": rh_stiffness_table(p), "bonds": len(bonds["pairs"]),
-             "bodies": oed.n_bodies, "clumps": oed.sc.n_clumps,
-             "bonded_contact_law": "Law2_ScGeom6D_CohFrictPhys_CohesionMoment (bonds: kn, ks of the bond only)",
-             "broken_bonds": "interaction gone (tension) or cohesionBroken (shear), scanned every check"}
-    spec_info = {"path": os.path.abspath(specimen_path) if specimen_path else None,
-                 "file_sha256": _file_sha256(specimen_path) if specimen_path and os.path.exists(specimen_path)
-                 else None,
-                 "sha256": spec.header.get("sha256") or spec._digest(), "seed": spec.header.get("seed"),
-                 "grains": spec.n_grains, "clumps": spec.n_clumps, "disks": spec.n_disks, "bonds": spec.n_bonds}
-    extra = {"engine": "yade", "test": test, "protocol": protocol, "effects": {},
-             "effects_note": "stock YADE runs no candidate effect (E1-E5 off)",
-             "threads": int(O.numThreads) if hasattr(O, "numThreads") else 1, "scale": spec.header.get("scale"),
-             "specimen": spec_info, "yade": yinfo, "argv": sys.argv}
-    if manifest_extra:
-        extra.update(manifest_extra)
-    seed = spec.header.get("seed")
-    manifest.write_manifest(outdir, p, seed, dict(extra, status="running"))
-
-    rows = []
-    lab = {"t": 0.0}
-    lab_times = {}
-    state = {"h0": None, "e0": None, "checked": False}
-
-    def equilibrate(target, stage):
-        oed.target = float(target)
-
-        def run(n):
-            O.run(n, True)
-            oed.scan(stage)
-            if not state["checked"]:
-                yade_case_runner.check_contacts(oed.sc)
-                state["checked"] = True
-        return equilibrium.servo_then_hold(run, oed.sigma_v, oed.unbalanced, oed.hold, target, tol, ubf,
-                                           max_stage_steps, chunk=check_every,
-                                           at_rest=stage_end == "equilibrium")
-
-    def row(stage, phase, target, steps, ok, t_stage):
-        h, e = oed.height(), oed.void_ratio()
-        if state["h0"] is None:
-            state["h0"], state["e0"] = h, e
-        broken = oed.scan(stage)
-        r = {"stage": stage, "phase": phase, "target_kPa": target / 1e3, "sigma_v_kPa": oed.sigma_v() / 1e3,
-             "sigma_h_kPa": oed.sigma_h() / 1e3, "eps_v": (state["h0"] - h) / state["h0"], "e": e,
-             "e_over_e0": e / state["e0"], "height_m": h, "broken_bonds": int(broken),
-             "broken_fraction": broken / max(oed.bonds0, 1), "coordination": oed.coordination(),
-             "unbalanced": oed.unbalanced(), "sim_time_s": float(O.time), "lab_time_s": lab["t"],
-             "suction_MPa": rf.kelvinSuction(rh) / 1e6 + 0.0, "steps": int(steps), "converged": int(ok)}
-        if not ok:
-            log(f"warning: stage {stage} ({phase}, {target / 1e3:.0f} kPa) hit the step cap ({max_stage_steps}) "
-                f"before equilibrium: sigma_v {r['sigma_v_kPa']:.1f} kPa, unbalanced {r['unbalanced']:.3g}")
-        log(f"stage {stage:2d} {phase:9s} target {target / 1e3:8.1f} kPa  sigma_v {r['sigma_v_kPa']:8.2f} kPa  "
-            f"e {e:.5f}  eps_v {r['eps_v']:.5f}  broken {broken}  steps {steps}  "
-            f"{'converged' if ok else 'NOT converged'}  {time.perf_counter() - t_stage:.1f} s "
-            f"(total {time.perf_counter() - t0:.1f} s)")
-        rows.append(r)
-        lab_times[stage] = lab["t"]
-        write_curve(rows, os.path.join(outdir, "curve.csv"))
-        write_breaks(oed, lab_times, os.path.join(outdir, "breaks.csv"))
-        curve_plot(rows, os.path.join(outdir, "curve.png"), protocol["name"])
-        return r
-
-    log(f"YADE reference {protocol['name']} (bond stiffness {kb0:.4g} N/m): {spec.n_disks} disks, "
+                        bond_plus_contact=bond_plus_contact, max_stage_steps=max_stage_steps,
+                        check_every=check_every, log=log)
+    oed.info.update(argv=sys.argv, specimen_file_sha256=_file_sha256(specimen_path)
+                    if specimen_path and os.path.exists(specimen_path) else None)
+    log(f"YADE reference {protocol['name']} (bond stiffness {oed.kb0:.4g} N/m): {spec.n_disks} disks, "
         f"{oed.n_bodies} bodies, {oed.bonds0} bonds, dt {dt:.4g} s, servo every {servo_period} steps")
-    ts = time.perf_counter()
-    target = float(init["stress"])
-    yade_case_runner.set_bond_strength(oed.sc, seat_strength, seat_strength)  # the preparation's, then the test's
-    steps, ok = equilibrate(target, 0)
-    yade_case_runner.set_bond_strength(oed.sc, bonds["normal_strength"], bonds["shear_strength"])
-    row(0, "seating", target, steps, ok, ts)
-    for i, st in enumerate(stages, start=1):
-        ts = time.perf_counter()
-        ph = st["phase"]
-        if "stress" in st:
-            target = float(st["stress"])
-        if "relative_humidity" in st:
-            rh = float(st["relative_humidity"])
-            kb = bond_stiffness_for_rh(p, rh)
-            oed.set_bond_stiffness(kb)
-            yade_case_runner.check_contacts(oed.sc)
-            log(f"stage {i}: RH {rh:g}: bond stiffness {kb:.4g} N/m on the live bonds")
-        steps, ok = equilibrate(target, i)
-        lab["t"] += float(st.get("hours", 0.0)) * 3600.0
-        row(i, ph, target, steps, ok, ts)
-    yade_case_runner.check_contacts(oed.sc)
-    oed.stop_walls()
-    manifest.write_manifest(outdir, p, seed, dict(extra, status="finished", run_seconds=time.perf_counter() - t0,
-                                               steps=int(O.iter), servo_calls=oed.servo_calls,
-                                               breaks=len(oed.sc.breaks)))
-    return rows
+    last = [time.perf_counter()]
 
-
-def dumps(o):
-    return json.dumps(o, indent=2, sort_keys=True)
+    def report(index, r):
+        now = time.perf_counter()
+        log(f"stage {index:2d} {r['phase']:9s} target {r['target_kPa']:8.1f} kPa  sigma_v {r['sigma_v_kPa']:8.2f} kPa  "
+            f"e {r['e']:.5f}  eps_v {r['eps_v']:.5f}  broken {r['broken_bonds']}  steps {r['steps']}  "
+            f"{'converged' if r['converged'] else 'NOT converged'}  {now - last[0]:.1f} s (total {now - t0:.1f} s)")
+        last[0] = now
+    extra = {"density_scaling": oedometer.density_scaling_summary(p, spec.header.get("scale", 1.0), protocol,
+                                                                  applied=False)}
+    return driver.run_protocol(oed, spec, p, protocol, outdir, test=test, specimen_path=specimen_path,
+                               snapshot_stages=snapshot_stages, max_stage_steps=oed.max_stage_steps,
+                               manifest_extra=dict(extra, **(manifest_extra or {})), report=report, log=log,
+                               started=t0)

@@ -246,13 +246,18 @@ def run_protocol(engine: EngineAdapter, spec, p: dict, protocol: dict, outdir: s
     positions.finish()
     engine.finish()
     outputs.write_tables(record, engine.break_events())
-    outputs.write_plot(record.rows, protocol["name"])
+    outputs.write_plot(record.rows, plot_title(engine, protocol))
     rows = record.rows
     outputs.write_manifest(p, run_seed, dict(fields, **engine.manifest(), status="finished",
                                              e0={"subdisks": rows[0]["e"], "envelopes": rows[0]["e_envelope"]},
                                              run_seconds=time.perf_counter() - t0,
                                              checkpoints=positions.summary(time.perf_counter() - t0)))
     return rows
+
+
+def plot_title(engine: EngineAdapter, protocol: dict) -> str:
+    """curve.png's title: the protocol's name, with the engine's when it is not ours."""
+    return protocol["name"] if engine.name == "rockfill" else f"{protocol['name']} ({engine.name})"
 
 
 def manifest_fields(engine: EngineAdapter, spec, p: dict, protocol: dict, test: str, specimen_path=None) -> dict:
