@@ -3,13 +3,15 @@
     yade-double -n -j1 -x scripts/yade_reference.py --specimen specimen.npz --test DU50.1 --out DIR
                 [--overwrite] [--max-stage-steps N] [--unbreakable] [--set name=value ...]
                 [--params study.json] [--servo-period K] [--check-every K] [--bond-plus-contact]
-                [--quiet]
+                [--snapshots 2,6,10,11] [--quiet]
 
 Builds the specimen in stock YADE 2023.02a (clumps of spheres with blockedDOFs='zXY',
-CohFrictMat bonds, four walls; mapping in scripts/rockfill/yade_oedometer.py), runs the test's
-protocol (seating at the initial stress, then each stage) with a servo on the top and bottom
-walls that mirrors our engine's OedometerServo, and writes manifest.json (engine "yade"),
-curve.csv (rewritten after each stage), curve.png and breaks.csv into DIR, atomically.
+CohFrictMat bonds, four walls; mapping in scripts/rockfill/engines/yade_oedometer.py), runs the
+test's protocol through the protocol driver our engine's runs use (seating at the initial
+stress, then each stage) with a servo on the top and bottom walls that mirrors our engine's
+OedometerServo, and writes our engine's files, in the same schema, into DIR (manifest.json with
+engine "yade", curve.csv, curve.png, breaks.csv, packing.csv, grain_sizes.csv,
+strong_network.csv, forcechains/; docs/run-outputs.md), atomically, the tables after each stage.
 """
 import argparse
 import os
@@ -45,12 +47,18 @@ def main(argv):
                          "stiffness of a bonded pair; default: the bond stiffness alone)")
     ap.add_argument("--check-every", type=int, default=1000, metavar="K",
                     help="stage-end check (and bond scan) every K steps (default 1000)")
+    ap.add_argument("--snapshots", default=None,
+                    help="stages for force-chain snapshots, e.g. 2,6,10,11 (default: like Figure 4)")
     ap.add_argument("--quiet", action="store_true", help="no progress lines")
     a = ap.parse_args(argv)
     if not (a.max_stage_steps >= 1) or a.max_stage_steps != int(a.max_stage_steps):
         ap.error(f"--max-stage-steps = {a.max_stage_steps:g}: must be a whole number >= 1")
     if a.servo_period < 1 or a.check_every < 1:
-        ap.error("--servo-period and --check-every must be >= 1")
+        ap.error(f"--servo-period = {a.servo_period}, --check-every = {a.check_every}: both must be >= 1")
+    try:
+        snaps = [int(x) for x in a.snapshots.split(",")] if a.snapshots else None
+    except ValueError:
+        ap.error(f"--snapshots = {a.snapshots!r}: stage numbers separated by commas, e.g. 2,6,10,11")
     log = (lambda m: None) if a.quiet else (lambda m: print(m, flush=True))
     try:
         p = params.override(params.load_study(a.params), a.set)
@@ -61,7 +69,7 @@ def main(argv):
                                             max_stage_steps=int(a.max_stage_steps), servo_period=a.servo_period,
                                             check_every=a.check_every, overwrite=a.overwrite,
                                             specimen_path=a.specimen, log=log,
-                                            bond_plus_contact=a.bond_plus_contact)
+                                            bond_plus_contact=a.bond_plus_contact, snapshot_stages=snaps)
     except (InputFileError, FileExistsError) as e:
         print(f"yade_reference.py: error: {e}", file=sys.stderr)
         return 2

@@ -1,10 +1,13 @@
 """The stock-YADE reference run of the oedometer (docs/run-outputs.md, engine "yade").
 
-Import this only inside ``yade-double`` (it imports yade_case, hence yade). The same specimen
-file as our engine's run is turned into a ``rockfill-case/1`` dict (specimen_to_case), built
-in stock YADE 2023.02a by yade_case.build_scene (clumps of spheres with blockedDOFs='zXY',
-unit-thickness disk masses, CohFrictMat bonds edited per pair, Wall bodies), and driven
-through the protocol's stages by a servo that mirrors our engine's OedometerServo.
+Import this only inside ``yade-double`` (it imports yade_case_runner, hence yade). The same
+specimen file as our engine's run is turned into a ``rockfill-case/1`` dict (specimen_to_case),
+built in stock YADE 2023.02a by yade_case_runner.build_scene (clumps of spheres with
+blockedDOFs='zXY', unit-thickness disk masses, CohFrictMat bonds edited per pair, Wall bodies),
+and driven through the protocol's stages by a servo that mirrors our engine's OedometerServo.
+YadeOedometer is stock YADE behind the protocol driver's EngineAdapter: run_reference runs the
+same stage loop as our engine's runs (rockfill.protocol.driver.run_stage) and writes the same
+files in the same schema (rockfill.protocol.outputs).
 
     from rockfill.inputs import params
     from rockfill.specimen import builder as specimen
@@ -60,10 +63,13 @@ Mapping (all choices are recorded in the manifest under "yade"):
   tolerance the walls stop (the servo sets 0) and the packing settles, and the stage ends when,
   with the walls held, sigma_v is within the tolerance and utils.unbalancedForce() <
   loading.unbalanced_force. Either way at ``max_stage_steps`` a stage ends with converged = 0.
-- Broken bonds: yade_case.scan_bonds at every check (interaction gone -> "tension",
-  cohesionBroken -> "shear").
+- Broken bonds: yade_case_runner.scan_bonds at every check (interaction gone -> mode 1,
+  tension; cohesionBroken -> mode 2, shear), written in our engine's breaks.csv columns
+  (break_events: sigma, tau NaN, damage 0).
 - Coordination: 2 x touching (penetrationDepth > 0) disk-disk interactions / bodies (clumps
-  and free disks), as our engine counts touching contacts.
+  and free disks), as our engine counts touching contacts; e_envelope on the grains' exo-disks,
+  as ours; packing.csv, fragments and force chains from the same interactions (measure,
+  force_network).
 """
 import hashlib
 import os
