@@ -17,7 +17,7 @@ from rockfill.specimen.builder import BOTTOM, LEFT, RIGHT, TOP
 BOND_STRENGTHS = ("preparation", "test")
 
 
-def suction_map(spec, p):
+def suction_map(spec, p: dict):
     """The study's bond stiffness per test, placed at each test's suction (Kelvin, 20 C), as the
     law's stress per displacement."""
     pts = []
@@ -77,7 +77,7 @@ class RockfillOedometer:
         S, w = self.S, self.walls
         return (S.wallPoint(w[LEFT])[0], S.wallPoint(w[RIGHT])[0], S.wallPoint(w[BOTTOM])[1], S.wallPoint(w[TOP])[1])
 
-    def measure(self):
+    def measure(self) -> StageMeasurements:
         S = self.S
         fr = S.fragments()
         return StageMeasurements(sigma_v=self.sigma_v(), sigma_h=self.servo.lateralStress(S), height=self.height(),
@@ -87,23 +87,23 @@ class RockfillOedometer:
                                  contacts=grain_contacts.of_scene(S, self.walls), fragment_grain=fr["grain"],
                                  fragment_diameter=fr["diameter"])
 
-    def force_network(self):
+    def force_network(self) -> ForceNetwork:
         return ForceNetwork(forcechains.snapshot(self.S), forcechains.disks(self.S), self.box())
 
-    def break_events(self):
+    def break_events(self) -> dict:
         return self.S.breakEvents()
 
-    def manifest(self):
+    def manifest(self) -> dict:
         return {"effects": self.S.effectValues(), "threads": rf.numThreads(), "steps": self.S.iter}
 
     # ---- running
-    def begin_stage(self, stage):
+    def begin_stage(self, stage: int) -> None:
         self.S.stage = stage
 
-    def set_relative_humidity(self, rh):
+    def set_relative_humidity(self, rh: float) -> None:
         self.S.setRelativeHumidity(rh)
 
-    def equilibrate(self, target):
+    def equilibrate(self, target: float) -> tuple:
         """Servo, then hold, at `target` Pa until in equilibrium (or the step cap): docs/oedometer.md."""
         S, L = self.S, self.p["loading"]
         self.servo.targetStress = target
@@ -114,10 +114,10 @@ class RockfillOedometer:
                                                at_rest=L["stage_end"] == "equilibrium", **hooks)
         return self.checkpoints.call(call) if self.checkpoints else call()
 
-    def hold(self, flag):
+    def hold(self, flag: bool) -> None:
         self.servo.active = not flag
 
-    def set_bond_strength(self, which):
+    def set_bond_strength(self, which: str) -> None:
         """The bonds' strength of the preparation (during the seating, which ends the study's
         preparation at 5 kPa: no bond broke there) or of the test (from the first stage on)."""
         if which not in BOND_STRENGTHS:
@@ -125,7 +125,7 @@ class RockfillOedometer:
         s = self.spec.bond_strength(self.p, self.p[which]["bond_strength"])
         self.S.setBondProperties(-1, -1, s, s)
 
-    def advance_lab_time(self, hours):
+    def advance_lab_time(self, hours: float) -> int:
         """Advance lab time by the stage's duration: with E2 on, as a hold (log-spaced lab-time
         increments with re-equilibration at the current target), else in one go. Returns the
         steps of the re-equilibrations."""
@@ -143,9 +143,10 @@ class RockfillOedometer:
         self.S.advanceLabTime(hours * 3600.0)
         return 0
 
-    def attach_checkpoints(self, outdir, identity, record, every_steps=None, every_s=None, log=print):
+    def attach_checkpoints(self, outdir: str, identity: dict, record, every_steps=None, every_s=None,
+                           log=print):
         self.checkpoints = checkpoint.RunCheckpoints(self.S, record, outdir, identity, every_steps, every_s, log)
         return self.checkpoints
 
-    def finish(self):
+    def finish(self) -> None:
         pass

@@ -75,6 +75,7 @@ import hashlib
 import os
 import sys
 import time
+from typing import Optional
 
 import numpy as np
 
@@ -262,7 +263,6 @@ class YadeOedometer:
         self.envelope = spec.envelope_area()
         self.disk_of_sphere = {sid: k for k, sid in enumerate(self.sc.sphere_ids)}
         self.n_bodies = len(set(self.sc.disk_body))
-        self.sphere_set = set(self.sc.sphere_ids)
         self.width = abs(self._pos(RIGHT)[0] - self._pos(LEFT)[0])
         self.bonds0 = len(self.sc.bond_ids)
         self.stage, self.lab_time = 0, 0.0
@@ -297,7 +297,7 @@ class YadeOedometer:
         limit = self.step_gain * abs(err) * self.width / (k * O.dt)
         return max(-limit, min(limit, v))
 
-    def hold(self, flag):
+    def hold(self, flag: bool) -> None:
         """Walls held (True) or servoed (False): rockfill.protocol.equilibrium's servo-then-hold."""
         self.held = bool(flag)
 
@@ -402,7 +402,7 @@ class YadeOedometer:
         grain[label] = np.asarray(self.spec.a["clump_grain"], dtype=np.int64)
         return grain, np.sqrt(4.0 * area / np.pi)
 
-    def measure(self):
+    def measure(self) -> StageMeasurements:
         self.scan()
         table, wall_disks = self._contacts()
         grain, diameter = self._fragments()
@@ -413,7 +413,7 @@ class YadeOedometer:
             sim_time=float(O.time), lab_time=self.lab_time, suction=rf.kelvinSuction(self.rh) + 0.0,
             contacts=self._grain_contacts(table, wall_disks), fragment_grain=grain, fragment_diameter=diameter)
 
-    def force_network(self):
+    def force_network(self) -> ForceNetwork:
         table, _ = self._contacts()
         xy = self._disk_positions()
         a, b = table["a"], table["b"]
@@ -437,7 +437,7 @@ class YadeOedometer:
                       y=0.5 * (pa[1] + pb[1]))
         return self.bonds0 - self.sc.n_intact
 
-    def break_events(self):
+    def break_events(self) -> dict:
         """The bond-break log in our engine's columns (rockfill.BREAK_COLUMNS): iter is the step of
         the first scan that saw the bond broken (at most check_every steps after the break),
         mode 1 (tension: the interaction erased) or 2 (shear: cohesionBroken); sigma and tau
@@ -461,10 +461,10 @@ class YadeOedometer:
         self.kb = kb
 
     # ---- running (driver.EngineAdapter)
-    def begin_stage(self, stage):
+    def begin_stage(self, stage: int) -> None:
         self.stage = stage
 
-    def set_relative_humidity(self, rh):
+    def set_relative_humidity(self, rh: float) -> None:
         """The bond stiffness of the new RH on every live bond (bond_stiffness_for_rh), the force
         kept; nothing to do when the stiffness does not change (the scene was built at the
         initial RH's)."""
@@ -477,7 +477,7 @@ class YadeOedometer:
         yade_case_runner.check_contacts(self.sc)
         self.log(f"stage {self.stage}: RH {rh:g}: bond stiffness {kb:.4g} N/m on the live bonds")
 
-    def set_bond_strength(self, which):
+    def set_bond_strength(self, which: str) -> None:
         """The bonds' strength (forces) of the preparation (the seating) or of the test."""
         if which not in BOND_STRENGTHS:
             raise ValueError(f"bond strength {which!r}: allowed {', '.join(map(repr, BOND_STRENGTHS))}")
@@ -492,7 +492,7 @@ class YadeOedometer:
             yade_case_runner.check_contacts(self.sc)
             self.contacts_checked = True
 
-    def equilibrate(self, target):
+    def equilibrate(self, target: float) -> tuple:
         L = self.p["loading"]
         self.target = target = float(target)
         return equilibrium.servo_then_hold(self._run, self.sigma_v, self.unbalanced, self.hold, target,
@@ -500,22 +500,23 @@ class YadeOedometer:
                                            self.max_stage_steps, chunk=self.check_every,
                                            at_rest=L["stage_end"] == "equilibrium")
 
-    def advance_lab_time(self, hours):
+    def advance_lab_time(self, hours: float) -> int:
         """Lab time only: stock YADE has no time-dependent bond law (no E2)."""
         self.lab_time += float(hours) * 3600.0
         return 0
 
-    def attach_checkpoints(self, outdir, identity, record, every_steps=None, every_s=None, log=print):
+    def attach_checkpoints(self, outdir: str, identity: dict, record, every_steps=None, every_s=None,
+                           log=print):
         if every_steps is not None or every_s is not None:
             raise ValueError("the stock-YADE reference takes no checkpoints (checkpoint_every_steps, "
                              "checkpoint_every_s must be None)")
         return checkpoint.NoCheckpoints()
 
-    def finish(self):
+    def finish(self) -> None:
         yade_case_runner.check_contacts(self.sc)
         self.stop_walls()
 
-    def manifest(self):
+    def manifest(self) -> dict:
         bonds = self.case["bonds"]
         yade = {"yade_version": _yade_version(), "dt": self.case["dt"],
                 "dt_rule": "0.5 x rockfill criticalDt of the specimen (test properties, stiffest bond stiffness of the "
@@ -561,9 +562,11 @@ def _yade_version():
 
 
 # ---------------------------------------------------------------- the run
-def run_reference(spec, p, protocol, outdir, unbreakable=False, max_stage_steps=DEFAULT_MAX_STAGE_STEPS,
-                  test=None, servo_period=1, check_every=1000, overwrite=False, specimen_path=None,
-                  log=print, manifest_extra=None, bond_plus_contact=False, snapshot_stages=None):
+def run_reference(spec, p: dict, protocol: dict, outdir: str, unbreakable: bool = False,
+                  max_stage_steps: int = DEFAULT_MAX_STAGE_STEPS, test: Optional[str] = None, servo_period: int = 1,
+                  check_every: int = 1000, overwrite: bool = False, specimen_path: Optional[str] = None, log=print,
+                  manifest_extra: Optional[dict] = None, bond_plus_contact: bool = False,
+                  snapshot_stages=None) -> list:
     """Run the protocol on the specimen in stock YADE through the protocol driver
     (rockfill.protocol.driver.run_protocol) and write outdir's files in the one schema of
     both engines (docs/run-outputs.md): manifest.json, curve.csv, curve.png, breaks.csv,

@@ -289,13 +289,13 @@ def plot_files(stem, box=None, title=""):
     return stem + ".png", stem + "_top.png"
 
 
-def write_all(S, outdir, name, box, title=""):
+def write_all(S, outdir: str, name: str, box: tuple, title: str = "") -> dict:
     """The snapshot files of our engine's scene (write_snapshot); returns the strong-network
     statistics."""
     return write_snapshot(snapshot(S), disks(S), outdir, name, box, title)
 
 
-def write_snapshot(snap, dk, outdir, name, box, title=""):
+def write_snapshot(snap: dict, dk: dict, outdir: str, name: str, box: tuple, title: str = "") -> dict:
     """Contacts CSV, disks CSV, VTP and the two PNGs (drawn from the CSVs) of a force network
     (snap: CSV_COLUMNS, dk: DISK_COLUMNS, from either engine); returns the strong-network
     statistics."""

@@ -48,7 +48,7 @@ def check_quasi_static(p, scale, protocol):
     return i
 
 
-def density_scaling_summary(p, scale, protocol, applied=True):
+def density_scaling_summary(p: dict, scale: float, protocol: dict, applied: bool = True) -> dict:
     """The manifest's density_scaling: the factor on the inertial masses and the inertial number
     at the seating stress. applied=False: an engine that runs true masses (the stock-YADE
     reference), whose factor is 1."""
