@@ -1,1 +1,1 @@
-"""The engines a case or a protocol runs on: the engine-neutral case format (case_format), our engine (rockfill_case_runner) and stock YADE (yade_case_runner, yade_oedometer, yade_entry)."""
+"""The engines a case or a protocol runs on: the engine-neutral case format (case_format), our engine (its one scene builder rockfill_scene, rockfill_case_runner, and rockfill_engine, its adapter for the protocol driver) and stock YADE (yade_case_runner, yade_oedometer: its adapter and reference run, yade_entry)."""

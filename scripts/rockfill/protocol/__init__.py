@@ -1,1 +1,1 @@
-"""Running a protocol on a specimen: the oedometer stage driver (oedometer), cycling to equilibrium (equilibrium), lab-time holds (holds), checkpoints, force chains and the packing state written at stage ends."""
+"""Running a protocol on a specimen: the stage driver for both engines (driver: run_stage, run_protocol, EngineAdapter), our engine's oedometer test (oedometer), the output files and their schema (outputs), cycling to equilibrium (equilibrium), lab-time holds (holds), checkpoints, force chains and the packing state written at stage ends."""
