@@ -1,7 +1,7 @@
 """Run a ``rockfill-case/1`` case (docs/case-format.md) in stock YADE 2023.02a.
 
-Import this only inside ``yade-double``. It imports no other rockfill module, so it can be
-loaded by file path without ``rockfill/__init__.py``.
+Import this only inside ``yade-double``. Of rockfill it needs only the case format
+(rockfill.engines.case_format: validation and the series rule).
 
 How the case maps onto YADE:
 
