@@ -289,12 +289,18 @@ def plot_files(stem, box=None, title=""):
     return stem + ".png", stem + "_top.png"
 
 
-def write_all(S, outdir, name, box, title=""):
-    """Contacts CSV, disks CSV, VTP and the two PNGs (drawn from the CSVs) of the scene's force
-    network; returns the strong-network statistics."""
+def write_all(S, outdir: str, name: str, box: tuple, title: str = "") -> dict:
+    """The snapshot files of our engine's scene (write_snapshot); returns the strong-network
+    statistics."""
+    return write_snapshot(snapshot(S), disks(S), outdir, name, box, title)
+
+
+def write_snapshot(snap: dict, dk: dict, outdir: str, name: str, box: tuple, title: str = "") -> dict:
+    """Contacts CSV, disks CSV, VTP and the two PNGs (drawn from the CSVs) of a force network
+    (snap: CSV_COLUMNS, dk: DISK_COLUMNS, from either engine); returns the strong-network
+    statistics."""
     os.makedirs(outdir, exist_ok=True)
     stem = os.path.join(outdir, name)
-    snap, dk = snapshot(S), disks(S)
     write_csv(snap, stem + ".csv")
     write_table(dk, DISK_COLUMNS, stem + "_disks.csv")
     write_vtp(snap, np.column_stack([dk["x"], dk["y"]]), dk["r"], stem + ".vtp")

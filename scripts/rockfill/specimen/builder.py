@@ -19,6 +19,9 @@ import numpy as np
 import rockfill as rf
 
 from rockfill.common.atomic import atomic_write_bytes
+from rockfill.common.stiffness import series
+from rockfill.engines import rockfill_scene
+from rockfill.specimen import grain_contacts
 from rockfill.inputs.params import InputFileError
 
 FORMAT = "rockfill-specimen/2"
@@ -162,8 +165,6 @@ class Specimen:
         stock-YADE reference): each wall moved out so that its total contact force stays what it
         was with the preparation's wall stiffness (the test walls are 40 times stiffer). Our
         engine keeps the walls where they are and the forces (scene())."""
-        def series(a, b):
-            return a * b / (a + b) if a + b > 0 else 0.0
         k_prep = series(p["preparation"]["wall_stiffness"], p["preparation"]["normal_stiffness"])
         k_test = series(p["test"]["wall_stiffness"], p["test"]["normal_stiffness"])
         a = self.a
@@ -233,25 +234,21 @@ class Specimen:
             raise ValueError(f"stage = {stage!r}: allowed 'preparation', 'test'")
         if threads:
             rf.setNumThreads(threads)
-        S = rf.Scene()
         grain, wall = self.materials(p, "preparation", bond_stiffness)
-        mat, wmat = S.addMaterial(grain), S.addMaterial(wall)
         a = self.a
-        S.addClumps(a["disk_x"], a["disk_y"], a["disk_r"], a["disk_clump"].astype(float), mat)
-        S.setGrains(a["clump_grain"].astype(float))
         x0, x1, y0, y1 = self.box()
-        walls = rf.box(S, x0, y0, x1, y1, wmat)
-        S.setWallLateral(walls[LEFT], True)
-        S.setWallLateral(walls[RIGHT], True)
+        built = rockfill_scene.build_scene(a["disk_x"], a["disk_y"], a["disk_r"], a["disk_clump"], grain,
+                                           rockfill_scene.box_walls(x0, y0, x1, y1, wall, lateral=True),
+                                           grains=a["clump_grain"], bonds=(a["bond_a"], a["bond_b"]))
+        S = built.S
         if self.n_bonds:
-            S.addBonds(a["bond_a"], a["bond_b"])
             S.setBondState(a["bond_fn"], a["bond_fs"], a["bond_moment"], a["bond_intact"], a["bond_damage"])
         if stage == "test":
             grain, wall = self.materials(p, "test", bond_stiffness)
-            S.setMaterial(mat, grain, keepContactForces=True)
-            S.setMaterial(wmat, wall, keepContactForces=True)
+            S.setMaterial(built.disk_material, grain, keepContactForces=True)
+            S.setMaterial(built.wall_materials[0], wall, keepContactForces=True)
             S.setBondProperties(-1, -1, grain.bondTensile, grain.bondShear)
-        return S, walls
+        return S, tuple(built.walls)
 
     # ---- file
     def _digest(self):
@@ -368,11 +365,10 @@ def _expand_exo_disks(p, xy, R, alpha, width, height, status):
     """Radius expansion of the exo-disks in the box (generation properties, walls fixed): from
     alpha to full size in 10 increments, each cycled towards equilibrium, then cycled again."""
     q = p["generation"]
-    S = rf.Scene()
-    m = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["normal_stiffness"], ks=q["shear_stiffness"], mu=q["friction"]))
-    wm = S.addMaterial(rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["shear_stiffness"], mu=q["friction"]))
-    S.addDisks(xy[:, 0], xy[:, 1], R * alpha, m)
-    rf.box(S, 0.0, 0.0, width, height, wm)
+    disk = rf.FrictMat(density=p["density"], kn=q["normal_stiffness"], ks=q["shear_stiffness"], mu=q["friction"])
+    wall = rf.FrictMat(density=p["density"], kn=q["wall_stiffness"], ks=q["shear_stiffness"], mu=q["friction"])
+    S = rockfill_scene.build_scene(xy[:, 0], xy[:, 1], R * alpha, np.full(len(R), -1), disk,
+                                   rockfill_scene.box_walls(0.0, 0.0, width, height, wall)).S
     S.engines = rf.defaultEngines(damping=p["loading"]["damping"], timeStepper=0.5)
     S.dt = 0.5 * S.criticalDt()
     thr = p["loading"]["unbalanced_force"]
@@ -475,11 +471,7 @@ def _box_of(S, walls):
 def _grain_coordination(S):
     """Mean number of disk contacts a grain has with other grains and walls (the constraints
     that jam it)."""
-    key = _grain_keys(S)
-    g = key[S.diskBodies()]
-    c = S.contacts()
-    walls = len(S.wallContacts()["disk"])
-    return (2.0 * float(np.sum(g[c["a"]] != g[c["b"]])) + walls) / max(int(key.max()) + 1 if key.size else 0, 1)
+    return grain_contacts.coordination(grain_contacts.of_scene(S))
 
 
 def _set_wall_velocities(S, walls, vertical, lateral):
@@ -491,41 +483,9 @@ def _set_wall_velocities(S, walls, vertical, lateral):
 
 
 def internal_pressure(S, walls):
-    """Mean stress carried between grains (Love-Weber), compression positive:
-    p = sum(f . l) / (2 A) over touching contacts between disks of different grains, f the force
-    on the second disk, l the branch vector between the two grains' centroids (a bonded grain
-    is nearly rigid), A the box area; walls excluded. Forces inside a grain (its contacts and
-    bonds) are left out: in equilibrium their sum is zero (a self-stressed body carries no
-    mean stress), and while the clumps of a grain vibrate they only add noise (measured at scale
-    0.3: a 'pressure' of 5 kPa from grains with one contact each)."""
-    key = _grain_keys(S)
-    g = key[S.diskBodies()]
-    c = S.contacts()
-    k = g[c["a"]] != g[c["b"]]
-    if not np.any(k):
-        return 0.0
-    centre = _grain_centroids(S, key)
-    l = centre[g[c["b"][k]]] - centre[g[c["a"][k]]]
-    total = float(np.sum(c["fx"][k] * l[:, 0] + c["fy"][k] * l[:, 1]))
-    x0, x1 = S.wallPoint(walls[LEFT])[0], S.wallPoint(walls[RIGHT])[0]
-    y0, y1 = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
-    return total / (2.0 * abs((x1 - x0) * (y1 - y0)))
-
-
-def _grain_keys(S):
-    """A grain id per body; a body outside any grain (id -1) is a grain of its own."""
-    grain = S.bodyGrains()
-    alone = grain < 0
-    key = grain.copy()
-    key[alone] = (grain.max() + 1 if grain.size else 0) + np.arange(int(alone.sum()))
-    return key
-
-
-def _grain_centroids(S, key):
-    """Mass centroid of each grain (rows indexed by the bodies' `key`, from _grain_keys)."""
-    pos, mass = S.bodyPositions(), S.bodyMasses()
-    total = np.maximum(np.bincount(key, mass), 1e-300)
-    return np.column_stack([np.bincount(key, mass * pos[:, 0]) / total, np.bincount(key, mass * pos[:, 1]) / total])
+    """Mean stress carried between grains (Love-Weber, compression positive; walls excluded):
+    grain_contacts.pressure."""
+    return grain_contacts.pressure(grain_contacts.of_scene(S, walls))
 
 
 def _affine_grain_velocities(S, walls):
@@ -536,8 +496,8 @@ def _affine_grain_velocities(S, walls):
     yb, yt = S.wallPoint(walls[BOTTOM])[1], S.wallPoint(walls[TOP])[1]
     vl, vr = S.wallVelocity(walls[LEFT])[0], S.wallVelocity(walls[RIGHT])[0]
     vb, vt = S.wallVelocity(walls[BOTTOM])[1], S.wallVelocity(walls[TOP])[1]
-    key = _grain_keys(S)
-    centre = _grain_centroids(S, key)[key]
+    key = grain_contacts.grain_keys(S)
+    centre = grain_contacts.grain_centroids(S, key)[key]
     x, y = centre[:, 0], centre[:, 1]
     vx = vl + (vr - vl) * (x - xl) / (xr - xl)
     vy = vb + (vt - vb) * (y - yb) / (yt - yb)
