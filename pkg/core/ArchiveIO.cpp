@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <fstream>
+#include <cstdio>
 #include <sstream>
 #include "Error.hpp"
 
@@ -34,6 +35,22 @@ std::string hex(std::uint64_t v) {
     std::ostringstream o;
     o << "0x" << std::hex << v;
     return o.str();
+}
+
+// A damaged file's bytes shown in a message: printable ASCII as it is, anything else as \xNN, so
+// the message stays valid text (and a zero byte does not cut it short).
+std::string printable(const std::string& raw) {
+    std::string out;
+    for (unsigned char c : raw) {
+        if (c >= 0x20 && c < 0x7f && c != '\\') {
+            out += char(c);
+        } else {
+            char code[5];
+            std::snprintf(code, sizeof code, "\\x%02x", unsigned(c));
+            out += code;
+        }
+    }
+    return out;
 }
 }  // namespace
 
@@ -160,7 +177,7 @@ std::size_t ByteReader::count(std::size_t minBytesPerItem) {
 void ByteReader::section(const char* name) {
     std::string tag;
     bytes(tag);
-    if (tag != name) fail("expected section '" + std::string(name) + "', found '" + tag.substr(0, 40) + "'");
+    if (tag != name) fail("expected section '" + std::string(name) + "', found '" + printable(tag.substr(0, 40)) + "'");
     section_ = name;
 }
 

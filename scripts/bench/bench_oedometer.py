@@ -164,7 +164,7 @@ def main(argv):
         res["preparation"] = {"timed": True, "seconds": prep_s, "steps": spec.header.get("preparation_steps"),
                               "specimen": os.path.abspath(spath)}
         print(f"preparation: {prep_s:.1f} s, {spec.header.get('preparation_steps')} steps ({a.threads} thread(s))")
-    res["specimen"] = {"path": os.path.abspath(spath), "sha256": spec._digest(), "grains": spec.n_grains,
+    res["specimen"] = {"path": os.path.abspath(spath), "sha256": spec.digest(), "grains": spec.n_grains,
                        "clumps": spec.n_clumps, "disks": spec.n_disks, "bonds": spec.n_bonds,
                        "void_ratio": spec.void_ratio(), "envelope_void_ratio": spec.envelope_void_ratio()}
     save()

@@ -156,12 +156,12 @@ def _f64(a, name):
 BOND_COLUMNS = _rf.BOND_COLUMNS
 BREAK_COLUMNS = _rf.BREAK_EVENT_COLUMNS
 BREAK_MODES = {1: "tension", 2: "shear"}
-_INT_COLUMNS = {"a", "b", "grain", "intact", "iter", "stage", "bond", "mode", "wall", "disk"}
+INT_COLUMNS = {"a", "b", "grain", "intact", "iter", "stage", "bond", "mode", "wall", "disk"}
 
 
 def _table(raw, columns):
     t = _np.frombuffer(raw, dtype=_np.float64).reshape(-1, len(columns))
-    return {k: (t[:, i].astype(_np.int64) if k in _INT_COLUMNS else t[:, i].copy()) for i, k in enumerate(columns)}
+    return {k: (t[:, i].astype(_np.int64) if k in INT_COLUMNS else t[:, i].copy()) for i, k in enumerate(columns)}
 
 
 CONTACT_COLUMNS = _rf.CONTACT_COLUMNS

@@ -68,7 +68,7 @@ def test_an_order_fact_is_stated_for_every_model_at_its_best_point():
     doc = {"facts_evaluated": [order["id"]], "fact_targets": {order["id"]: names},
            "models": [model("base", [4.8e-4, 4.9e-4, 5.0e-4], False, 0.0, None),
                       model("corrosionRate", [6e-4, 5e-4, 4e-4], True, 0.25, 0.5)]}
-    (line,) = facts._order_statements(doc, [order])
+    (line,) = facts.order_statements(doc, [order])
     assert line.startswith("compressibility_order (DU50.3 > DU50.2 > DU50.1")
     assert "holds for corrosionRate, not for base" in line and "DU50.3.Cc_eps 0.00048 ± 0.0002" in line
     assert line.endswith("where the mean holds it: base 0%; corrosionRate 25% (50% of its within-scatter region).")
@@ -98,7 +98,7 @@ def test_confirmation_runs_that_contradict_the_emulator_are_said_to():
     doc["confirmation"]["models"][2]["features"]["DU50.2.collapse_stage19"].update(
         emulated=3.9e-4, emulated_sd=1e-6, scatter=1e-6)
     assert facts.not_borne_out(doc) == ["weakeningLoss"]
-    first, straddle, unborne, off = facts._confirmation_statements(doc, [])
+    first, straddle, unborne, off = facts.confirmation_statements(doc, [])
     assert straddle.endswith("weakeningLoss DU50.2.collapse_on_flooding (5 below, 0 within, 3 above).")
     assert "base 0 of 8 (0%-37%); weakeningLoss 0 of 8" in first
     assert unborne.startswith("Not borne out by the direct runs: weakeningLoss (")

@@ -27,7 +27,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.configuration import set_hypothesis_home_dir
 
@@ -630,40 +630,22 @@ def valid_case(c):
 
 
 CASE_FIELD = re.compile(r"case: .+? = ")  # case: FIELD = VALUE: why (FIELD an unknown key too)
-# json's own errors, for a file that is not JSON (load_case reads it with json.load: they do not
-# name the file)
-NOT_JSON = re.compile(r".*(: line \d+ column \d+ \(char \d+\)$|codec can't decode|integer string conversion)")
 
 
 DISK_ARRAYS = ("x", "y", "r", "clump", "vx", "vy", "omega")
-
-
-def known_case_bug(doc):
-    """An input that rockfill.engines.case_format.validate_case is known to mishandle (the xfail
-    tests below; remove this and them when it is fixed): a disk array holding lists (a ragged one
-    raises numpy's ValueError, which names no field; a regular one, 2-D, is accepted) or true/false
-    (accepted as 0 and 1, where a single number that is true is refused), or a pair (gravity, a
-    wall's point, normal, velocity) given as an object (KeyError)."""
-    d = doc.get("disks") if isinstance(doc, dict) else None
-    nested = isinstance(d, dict) and any(isinstance(d.get(k), list) and any(isinstance(v, (list, bool)) for v in d[k])
-                                         for k in DISK_ARRAYS)
-    walls = doc.get("walls") if isinstance(doc, dict) and isinstance(doc.get("walls"), list) else []
-    pairs = [doc.get("gravity") if isinstance(doc, dict) else None] + [
-        w.get(k) for w in walls if isinstance(w, dict) for k in ("point", "normal", "velocity")]
-    return nested or any(isinstance(v, dict) for v in pairs)
 
 
 @fuzz(st.data())
 def test_case_files_broken(folder, data):
     if data.draw(st.booleans()):
         _, doc = data.draw(mutations(CASES_FILES))
-        assume(not known_case_bug(doc))
-        blob, expected = json.dumps(doc).encode(), CASE_FIELD
+        blob, not_json = json.dumps(doc).encode(), False
     else:
         text = json.dumps(CASES_FILES[1]).encode()
         blob = data.draw(st.binary(max_size=300) | st.integers(0, len(text) - 1).map(lambda k: text[:k]))
-        expected = (CASE_FIELD, NOT_JSON)
+        not_json = True
     path = write_bytes(folder, "case.json", blob)
+    expected = (CASE_FIELD, path) if not_json else CASE_FIELD  # a file that is not JSON: named
     ok, msg = clean_error(lambda: case_format.load_case(path), expected, "load_case", errors=(ValueError,))
     if ok is not None:
         valid_case(ok)
@@ -673,30 +655,23 @@ def _case_with(path, value):
     return mutate(CASES_FILES[1], path, "replace", value)
 
 
-@pytest.mark.xfail(raises=RecursionError, strict=True,
-                   reason="rockfill.engines.case_format.load_case lets json's RecursionError through (deeply nested "
-                          "arrays); params.read_json turns it into InputFileError")
-def test_a_case_file_nested_too_deep_is_a_value_error(folder):
-    with pytest.raises(ValueError):
-        case_format.load_case(write_bytes(folder, "case.json", b"[" * 100000))
+def test_a_case_file_nested_too_deep_is_refused_naming_it(folder):
+    path = write_bytes(folder, "case.json", b"[" * 100000)
+    with pytest.raises(InputFileError, match=re.escape(path) + ": not valid JSON"):
+        case_format.load_case(path)
 
 
-@pytest.mark.xfail(strict=True, reason="known_case_bug: validate_case lets numpy's ValueError (no field named) through "
-                                       "for a ragged disk array, and KeyError for a pair given as an object")
 @pytest.mark.parametrize("path, value", [(("disks", "x", 0), []), (("disks", "r", 1), [0.01]),
                                          (("gravity",), {"a": 0.0, "b": 0.0})])
 def test_a_case_whose_arrays_are_not_flat_lists_is_refused_naming_the_field(path, value):
     doc = _case_with(path, value)
-    assert known_case_bug(doc)
     with pytest.raises(ValueError, match=CASE_FIELD.pattern):
         case_format.validate_case(doc)
 
 
-@pytest.mark.xfail(strict=True, reason="known_case_bug: validate_case accepts 2-D disk arrays, and true/false in them")
 @pytest.mark.parametrize("path, value", [(("disks", "x"), [[-0.01], [0.01]]), (("disks", "x", 0), False)])
 def test_a_case_whose_disk_array_is_2d_or_boolean_is_refused(path, value):
     doc = _case_with(path, value)
-    assert known_case_bug(doc)
     with pytest.raises(ValueError, match=r"case: disks\.x"):
         case_format.validate_case(doc)
 
@@ -771,19 +746,8 @@ def test_the_checkpoint_fuzzer_frames_payloads_as_the_engine_does(checkpoint_byt
     assert checkpoint_bytes[:20] + struct.pack("<QQ", len(p), fnv1a64(p)) + p == checkpoint_bytes
 
 
-# The engine's reader puts the section name it found in a damaged file into its message as raw
-# bytes (pkg/core/ArchiveIO.cpp): bytes that are not UTF-8 leave the ValueError without a message,
-# a zero byte cuts it. Such a refusal is counted here (the xfail test below; remove both when
-# it is fixed).
-TAG_IN_MESSAGE = re.compile(r"(checkpoint .*: expected section '[a-z ]+', found ')?$")
-KNOWN = collections.Counter()
-
-
 def checkpoint_error(msg, path):
-    """A refusal of a damaged checkpoint names the file, or has the known defect above."""
-    if TAG_IN_MESSAGE.fullmatch(msg):
-        KNOWN["section name in the message"] += 1
-        return True
+    """A refusal of a damaged checkpoint names the file and says more."""
     return msg.startswith(f"checkpoint {path}: ") and len(msg) > len(path) + 20
 
 
@@ -809,13 +773,10 @@ def test_checkpoints_damaged(folder, checkpoint_bytes, data):
         assert all(0 <= k < n for k in S.contacts()["a"]) and all(0 <= k < n for k in S.bonds()["b"])
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="the engine's reader puts a damaged section name into its message as raw bytes "
-                          "(pkg/core/ArchiveIO.cpp): not UTF-8, the ValueError has no message")
 def test_a_checkpoint_whose_section_name_is_damaged_is_refused_naming_the_file(folder, checkpoint_bytes):
     p = bytearray(checkpoint_bytes[HEADER_BYTES:])
     p[8:16] = b"\xff" * 8  # the first section's name ("materials", after its length)
     path = write_bytes(folder, "damaged.checkpoint", checkpoint_bytes[:20] + struct.pack("<QQ", len(p), fnv1a64(p)) + p)
     with pytest.raises(ValueError) as e:
         rf.Scene.loadCheckpoint(path)
-    assert str(e.value).startswith(f"checkpoint {path}: "), repr(str(e.value))
+    assert str(e.value).startswith(f"checkpoint {path}: ") and "\\xff\\xff" in str(e.value), repr(str(e.value))

@@ -181,7 +181,7 @@ def test_outputs_exist_and_reread(small_specimen, tmp_path):
     assert np.all(pk["inter_grain_contacts"] > 0) and np.all(pk["grain_coordination"] > 0)
     m = json.load(open(out / "manifest.json"))
     assert m["seed"] == 1 and m["status"] == "finished" and m["code_version"].startswith("0.")
-    assert m["specimen"]["sha256"] == spec._digest()
+    assert m["specimen"]["sha256"] == spec.digest()
     dk = forcechains.read_table(str(out / "forcechains/stage_02_disks.csv"))
     assert len(dk["r"]) == spec.n_disks and set(dk["grain"]) == set(range(spec.n_grains))
     # The VTK file parses with the vtk module: one line per contact, forces as in the CSV.

@@ -134,7 +134,7 @@ def test_internal_pressure_is_the_love_weber_sum_between_grains():
     expected = (c["fx"][between][0] * l[0] + c["fy"][between][0] * l[1]) / (2.0 * 4.0)
     assert expected == pytest.approx(f * (centre[1, 0] - centre[0, 0]) / 8.0, rel=1e-4)
     assert builder.internal_pressure(S, walls) == pytest.approx(expected, rel=1e-9)
-    assert builder._grain_coordination(S) == pytest.approx(1.0)  # one contact each
+    assert builder.grain_coordination(S) == pytest.approx(1.0)  # one contact each
 
 
 def test_internal_pressure_ignores_forces_inside_a_grain():
@@ -143,7 +143,7 @@ def test_internal_pressure_ignores_forces_inside_a_grain():
     c = S.contacts()
     assert c["fn"].max() == pytest.approx(1e8 * 1e-5 / 2, rel=1e-3)  # grain 0 squeezed (kn in series)
     assert builder.internal_pressure(S, walls) == 0.0
-    assert builder._grain_coordination(S) == 0.0
+    assert builder.grain_coordination(S) == 0.0
 
 
 def test_a_body_outside_any_grain_counts_as_a_grain_of_its_own():

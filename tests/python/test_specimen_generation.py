@@ -50,7 +50,7 @@ def test_seed_599_at_scale_003_builds_its_grains():
     overlap)."""
     p = params.load_study()
     R, xy, alpha, w, h = _placed(p, 0.03, 599)
-    spec = builder._hex_grains(p, xy, R, np.random.default_rng(0), w, h)
+    spec = builder.hex_grains(p, xy, R, np.random.default_rng(0), w, h)
     a = spec.a
     assert np.all(np.bincount(a["clump_grain"][a["disk_clump"]]) == 19)
     centre = xy[a["clump_grain"][a["disk_clump"]]]

@@ -14,6 +14,7 @@ import numpy as np
 
 from rockfill.common.atomic import atomic_write_text
 from rockfill.common.stiffness import series
+from rockfill.inputs.params import read_json
 
 FORMAT = "rockfill-case/1"
 
@@ -478,11 +479,7 @@ def _int(field, v, lo=None):
 
 
 def _vec2(field, v):
-    try:
-        ok = len(v) == 2
-    except TypeError:
-        ok = False
-    if not ok:
+    if not isinstance(v, (list, tuple, np.ndarray)) or len(v) != 2:
         _bad(field, v, "must be a pair [a, b]")
     return [_num("%s[%d]" % (field, k), v[k]) for k in range(2)]
 
@@ -594,12 +591,8 @@ def validate_case(case):
             n = ln
         elif ln != n:
             _bad("disks.%s (length)" % key, ln, "length differs from disks.x (%d)" % n)
-        a = np.asarray(arr)
-        if ln and not np.issubdtype(a.dtype, np.number):
-            _bad("disks." + key, arr, "must hold numbers")
-        if ln and not np.all(np.isfinite(a.astype(float))):
-            k = int(np.nonzero(~np.isfinite(a.astype(float)))[0][0])
-            _bad("disks.%s[%d]" % (key, k), arr[k], "must be finite")
+        for k in range(ln):  # a flat list of numbers: no nested lists, no true/false
+            _num("disks.%s[%d]" % (key, k), arr[k])
     if n == 0:
         _bad("disks.x", disks["x"], "needs at least one disk")
     r = np.asarray(disks["r"], dtype=float)
@@ -670,7 +663,6 @@ def save_case(case, path):
 
 def load_case(path):
     """Read and validate a case file; returns the dict (lists, as stored)."""
-    with open(os.fspath(path)) as f:
-        case = json.load(f)
+    case = read_json(os.fspath(path))  # a file that is not JSON: InputFileError naming it
     validate_case(case)
     return case

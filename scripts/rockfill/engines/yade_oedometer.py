@@ -452,7 +452,7 @@ class YadeOedometer:
                   "mode": [BREAK_MODE_CODES[br["mode"]] for br in breaks], "x": [br.get("x", nan) for br in breaks],
                   "y": [br.get("y", nan) for br in breaks], "sigma": [nan] * len(breaks), "tau": [nan] * len(breaks),
                   "damage": [0.0] * len(breaks)}
-        return {c: np.asarray(values[c], dtype=np.int64 if c in rf._INT_COLUMNS else float) for c in rf.BREAK_COLUMNS}
+        return {c: np.asarray(values[c], dtype=np.int64 if c in rf.INT_COLUMNS else float) for c in rf.BREAK_COLUMNS}
 
     def set_bond_stiffness(self, kb):
         self.scan()

@@ -271,7 +271,7 @@ def manifest_fields(engine: EngineAdapter, spec, p: dict, protocol: dict, test: 
 
 def specimen_fields(spec, specimen_path=None) -> dict:
     """The manifest's 'specimen': the file, its checksum and seed, its counts and void ratios."""
-    return {"path": os.path.abspath(specimen_path) if specimen_path else None, "sha256": spec._digest(),
+    return {"path": os.path.abspath(specimen_path) if specimen_path else None, "sha256": spec.digest(),
             "seed": spec.header.get("seed"), "grains": spec.n_grains, "clumps": spec.n_clumps, "disks": spec.n_disks,
             "bonds": spec.n_bonds, "void_ratio": spec.void_ratio(), "envelope_void_ratio": spec.envelope_void_ratio(),
             "preparation_density_scaling": spec.header.get("density_scaling"),

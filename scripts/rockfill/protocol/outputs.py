@@ -27,7 +27,7 @@ STRONG_NETWORK_COLUMNS = ("stage", "phase", "target_kPa", "contacts", "strong_sh
 
 SCHEMA = {
     "curve.csv": _typed(CURVE_COLUMNS, ints=("stage", "broken_bonds", "steps", "converged"), strs=("phase",)),
-    "breaks.csv": _typed(rf.BREAK_COLUMNS, ints=rf._INT_COLUMNS),
+    "breaks.csv": _typed(rf.BREAK_COLUMNS, ints=rf.INT_COLUMNS),
     "packing.csv": _typed(packing_state.COLUMNS, ints=("stage", "inter_grain_contacts", "grains_without_contact")),
     "grain_sizes.csv": _typed(GRAIN_SIZE_COLUMNS, ints=("stage", "fragments")),
     "strong_network.csv": _typed(STRONG_NETWORK_COLUMNS, ints=("stage", "contacts", "chains", "max_chain"),
@@ -63,7 +63,7 @@ class RunOutputs:
             if rows:
                 csv_table.write_table(self.path(name), [c for c, _ in SCHEMA[name]], rows)
         csv_table.write_columns(self.path("breaks.csv"), break_events, rf.BREAK_COLUMNS, digits=BREAK_DIGITS,
-                                int_columns=rf._INT_COLUMNS)
+                                int_columns=rf.INT_COLUMNS)
 
     def write_snapshot(self, network, stage: int, title: str) -> dict:
         """The force-chain files of a stage (forcechains/stage_NN.*); returns the strong-network

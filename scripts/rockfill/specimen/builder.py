@@ -251,7 +251,7 @@ class Specimen:
         return S, tuple(built.walls)
 
     # ---- file
-    def _digest(self):
+    def digest(self):
         h = hashlib.sha256()
         for k in ARRAYS:
             h.update(k.encode())
@@ -259,7 +259,7 @@ class Specimen:
         return h.hexdigest()
 
     def save(self, path):
-        header = dict(self.header, format=FORMAT, sha256=self._digest())
+        header = dict(self.header, format=FORMAT, sha256=self.digest())
         buf = io.BytesIO()
         np.savez_compressed(buf, header=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8),
                             **{k: self.a[k] for k in ARRAYS})
@@ -284,7 +284,7 @@ def load(path):
         raise InputFileError(f"{path}: specimen format {header.get('format')!r}; this version reads {FORMAT!r} "
                              f"(rebuild the specimen with this code)")
     spec = Specimen(arrays, header)
-    if spec._digest() != header.get("sha256"):
+    if spec.digest() != header.get("sha256"):
         raise InputFileError(f"{path}: checksum mismatch: the specimen's arrays do not match its header (altered file)")
     from rockfill.specimen.file_layout import check_arrays
     check_arrays(path, arrays)
@@ -323,7 +323,7 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     xy, alpha = place_exo_disks(R, width, height, rng, g["undersize"])
     say(f"{n} exo-disks placed at {alpha:.2f} of their size in the {width:.3f} x {height:.3f} m box")
     exo = _expand_exo_disks(p, xy, R, alpha, width, height, status)
-    spec = _hex_grains(p, exo, R, rng, width, height)
+    spec = hex_grains(p, exo, R, rng, width, height)
     spec.header.update({"seed": int(seed), "scale": float(scale), "parameters": p, "code_version": _version(),
                         "preparation_bond_stiffness": float(bond_stiffness or prep["bond_stiffness"])})
     say(f"{n} grains, {spec.n_clumps} clumps, {spec.n_disks} sub-disks; e on the envelopes "
@@ -339,7 +339,7 @@ def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None
     S.densityScaling = prep["density_scaling"]
     S.dt = 0.5 * S.criticalDt()
     steps = _vertical_compaction(S, servo, walls, spec, prep, int(prep["max_steps"]), status)
-    z = _grain_coordination(S)
+    z = grain_coordination(S)
     say(f"compacted: {steps} steps, {z:.2f} contacts per grain, e on the envelopes "
         f"{_void_ratio(_box_of(S, walls), spec.envelope_area()):.3f}")
     relaxed = _relax(S, int(prep["relax_steps"]), status, monitor, servo)
@@ -382,7 +382,7 @@ def _expand_exo_disks(p, xy, R, alpha, width, height, status):
     return S.diskPositions()
 
 
-def _hex_grains(p, exo, R, rng, width, height):
+def hex_grains(p, exo, R, rng, width, height):
     """The specimen's arrays: each exo-disk replaced by the hexagonal sub-disks inside it (random
     orientation per grain), grouped into clumps; walls at the box; no bond yet."""
     g = p["grains"]
@@ -438,7 +438,7 @@ def _vertical_compaction(S, servo, walls, spec, prep, max_steps, status, increme
                 _affine_grain_velocities(S, walls)
                 S.run(min(every, n - k))
             steps += n
-            z = _grain_coordination(S)
+            z = grain_coordination(S)
             status("compacting", min(max((h0 - h) / max(h0 - h_end, 1e-12), 0.0), 0.99),
                    f"{z:.2f} contacts per grain (want {want:g}), walls {servo.verticalStress(S) / 1e3:.1f} kPa at {v:.3g} m/s, "
                    f"{steps} steps")
@@ -468,7 +468,7 @@ def _box_of(S, walls):
             S.wallPoint(walls[TOP])[1])
 
 
-def _grain_coordination(S):
+def grain_coordination(S):
     """Mean number of disk contacts a grain has with other grains and walls (the constraints
     that jam it)."""
     return grain_contacts.coordination(grain_contacts.of_scene(S))

@@ -279,7 +279,7 @@ def confirm(evaluator, space, layout_tests, outputs, models, facts, evaluable, n
     return {"packings": seeds, "per_packing_runs": n, "models": out}
 
 
-def _confirmation_statements(doc, facts):
+def confirmation_statements(doc, facts):
     """What the direct runs say: per model, how many single specimens show the lab facts."""
     c = doc.get("confirmation")
     if not c:
@@ -437,7 +437,7 @@ def _emulator_caveats(doc, facts, models):
     return out
 
 
-def _order_statements(doc, facts):
+def order_statements(doc, facts):
     """An order fact is a sign check (no uncertainty): whether each model's mean at its best point
     ranks the tests as the fact does, with the base's values beside the seed spread."""
     out = []
@@ -497,8 +497,8 @@ def conclusions(doc, facts):
         else:
             out.append(f"{fid}: agreed with by {', '.join(agree) or 'no model'}; it excludes "
                        f"{', '.join(m['model'] for m in models if m['model'] not in agree)} (alone).")
-    out += _order_statements(doc, facts)
-    out += _confirmation_statements(doc, facts)
+    out += order_statements(doc, facts)
+    out += confirmation_statements(doc, facts)
     out += _emulator_caveats(doc, facts, repro)
     standing = [m for m in repro if m not in not_borne_out(doc)]
     if len(standing) > 1:

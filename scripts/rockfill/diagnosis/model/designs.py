@@ -132,13 +132,13 @@ class CurveEmulator(_IncrementEmulator):
 
     def predict_mean(self, U):
         """The mean readings only (k, n_out), without the predictive variance (what fits need, and
-        much cheaper). Reads GPEmulator's output scaling (its _y_mean, _y_sd: inputs are already
+        much cheaper). Reads GPEmulator's output scaling (its y_mean, y_sd: inputs are already
         in the unit box, so no input scaling is needed)."""
         U = np.atleast_2d(np.asarray(U, float))
         mean = np.tile(self.constant, (len(U), 1))
         if self.gp is not None:
             z = np.column_stack([gp.predict(U) for gp in self.gp.gps])
-            mean[:, self.varying] = z * self.gp._y_sd + self.gp._y_mean
+            mean[:, self.varying] = z * self.gp.y_sd + self.gp.y_mean
         return self._cumulative(mean)
 
     def seed_variance(self):
@@ -282,7 +282,7 @@ class Emulators:
         return Predictor(name or BASE, emu.d, predict)
 
 
-def _design_points(space, design, seeds):
+def design_points(space, design, seeds):
     """[(model, role, unit inputs)] -> design points with seeds cycled over the replicate seeds;
     with a paired design, then a partner (role "pair": the same inputs, seed and calibration,
     strength 0) for each candidate training run."""
@@ -326,7 +326,7 @@ def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, o
     naming every emulator that failed its check (the validations are on the exception)."""
     # curves of strain are emulated by their increments; other outputs (features) as they are
     blocks = list(dataset.slices().values()) if outputs is strain_outputs else None
-    entries, points = _design_points(space, design, seeds)
+    entries, points = design_points(space, design, seeds)
     Y = run_points(evaluator, space, dataset, points, outputs)
     failed = int(np.isnan(Y).any(axis=1).sum())
     runs = {m: {r: _split(entries, Y, m, r, space.p) for r in ("train", "holdout")} for m in design.train}

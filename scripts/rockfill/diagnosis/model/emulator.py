@@ -148,9 +148,9 @@ class GPEmulator:
         if np.any(hi <= lo):
             raise ValueError("an input has no range (bounds or training data): drop it or give bounds")
         self._lo, self._hi = lo, hi
-        self._y_mean = Y.mean(0)
+        self.y_mean = Y.mean(0)
         sd = Y.std(0)
-        self._y_sd = np.where(sd > 0, sd, 1.0)  # a constant output stays constant
+        self.y_sd = np.where(sd > 0, sd, 1.0)  # a constant output stays constant
 
     # ---------------------------------------------------------------- the GP
     def _make_kernel(self, d, output):
@@ -161,8 +161,8 @@ class GPEmulator:
         if self.noise_sd is None:
             noise = WhiteKernel(1e-3, NOISE_BOUNDS)
         else:
-            sd = np.broadcast_to(np.asarray(self.noise_sd, float), self._y_sd.shape)[output]
-            noise = WhiteKernel(max((sd / self._y_sd[output]) ** 2, NOISE_BOUNDS[0]), "fixed")
+            sd = np.broadcast_to(np.asarray(self.noise_sd, float), self.y_sd.shape)[output]
+            noise = WhiteKernel(max((sd / self.y_sd[output]) ** 2, NOISE_BOUNDS[0]), "fixed")
         kernel = ConstantKernel(1.0, AMPLITUDE_BOUNDS) * shape + noise
         return kernel + StrengthScaledNoise() if self.strength_noise else kernel
 
@@ -174,7 +174,7 @@ class GPEmulator:
         if len(X) < 2 or X.ndim != 2:
             raise ValueError("fit needs an (n, d) input array with n >= 2")
         self._set_scaling(X, Y)
-        U, Z = self._unit(X), (Y - self._y_mean) / self._y_sd
+        U, Z = self._unit(X), (Y - self.y_mean) / self.y_sd
         self._gap = np.array([_median_gap(u) for u in U.T])
         self.gps = []
         for k in range(Z.shape[1]):
@@ -204,13 +204,13 @@ class GPEmulator:
     def noise_variance(self):
         """The fitted nugget variance of each output, in output units squared."""
         return np.array([next(k.noise_level for k in _parts(gp.kernel_) if isinstance(k, WhiteKernel))
-                         for gp in self.gps]) * self._y_sd ** 2
+                         for gp in self.gps]) * self.y_sd ** 2
 
     def strength_noise_variance(self):
         """The scatter variance that the strength adds at the top of its range (StrengthScaledNoise),
         in output units squared; zeros without strength_noise."""
         return np.array([sum(k.noise_level for k in _parts(gp.kernel_) if isinstance(k, StrengthScaledNoise))
-                         for gp in self.gps]) * self._y_sd ** 2
+                         for gp in self.gps]) * self.y_sd ** 2
 
     def predict(self, X, include_noise=True):
         """(mean, std) at X, in output units. include_noise: the s.d. of a new DEM run (seed noise
@@ -223,8 +223,8 @@ class GPEmulator:
             m, s = gp.predict(U, return_std=True)
             v = s ** 2 - (0.0 if include_noise else _noise_diag(gp.kernel_, U))
             mean[:, k], var[:, k] = m, np.maximum(v, 0.0)
-        mean = mean * self._y_sd + self._y_mean
-        std = np.sqrt(var) * self._y_sd
+        mean = mean * self.y_sd + self.y_mean
+        std = np.sqrt(var) * self.y_sd
         return (mean[:, 0], std[:, 0]) if self._single else (mean, std)
 
     # ---------------------------------------------------------------- validation
