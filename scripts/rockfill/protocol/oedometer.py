@@ -20,7 +20,7 @@ class RateError(ValueError):
     """A density scaling or wall speed outside the quasi-static range (the run is refused)."""
 
 
-def inertial_number(p, scale, stress):
+def inertial_number(p: dict, scale: float, stress: float) -> float:
     """The inertial number of the loading, I = strain rate x d x sqrt(f rho / sigma): both walls at
     loading.wall_speed over the nominal height (box.height x sqrt(scale)), d the mean grain
     diameter of the radius distribution, f the density scaling, rho the density and sigma the
@@ -33,7 +33,7 @@ def inertial_number(p, scale, stress):
     return rate * 2.0 * mean_r * math.sqrt(L["density_scaling"] * p["density"] / stress)
 
 
-def check_quasi_static(p, scale, protocol):
+def check_quasi_static(p: dict, scale: float, protocol: dict) -> None:
     """Refuse a density scaling or wall speed whose inertial number at the lowest stress the walls
     are driven to exceeds loading.max_inertial_number (RateError naming both parameters)."""
     L = p["loading"]
@@ -63,9 +63,10 @@ def density_scaling_summary(p: dict, scale: float, protocol: dict, applied: bool
                     "there is no gravity"}
 
 
-def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=None, max_stage_steps=2_000_000,
-        progress=True, specimen_path=None, seed=None, log=print, checkpoint_every_steps=None, checkpoint_every_s=None,
-        resume=False):
+def run(spec, p: dict, protocol: dict, outdir: str, effects: dict | None = None, threads: int | None = None,
+        snapshot_stages: list | None = None, max_stage_steps: int = 2_000_000, progress: bool = True,
+        specimen_path: str | None = None, seed: int | None = None, log=print, checkpoint_every_steps: int | None = None,
+        checkpoint_every_s: float | None = None, resume: bool = False) -> list:
     """Run a protocol; returns the curve rows. Output files appear in `outdir` as stages end.
     checkpoint_every_steps / checkpoint_every_s: save a checkpoint (outdir/checkpoint.rfck) that
     often; resume: continue from it, bit-identically (docs/checkpoint.md)."""
@@ -93,7 +94,7 @@ def run(spec, p, protocol, outdir, effects=None, threads=None, snapshot_stages=N
         bar.close()
 
 
-def summary(rows, n_bonds):
+def summary(rows: list, n_bonds: int) -> dict:
     """The numbers the study reports, from a curve."""
     load = [r for r in rows if r["phase"] == "loading"]
     peak = max(rows, key=lambda r: r["target_kPa"])

@@ -8,6 +8,8 @@ versioned, checksummed file (docs/specimen-format.md).
     spec.save("out/specimen.npz");  spec = specimen.load("out/specimen.npz")
     S, walls = spec.scene(params, stage="test")
 """
+from __future__ import annotations
+
 import hashlib
 import io
 import json
@@ -266,7 +268,7 @@ class Specimen:
         atomic_write_bytes(path, buf.getvalue())
 
 
-def load(path):
+def load(path: str) -> Specimen:
     """Read a specimen file; a file of another format version, truncated, altered, or whose arrays
     do not have the specimen layout (specimen_layout.py), is refused."""
     try:
@@ -306,7 +308,8 @@ def _quiet(*args, **kw):
     return None
 
 
-def build(p, scale=1.0, seed=0, progress=None, bond_stiffness=None, monitor=None, status=None):
+def build(p: dict, scale: float = 1.0, seed: int = 0, progress=None, bond_stiffness: float | None = None, monitor=None,
+          status=None) -> Specimen:
     """Build the specimen (deterministic per parameters, scale and seed; docs/oedometer.md).
     progress(msg): a line at each milestone; status(stage, fraction or None, note): called every
     few thousand steps (a progress line, runio.StatusLine); monitor(S, servo, steps): called after

@@ -20,7 +20,7 @@ def build_parameters(p):
     return q
 
 
-def specimen_path(p, scale, seed, cache_dir, bond_stiffness=None):
+def specimen_path(p: dict, scale: float, seed: int, cache_dir: str, bond_stiffness: float | None = None) -> str:
     """The cache file for these parameters, scale, seed (and preparation bond stiffness, N/m, when
     not the parameter file's). The key covers the builder's own source too, so a changed builder
     never reuses an old file."""
@@ -34,7 +34,7 @@ def specimen_path(p, scale, seed, cache_dir, bond_stiffness=None):
     return os.path.join(cache_dir, f"specimen_scale{scale:g}_seed{seed}{kb}_{key}.npz")
 
 
-def preparation_bond_stiffness(p, test=None, shared=False):
+def preparation_bond_stiffness(p: dict, test: str | None = None, shared: bool = False) -> float:
     """The bond stiffness a test's specimen is prepared with: the test's own (bond_stiffness_by_test,
     as the study prepared each test) unless shared or the test has none, then
     preparation.bond_stiffness. None means the parameter file's preparation value."""
@@ -43,7 +43,8 @@ def preparation_bond_stiffness(p, test=None, shared=False):
     return p["bond_stiffness_by_test"][test]
 
 
-def specimen_for(p, scale, seed, cache_dir, log, bond_stiffness=None, status=None):
+def specimen_for(p: dict, scale: float, seed: int, cache_dir: str, log, bond_stiffness: float | None = None,
+                 status=None) -> tuple:
     """The specimen for these parameters, scale and seed (bond_stiffness: the preparation's bond
     stiffness in the parameter file's unit, default preparation.bond_stiffness): from the cache,
     else built and cached. status: a progress line for the build (runio.StatusLine)."""
