@@ -1,4 +1,4 @@
-"""The protocol driver: one stage loop for both engines (docs/oedometer.md).
+"""The protocol driver: one stage loop for both engines (docs/stage-driver.md).
 
 run_protocol runs a protocol's stages in order, each through run_stage, on an engine behind the
 EngineAdapter interface: our engine (rockfill.engines.rockfill_engine.RockfillOedometer) or
