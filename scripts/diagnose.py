@@ -58,6 +58,17 @@ def add_model_options(ap):
     ap.add_argument("--likelihood", choices=LIKELIHOODS, default="student",
                     help="density of the innovations: student (t with R - 1 d.o.f., the default: a packing outside "
                          "the replicates' spread) or normal")
+    ap.add_argument("--null-runs", type=int, default=12, help="fresh packings run at the fitted calibration: the "
+                    "noise model there and the null of every test calibrated by simulation (0: none; else >= 5)")
+    ap.add_argument("--power-runs", type=int, default=5, help="fresh packings per tested candidate at its MDE "
+                    "(simulated power; 0: none)")
+    ap.add_argument("--wave", type=int, default=6, help="runs a wave of the sequential design adds to an emulator "
+                    "that fails its check on the wetting and hold increments")
+    ap.add_argument("--max-waves", type=int, default=2, help="waves before such a candidate is emulator-limited")
+    ap.add_argument("--discrepancy", type=float, default=0.0, metavar="CV", help="model discrepancy: an independent "
+                    "s.d. of CV times each strain increment, for what a 2D model cannot represent (0 to 1)")
+    ap.add_argument("--discrepancy-floor", type=float, default=0.0, metavar="SD",
+                    help="... and an s.d. of SD (strain) on every increment, even those the model hardly moves")
     ap.add_argument("--alpha", type=float, default=0.05)
     ap.add_argument("--power", type=float, default=0.8)
     ap.add_argument("--stand-in", action="store_true", help="use the analytic stand-in instead of the DEM (seconds)")
@@ -73,6 +84,18 @@ def check_model_options(ap, a):
                  f"{MIN_REPLICATES} (its seed variance is corrected by (R - 1) / (R - 3))")
     if a.workers is not None and a.workers < 1:
         ap.error(f"--workers = {a.workers}: must be >= 1")
+    if a.null_runs != 0 and a.null_runs < MIN_REPLICATES + 1:
+        ap.error(f"--null-runs = {a.null_runs}: 0 (none) or at least {MIN_REPLICATES + 1} (each null draw's noise "
+                 f"model is made of the other runs)")
+    for name, lo in (("power_runs", 0), ("wave", 1), ("max_waves", 0)):
+        if getattr(a, name) < lo:
+            ap.error(f"--{name.replace('_', '-')} = {getattr(a, name)}: must be >= {lo}")
+    if not 0 <= a.discrepancy < 1:
+        ap.error(f"--discrepancy = {a.discrepancy}: a relative s.d. in [0, 1)")
+    if not 0 <= a.discrepancy_floor < 0.1:
+        ap.error(f"--discrepancy-floor = {a.discrepancy_floor}: a strain s.d. in [0, 0.1)")
+    if not 0 < a.alpha < 0.5 or not 0 < a.power < 1:
+        ap.error(f"--alpha = {a.alpha}, --power = {a.power}: need 0 < alpha < 0.5 and 0 < power < 1")
 
 
 def parse_args(argv):
@@ -124,8 +147,11 @@ def space_for(a):
 
 def options_for(a):
     sizes = designs.DesignSizes(base_train=a.train_base, candidate_train=a.train_candidate, holdout=a.holdout,
-                                  replicates=a.replicates, seed=a.design_seed, paired=a.paired)
-    return pipeline.Options(alpha=a.alpha, power=a.power, sizes=sizes, likelihood=a.likelihood)
+                                  replicates=a.replicates, seed=a.design_seed, paired=a.paired, wave=a.wave,
+                                  max_waves=a.max_waves)
+    return pipeline.Options(alpha=a.alpha, power=a.power, sizes=sizes, likelihood=a.likelihood,
+                            null_runs=a.null_runs, power_runs=a.power_runs, discrepancy_cv=a.discrepancy,
+                            discrepancy_floor=a.discrepancy_floor)
 
 
 def run_tables(a, space, evaluator, log):

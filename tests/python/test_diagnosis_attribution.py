@@ -15,8 +15,8 @@ def test_attribution_names_the_best_and_only_the_testable_partners_a_flagged_pai
     pairs = [_pair("E1", "E3", True), _pair("E1", "E2", False, 0.3, 0.6), _pair("E1", "E4", True)]
     a = attribution(ranked, pairs, True, {"E1": True, "E2": True, "E3": True, "E4": False})
     assert a["effects"] == ["E1", "E3"] and a["explained_by_best"] == [] and a["joint_pairs"] == [["E1", "E3"]]
-    assert a["statement"].startswith("Attributed to E1 together with E3.") and "run both to confirm" in a["statement"]
-    assert "E4 is not testable with these data" in a["statement"] and "A gap remains after E1." in a["statement"]
+    assert a["statement"].startswith("Attributed to E1 together with E3, partially: a gap remains after it.") and a["partial"]
+    assert "run both to confirm" in a["statement"] and "E4 is not testable with these data" in a["statement"]
     # the same gain, explained: E3's pair with E1 adds nothing
     b = attribution(ranked, [_pair("E1", "E3", False, 0.5, 0.4)], False, {})
     assert b["effects"] == ["E1"] and b["explained_by_best"] == ["E3"] and "remains" not in b["statement"]

@@ -76,9 +76,9 @@ def test_paired_design_gives_each_candidate_training_run_a_partner_on_the_same_p
     space = designs.Space([CalibrationParameter("test.bond_strength", 1e6, 1e7, True)],
                             [Candidate("weakeningLoss", 0.9), Candidate("corrosionRate", 1.0)])
     sizes = designs.DesignSizes(base_train=4, candidate_train=5, holdout=3)
-    plain = designs.design_points(space, designs.Design.make(space, sizes), [1, 2, 3])
+    plain = designs.design_points(space, designs.Design.make(space, sizes))
     sizes.paired = True
-    entries, points = designs.design_points(space, designs.Design.make(space, sizes), [1, 2, 3])
+    entries, points = designs.design_points(space, designs.Design.make(space, sizes))
     n = len(plain[0])
     assert points[:n] == plain[1][:n] or all(  # the unpaired runs are unchanged (cached runs reused)
         np.array_equal(a[0], b[0]) and a[1] == b[1] and a[2] == b[2] for a, b in zip(points[:n], plain[1]))

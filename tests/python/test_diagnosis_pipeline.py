@@ -75,6 +75,54 @@ def test_hidden_effect_is_ranked_first_flagged_and_located(hidden):
     assert d["how_far"]["by_phase"]["wetting"]["after"]["coverage_95"] == 1.0
 
 
+def test_holm_runs_over_the_testable_candidates_at_the_level_their_power_is_stated(hidden):
+    d = hidden[1].doc
+    rows = {r["candidate"]: r for r in d["which"]["candidates"]}
+    family = d["which"]["family"]
+    assert family and set(family) == {n for n, t in d["testability"].items() if t["testable"]}
+    for n, r in rows.items():
+        assert (r["p_holm"] is None) == (n not in family) and r["in_family"] == (n in family)
+        lo, hi = r["strength_ci95"]
+        assert lo - 1e-12 <= r["strength"] <= hi + 1e-12  # the estimate inside its own interval
+    first = min(family, key=lambda n: rows[n]["p"])
+    assert rows[first]["p_holm"] == pytest.approx(min(1.0, len(family) * rows[first]["p"]))
+    for n in family:
+        t = d["testability"][n]
+        assert t["level"] == pytest.approx(0.05 / len(family)) and t["screened_at"] == pytest.approx(0.05 / 4)
+        assert t["simulated_power"]["runs"] == 5 and t["simulated_power"]["seeds"][0] > simulation_seed0()
+    for n, t in d["testability"].items():
+        assert t["testable"] or t["why_not"]["kind"] in ("emulator-limited", "confounded with the calibration",
+                                                         "below the packing noise")
+
+
+def simulation_seed0():
+    from rockfill.diagnosis.analysis.simulation import POWER_SEED0
+    return POWER_SEED0
+
+
+def test_null_is_simulated_at_the_fitted_calibration_and_the_noise_model_taken_there(hidden):
+    d = hidden[1].doc
+    sim = d["simulation"]
+    assert sim["seeds"] == list(range(5001, 5013)) and len(sim["chi2"]) == 12
+    assert d["noise_at_fit"]["seeds"] == sim["seeds"] and d["noise_at_fit"]["taken"].startswith("fresh packings")
+    fitted_u = d["base"]["u"][0]
+    assert abs(sim["u"][0] - fitted_u) <= 0.1  # snapped near the (refitted) base
+    assert all(c >= 1.0 for c in sim["lambda_scale"].values()) and d["base"]["gap"]["scale"] >= 1.0
+    e1 = next(r for r in d["which"]["candidates"] if r["candidate"] == "weakeningLoss")
+    assert e1["p"] >= e1["p_nominal"]  # calibrated p-values never smaller
+
+
+def test_discrepancy_term_takes_part_of_the_gap_and_says_how_much(folder):
+    ds = observations.load_dataset([make(folder, "e1", "weakeningLoss", 0.4)])
+    opts = pipeline.Options(sizes=SIZES, null_runs=0, discrepancy_cv=0.3, discrepancy_floor=2e-4)
+    prepared = pipeline.prepare(ds, space(), stand_in.synthetic_evaluator, opts, log=lambda m: None)
+    d = pipeline.diagnose(ds, space(), stand_in.synthetic_evaluator, opts, log=lambda m: None, progress=False,
+                          prepared=prepared).doc
+    disc = d["base"]["discrepancy"]
+    assert disc["chi2_with"] < disc["chi2_without"] and 0 < disc["share_of_gap"] <= 1
+    assert any("model-discrepancy term takes" in line for line in d["conclusion"]) and "simulation" not in d
+
+
 def test_a_second_flagged_candidate_that_adds_nothing_beside_the_best_is_not_attributed(hidden):
     """In the E1 twin the stand-in's E2 is flagged too (its creep also fits part of the collapse),
     but E1 + E2 is no better than E1 alone: the gap is attributed to E1 only, and the conclusion
@@ -148,7 +196,12 @@ def test_held_out_test_prediction(folder):
     w = res.doc["which"]
     assert w["ranking_by"].startswith("held-out skill") and w["candidates"][0]["candidate"] == "weakeningLoss"
     assert w["candidates"][0]["skill"] > 2 * w["candidates"][0]["skill_se"]
-    assert res.doc["how_far"]["held_out"] and res.doc["how_far"]["by_phase"]["all"]["rmse_ratio"] > 1.5
+    h = res.doc["how_far"]
+    # each test predicted with the candidate chosen on the other alone: DU50.3 starts flooded, so E1
+    # (weaker bonds when wet) is the bond strength there and nothing is chosen on it; DU50.2's wetting
+    # chooses E1, which then predicts DU50.3's loading better than the base fitted to DU50.2
+    assert h["held_out"] and h["chosen_without"] == {"DU50.2": None, "DU50.3": "weakeningLoss"}
+    assert h["by_phase"]["loading"]["rmse_ratio"] > 1.4 and h["by_phase"]["wetting"]["rmse_ratio"] == 1.0
 
 
 def test_failed_emulator_check_stops_the_diagnosis(folder, tmp_path):
@@ -271,7 +324,8 @@ def test_empty_lab_table_is_refused():
         observations.load_dataset([os.path.join(REPO, "data", "lab", "DU50.2.csv")])
 
 
-def test_an_untestable_candidate_whose_emulator_interpolates_says_where(folder):
+def test_not_testable_says_why_confounded_below_noise_or_where_the_emulator_interpolates(folder):
+    from rockfill.diagnosis.analysis.attribution import why_not_testable
     ds = observations.load_dataset([make(folder, "null_readings", seed=103)])
     t = ds.tests[0]
     wet = t.phase.index("wetting")  # 0-based: the increment of the wetting reading
@@ -279,6 +333,12 @@ def test_an_untestable_candidate_whose_emulator_interpolates_says_where(folder):
     assert pipeline.describe_readings(ds, []) == ""
     c = space().candidate("weakeningLoss")
     row = {"flagged": False, "lrt_significant": False}
-    said = pipeline.verdict(row, {"testable": False, "interpolated_in_strength": "DU50.2 readings 20 (wetting)"}, c)
-    assert said.startswith("not testable with these data") and "interpolates in the strength at DU50.2 readings 20" in said
-    assert "interpolates" not in pipeline.verdict(row, {"testable": False, "interpolated_in_strength": ""}, c)
+    confounded = why_not_testable({"shift_se_at_max_no_refit": 6.0, "shift_se_at_max": 0.4}, 2.9)
+    hidden = why_not_testable({"shift_se_at_max_no_refit": 1.2, "shift_se_at_max": 0.4}, 2.9)
+    interp = why_not_testable({"shift_se_at_max_no_refit": 1.2, "shift_se_at_max": 0.4}, 2.9,
+                              "DU50.2 readings 20 (wetting)")
+    assert confounded["kind"] == "confounded with the calibration" and "leaves 0.4" in confounded["text"]
+    assert hidden["kind"] == "below the packing noise" and "1.2 standard errors" in hidden["text"]
+    assert "interpolates" not in hidden["text"] and "interpolates in the strength at DU50.2 readings 20" in interp["text"]
+    said = pipeline.verdict(row, {"testable": False, "why_not": confounded}, c)
+    assert said.startswith("not testable with these data (confounded with the calibration)")

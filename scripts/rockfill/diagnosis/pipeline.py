@@ -16,17 +16,21 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Sequence
 
+import math
+
 import numpy as np
 
 from rockfill.common.progress import Progress
-from rockfill.diagnosis.analysis.attribution import attribution, compare_candidates, held_out, testability, try_pairs
+from rockfill.diagnosis.analysis import simulation
+from rockfill.diagnosis.analysis.attribution import (attribution, choose_on, compare_candidates, family_levels, testability,
+                                                     try_pairs, why_not_testable)
 from rockfill.diagnosis.report.conclusion import conclusion
-from rockfill.diagnosis.model.designs import Design, DesignSizes, fit_emulators, run_points, strain_outputs
+from rockfill.diagnosis.model.designs import Design, DesignSizes, deciding_outputs, fit_emulators, run_points, strain_outputs
 from rockfill.diagnosis.model.emulator import EmulatorInvalid
 from rockfill.diagnosis.model.runs import Evaluator, RunFailed
 from rockfill.diagnosis.statistics.fitting import Likelihood, fit, state_at
 from rockfill.diagnosis.analysis.localise import feature_residuals, where
-from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model
+from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model, with_user_terms
 from rockfill.diagnosis.analysis.gap_shrinkage import shrinkage
 from rockfill.diagnosis.statistics.hypothesis_tests import sum_of_squares_sf
 
@@ -53,6 +57,10 @@ class Options:
     gp_restarts: int = 1
     feature_draws: int = 200
     seed: int = 0
+    null_runs: int = 12          # fresh packings at the fitted calibration (analysis.simulation; 0: none)
+    power_runs: int = 5          # fresh packings per tested candidate at its MDE
+    discrepancy_cv: float = 0.0  # model discrepancy, relative to each increment (noise.with_user_terms)
+    discrepancy_floor: float = 0.0   # ... and its floor, strain units
 
     def summary(self) -> dict:
         d = dict(self.__dict__)
@@ -86,14 +94,15 @@ def replicate_noise(evaluator: Evaluator, space: Space, dataset: Dataset, sizes:
     return noise, Y[ok]
 
 
-def gap_test(state: State, dataset: Dataset, n_parameters: int, dof: float | None = None) -> dict:
+def gap_test(state: State, dataset: Dataset, n_parameters: int, dof: float | None = None, scale: float = 1.0) -> dict:
     """chi2 = sum of squared innovations against its distribution under the noise model with
     n - (fitted parameters) terms: chi2 with that d.o.f., or that many squared unit-variance t
-    (dof; stats.sum_of_squares_sf)."""
+    (dof; stats.sum_of_squares_sf), of chi2 / scale (scale: the null's inflation found by
+    simulation at the fitted calibration; p_nominal: without it)."""
     chi2 = state.chi2(dataset.names)
     df = max(dataset.n - n_parameters, 1)
-    p = sum_of_squares_sf(chi2, df, dof)
-    return {"chi2": chi2, "n": dataset.n, "df": df, "chi2_per_n": chi2 / dataset.n, "p": p}
+    return {"chi2": chi2, "n": dataset.n, "df": df, "chi2_per_n": chi2 / dataset.n, "scale": scale,
+            "p": sum_of_squares_sf(chi2 / scale, df, dof), "p_nominal": sum_of_squares_sf(chi2, df, dof)}
 
 
 def fitted(space: Space, u: Sequence[float], candidate: str | None = None) -> dict:
@@ -110,18 +119,16 @@ def verdict(row: Mapping, test: Mapping, candidate: Candidate) -> str:
         return (f"detected: rank {row['rank']}, {candidate.describe_strength(row['strength'])}, Lambda "
                 f"{row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g}")
     if not test["testable"]:
-        gain = (f"; its fit gain is significant (Lambda {row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g}) but "
-                "is not attributed to it: with no reliably detectable strength it comes from the emulator or from "
+        gain = (f"; its fit gain is significant at the unadjusted level (Lambda {row['Lambda']:.2f}, p {row['p']:.3g}) "
+                "but is not attributed to it: with no reliably detectable strength it comes from the emulator or from "
                 "a packing outside the noise model") if row["lrt_significant"] else ""
-        why = (f"; its emulator interpolates in the strength at {test['interpolated_in_strength']} (its length "
-               "scale there is under half the gap between neighbouring runs: the runs do not change smoothly with "
-               "the strength, e.g. a collapse that a packing has or has not, so the emulated mean is flat between "
-               "them; more runs or a larger specimen may help)") if test.get("interpolated_in_strength") else ""
-        return ("not testable with these data: no strength in the range moves the readings by the detection "
-                "threshold beyond what the calibration absorbs (this is not evidence of absence)" + why + gain)
+        return (f"not testable with these data ({test['why_not']['kind']}): {test['why_not']['text']} (this is not "
+                "evidence of absence)" + gain)
+    power = test.get("simulated_power")
+    sim = (f"; simulated power there {power['flagged']}/{power['runs']} packings" if power and power["runs"] else "")
     return (f"not detected; testable: an effect of {candidate.describe_strength(test['mde'])} (strength "
-            f"{test['mde']:.3g}) or stronger would be found with the stated power (Lambda {row['Lambda']:.2f}, "
-            f"Holm-adjusted p {row['p_holm']:.3g})")
+            f"{test['mde']:.3g}) or stronger would be found with power {test['power']:.0%} at the level it is tested "
+            f"({test['level']:.3g}){sim} (Lambda {row['Lambda']:.2f}, Holm-adjusted p {row['p_holm']:.3g})")
 
 
 def describe_readings(dataset: Dataset, outputs: Iterable[int]) -> str:
@@ -171,7 +178,8 @@ def prepare(dataset: Dataset, space: Space, evaluator: Evaluator, options: Optio
     noise, rep_Y = replicate_noise(evaluator, space, dataset, options.sizes, log, options.likelihood)
     design = Design.make(space, options.sizes)
     try:
-        em = fit_emulators(evaluator, space, dataset, design, noise.seeds, rep_Y, log=log, restarts=options.gp_restarts)
+        em = fit_emulators(evaluator, space, dataset, design, rep_Y, log=log, restarts=options.gp_restarts,
+                           deciding=deciding_outputs(dataset), sizes=options.sizes)
     except EmulatorInvalid as e:
         log(f"diagnosis: refused: {e}")
         return Prepared(noise, getattr(e, "emulators", None), e)
@@ -186,41 +194,88 @@ def diagnose(dataset: Dataset, space: Space, evaluator: Evaluator, options: Opti
     bar = Progress(7, "diagnosis", force=progress)
     doc = {"format": FORMAT, "inputs": _inputs(dataset, space, options)}
     prepared = prepared or prepare(dataset, space, evaluator, options, log)
-    doc["noise"] = dict(prepared.noise.summary(dataset), seeds=prepared.noise.seeds,
-                        likelihood=prepared.noise.describe_likelihood(), dof=prepared.noise.dof)
+    doc["noise"] = _noise_doc(prepared.noise, dataset, "replicates at the nominal calibration")
     bar.update(2, "noise model, emulators")
     if prepared.error is not None:
         bar.close()
         return _refused(doc, prepared.error, prepared.emulators)
     em = prepared.emulators
     doc["emulators"], doc["failed_runs"] = em.validation, em.failed_runs
-    result = _analyse(dataset, space, em, prepared.noise, options, doc, bar)
+    result = _analyse(dataset, space, em, prepared.noise, options, doc, bar, evaluator, log)
     bar.close()
     result.figures["emulators"] = em
     return result
 
 
-def _analyse(dataset, space, em, noise, options, doc, bar):
-    rng = np.random.default_rng(options.seed)
+def _noise_doc(noise, dataset, where):
+    return dict(noise.summary(dataset), seeds=noise.seeds, likelihood=noise.describe_likelihood(), dof=noise.dof,
+                taken=where)
+
+
+def _user_terms(noise, dataset, options):
+    return with_user_terms(noise, dataset, options.discrepancy_cv, options.discrepancy_floor)
+
+
+def _base(em, dataset, noise, space):
     lik = Likelihood(dataset, noise)
     base_fit = fit(em.predictor(), lik)
-    base = state_at(em.predictor().predict, base_fit.u, lik)
-    doc["base"] = dict(fitted(space, base_fit.u), loglik=base_fit.loglik, gap=gap_test(base, dataset, space.p, noise.dof))
+    return lik, base_fit, state_at(em.predictor().predict, base_fit.u, lik)
+
+
+def _simulate_null(evaluator, em, dataset, space, noise, u0, options, doc, log, rng):
+    """Runs at the fitted calibration: the noise model there and the null's inflation factors
+    (analysis.simulation); None where there is no evaluator or too few runs came back."""
+    if evaluator is None or options.null_runs <= 0:
+        return None
+    us, Y, seeds = simulation.null_runs(evaluator, space, dataset, u0, options.null_runs)
+    if not simulation.enough(seeds):
+        log(f"diagnosis: only {len(seeds)} null runs at the fitted calibration ran: the noise model stays the "
+            "replicates' and the p-values are not calibrated by simulation")
+        return None
+    def terms(n):
+        return _user_terms(n, dataset, options)
+    sim_noise = terms(simulation.noise_from_runs(dataset, Y, seeds, options.likelihood))
+    chi2, lams = simulation.null_statistics(em, dataset, Y, seeds, [c.name for c in space.candidates],
+                                            options.likelihood, rng, terms)
+    df = max(dataset.n - space.p, 1)
+    scales = {n: simulation.inflation(v, simulation.MEAN_NULL_LAMBDA) for n, v in lams.items()}
+    out = {"calibration": space.calibration_values(us), "u": us.tolist(), "seeds": seeds, "chi2": chi2.tolist(),
+           "gap_scale": simulation.inflation(chi2, df),  # E of df squared unit-variance terms
+           "lambda": {n: v.tolist() for n, v in lams.items()}, "lambda_scale": scales}
+    doc["simulation"] = out
+    return sim_noise, out
+
+
+def _analyse(dataset, space, em, noise, options, doc, bar, evaluator=None, log=print):
+    rng = np.random.default_rng(options.seed)
+    noise = _user_terms(noise, dataset, options)
+    lik, base_fit, base = _base(em, dataset, noise, space)
+    sim = _simulate_null(evaluator, em, dataset, space, noise, base_fit.u, options, doc, log, rng)
+    if sim is not None:  # the noise model where the data are, and the fit again with it
+        noise = sim[0]
+        doc["noise_at_fit"] = _noise_doc(noise, dataset, "fresh packings at the fitted calibration")
+        lik, base_fit, base = _base(em, dataset, noise, space)
+    gap_scale = sim[1]["gap_scale"] if sim else 1.0
+    lambda_scale = sim[1]["lambda_scale"] if sim else {}
+    doc["base"] = dict(fitted(space, base_fit.u), loglik=base_fit.loglik,
+                       gap=gap_test(base, dataset, space.p, noise.dof, gap_scale))
     doc["base"]["gap"]["remains"] = doc["base"]["gap"]["p"] < options.alpha
+    doc["base"]["discrepancy"] = _discrepancy_share(em, dataset, noise, space, options, base_fit, doc["base"]["gap"])
     bar.update(3, "base calibration")
     cells_before = where(dataset, base, options.alpha, noise.dof)
     doc["where"] = {"cells": cells_before,
                     "features": feature_residuals(dataset, noise, base, options.feature_draws, options.seed)}
     bar.update(4, "where")
-    tests = {c.name: dict(testability(em.predictor(c.name), c, lik, base_fit.u, cells_before, options, rng),
-                          interpolated_in_strength=describe_readings(dataset,
-                                                                     em.validation[c.name]["interpolating"][space.p]))
-             for c in space.candidates}
+    tests = _testability(em, space, lik, base_fit.u, cells_before, options, rng, dataset)
+    if sim is not None:
+        _simulated_power(evaluator, em, dataset, space, noise, base_fit.u, tests, options, lambda_scale, rng)
     doc["testability"] = tests
     bar.update(5, "testability")
-    ranked, ranking_by, _ = compare_candidates(em, lik, noise, options, {k: v["testable"] for k, v in tests.items()})
+    family = {k: v["testable"] for k, v in tests.items()}
+    ranked, ranking_by, _ = compare_candidates(em, lik, noise, options, family, lambda_scale)
     best = next((r for r in ranked if r["flagged"]), None)
     doc["which"] = {"ranking_by": ranking_by, "candidates": [_strip(r) for r in ranked],
+                    "family": [k for k, v in family.items() if v],
                     "best": best["candidate"] if best else None,
                     "verdicts": {r["candidate"]: verdict(r, tests[r["candidate"]], space.candidate(r["candidate"]))
                                  for r in ranked},
@@ -230,30 +285,94 @@ def _analyse(dataset, space, em, noise, options, doc, bar):
     if best is not None:
         after = state_at(em.predictor(best["candidate"]).predict, np.array(best["u"]), lik)
         doc["which"]["best_fit"] = dict(fitted(space, after.u, best["candidate"]),
-                                        gap=gap_test(after, dataset, space.p + 1, noise.dof))
+                                        gap=gap_test(after, dataset, space.p + 1, noise.dof, gap_scale))
         doc["which"]["best_fit"]["gap"]["remains"] = doc["which"]["best_fit"]["gap"]["p"] < options.alpha
         doc["where_after"] = {"cells": where(dataset, after, options.alpha, noise.dof),
                               "features": feature_residuals(dataset, noise, after, options.feature_draws, options.seed)}
         figures.update(best=after, cells_after=doc["where_after"]["cells"])
     doc["which"]["attribution"] = attribution(ranked, doc["which"]["pairs"],
-                                              best is not None and doc["which"]["best_fit"]["gap"]["remains"],
-                                              {k: v["testable"] for k, v in tests.items()})
-    doc["how_far"] = _how_far(dataset, em, noise, base, best, figures)
+                                              best is not None and doc["which"]["best_fit"]["gap"]["remains"], family)
+    doc["how_far"] = _how_far(dataset, em, noise, lik, base, best, figures, family, lambda_scale, options)
     doc["conclusion"] = conclusion(doc)
     bar.update(7, "how far")
     doc["status"] = "done"
     return Result(doc, figures)
 
 
-def _how_far(dataset, em, noise, base, best, figures):
-    """Before/after on held-out tests (two or more tests), else in-sample."""
+def _testability(em, space, lik, u0, cells, options, rng, dataset):
+    """Per candidate: the family is decided at alpha / (candidates named); its members' MDE and
+    power are then stated at alpha / (family size), the level Holm's first step tests at
+    (attribution.family_levels). A candidate whose emulator is limited is not testable."""
+    screen, _ = family_levels(len(space.candidates), len(space.candidates), options.alpha)
+    out = {}
+    for c in space.candidates:
+        v = em.validation[c.name]
+        interp = describe_readings(dataset, (v.get("interpolating") or [[]] * (space.p + 1))[space.p])
+        t = testability(em.predictor(c.name), c, lik, u0, cells, options, rng, level=screen)
+        t["interpolated_in_strength"] = interp
+        if v.get("limited"):
+            t["testable"], t["mde"], t["mde_described"] = False, math.inf, None
+            t["why_not"] = {"kind": "emulator-limited", "text": "its emulator failed its check on the increments that "
+                            "decide after the sequential design's waves: " + "; ".join(v["limited"])}
+        elif not t["testable"]:
+            t["why_not"] = why_not_testable(t, t["threshold_se"], interp)
+        out[c.name] = t
+    members = [n for n, t in out.items() if t["testable"]]
+    _, level = family_levels(len(space.candidates), len(members), options.alpha)
+    for n in members:
+        c = space.candidate(n)
+        t = testability(em.predictor(n), c, lik, u0, cells, options, rng, level=level)
+        t.update(interpolated_in_strength=out[n]["interpolated_in_strength"], screened_at=screen)
+        out[n] = t
+    for t in out.values():
+        t["power"] = options.power
+    return out
+
+
+def _simulated_power(evaluator, em, dataset, space, noise, u0, tests, options, scales, rng):
+    for i, c in enumerate(space.candidates):
+        t = tests[c.name]
+        if t["testable"] and options.power_runs > 0:
+            t["simulated_power"] = simulation.power_at_mde(evaluator, em, dataset, noise, u0, c, i, t["mde"],
+                                                           options.power_runs, t["level"], scales.get(c.name, 1.0), rng)
+
+
+def _discrepancy_share(em, dataset, noise, space, options, base_fit, gap):
+    """How much of the base's gap the user's model-discrepancy term takes: chi2 at the base fit
+    without it, and the share of its excess over the d.o.f. that the term removes."""
+    if not (options.discrepancy_cv or options.discrepancy_floor):
+        return None
+    plain = with_user_terms(noise, dataset)  # the lab specimen's term only
+    st = state_at(em.predictor().predict, base_fit.u, Likelihood(dataset, plain))
+    chi2_without = st.chi2(dataset.names)
+    excess = chi2_without - gap["df"]
+    share = (chi2_without - gap["chi2"]) / excess if excess > 0 else None
+    return {"cv": options.discrepancy_cv, "floor": options.discrepancy_floor, "chi2_without": chi2_without,
+            "chi2_with": gap["chi2"], "share_of_gap": share}
+
+
+def _how_far(dataset, em, noise, lik, base, best, figures, family, scales, options):
+    """Before/after on one common covariance (analysis.gap_shrinkage): on held-out tests (two or
+    more tests: each predicted from a fit to the others, its candidate chosen on the others
+    alone), else in-sample."""
     if len(dataset.names) >= 2:
-        before = held_out(em.predictor(), dataset, noise)[1]
-        after = held_out(em.predictor(best["candidate"]), dataset, noise)[1] if best else None
+        before, after, chosen = {}, {}, {}
+        for t in dataset.names:
+            others = [n for n in dataset.names if n != t]
+            lik_o = Likelihood(dataset, noise, others)
+            pick = choose_on(em, lik_o, family, scales, options)
+            chosen[t] = pick
+            b = fit(em.predictor(), lik_o)
+            before[t] = state_at(em.predictor().predict, b.u, lik)
+            if pick is not None:
+                a = fit(em.predictor(pick), lik_o)
+                after[t] = state_at(em.predictor(pick).predict, a.u, lik)
+            else:
+                after[t] = before[t]
         figures.update(heldout_before=before, heldout_after=after)
-        return {"held_out": True, "by_phase": shrinkage(dataset, before, after, dof=noise.dof)}
+        return {"held_out": True, "chosen_without": chosen, "by_phase": shrinkage(lik, before, after)}
     after = {t: figures["best"] for t in dataset.names} if best else None
-    return {"held_out": False, "by_phase": shrinkage(dataset, {t: base for t in dataset.names}, after, dof=noise.dof)}
+    return {"held_out": False, "by_phase": shrinkage(lik, {t: base for t in dataset.names}, after)}
 
 
 def nominal_from(space: Space, values: Mapping[str, float]) -> np.ndarray:

@@ -43,7 +43,8 @@ LAB_TEMPERATURE_K = 293.15  # Kelvin's law at 20 C, as docs/suction.md
 SIGMA_V_NOISE_KPA = 0.5
 SIGMA_V_NOISE_RELATIVE = 0.005
 
-SIDECAR_FIELDS = ("format", "test", "source", "units", "uncertainty_of", "notes", "specimen")
+SIDECAR_FIELDS = ("format", "test", "source", "units", "uncertainty_of", "notes", "specimen", "specimen_cv", "example")
+SPECIMEN_CV_MAX = 1.0  # specimen_cv: the relative spread of strain increments between lab specimens, [0, 1)
 FACT_FIELDS = ("id", "kind", "origin", "tests", "stages", "sigma_v_kPa", "quantity", "relation", "value", "unit",
                "sigma", "inputs", "derivation", "quote", "uncertainty_note")
 FACT_RELATIONS = ("eq", "lt", "gt", "order")
@@ -78,6 +79,12 @@ def load_sidecar(path: str) -> dict:
              f"{short_repr(meta.get('uncertainty_of'))}: allowed {', '.join(OBSERVABLES)} (the observable sigma_e is the s.d. of)")
     _check_units(path, meta.get("units"))
     _check_specimen(path, meta.get("specimen", {}))
+    cv = meta.get("specimen_cv", 0.0)
+    if not finite_number(cv) or not 0 <= cv < SPECIMEN_CV_MAX:
+        _bad(path, "sidecar", "specimen_cv", f"{short_repr(cv)}: the lab specimens' relative spread of each strain "
+             f"increment (s.d. / mean, from repeat tests): a number in [0, {SPECIMEN_CV_MAX:g})")
+    if not isinstance(meta.get("example", False), bool):
+        _bad(path, "sidecar", "example", f"{short_repr(meta.get('example'))}: true for a table made up as an example")
     return meta
 
 

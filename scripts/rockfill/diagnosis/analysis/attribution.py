@@ -28,7 +28,7 @@ from scipy import linalg
 
 from rockfill.diagnosis.statistics.fitting import Likelihood, additive_pair, fit, maximise, state_at
 from rockfill.diagnosis.statistics.sensitivity import detection_threshold, separation2, separation_norm, shift_in_standard_errors, sobol_indices
-from rockfill.diagnosis.statistics.hypothesis_tests import boundary_lrt, holm
+from rockfill.diagnosis.statistics.hypothesis_tests import boundary_lrt, boundary_lrt_pvalue, holm
 
 
 def _full_covariance(likelihood, state):
@@ -67,11 +67,11 @@ def absorbed(model, cov_chol, theta0, p, dof=None):
     return shift
 
 
-def detectable_from(shift, cov, upper, options, dof=None):
+def detectable_from(shift, cov, upper, options, dof=None, level=None):
     """The smallest strength in (0, upper] from which on the shift(strength) of the readings stays
-    at or above the detection threshold (grid, then bisection to mde_tol * upper); inf if the top
-    of the range is not seen."""
-    target = detection_threshold(options.alpha, options.power)
+    at or above the detection threshold of a level-`level` test (default options.alpha; grid, then
+    bisection to mde_tol * upper); inf if the top of the range is not seen."""
+    target = detection_threshold(options.alpha if level is None else level, options.power)
 
     def seen(s):
         return shift_in_standard_errors(shift(s), cov, dof=dof) >= target
@@ -87,8 +87,37 @@ def detectable_from(shift, cov, upper, options, dof=None):
     return float(hi)
 
 
-def testability(model, candidate, likelihood, theta0, cell_rows, options, rng):
-    """MDE, largest shift and per-cell sensitivity of one candidate at the base fit."""
+def family_levels(n_candidates, n_family, alpha):
+    """(screening level, tested level): a candidate enters the Holm family when it is testable at
+    alpha / n_candidates (decided before any candidate is fitted to the data); a member is then
+    tested at least at alpha / n_family, Holm's first step with n_family candidates, the level a
+    lone true effect among them must pass, so its MDE and power are stated there."""
+    return alpha / max(n_candidates, 1), alpha / max(n_family, 1)
+
+
+def why_not_testable(test, threshold, interpolating=""):
+    """{"kind", "text"}: why no strength is reliably detectable (an emulator that failed its check
+    is "emulator-limited": pipeline). Confounded with the calibration: the effect moves the
+    readings by the threshold or more, but a refit of the calibration takes it away; below the
+    packing noise: even without a refit no strength moves them by the threshold. interpolating:
+    readings where the emulator interpolates its runs in the strength, named as a caveat."""
+    caveat = (f"; its emulator interpolates in the strength at {interpolating} (length scale under half the gap "
+              "between neighbouring runs: the runs do not change smoothly with the strength, e.g. a collapse that "
+              "a packing has or has not), so more runs or a larger specimen may change this") if interpolating else ""
+    if test["shift_se_at_max_no_refit"] >= threshold:
+        return {"kind": "confounded with the calibration",
+                "text": f"at the top of its range it shifts the readings by {test['shift_se_at_max_no_refit']:.1f} "
+                        f"standard errors, but a refit of the calibration leaves {test['shift_se_at_max']:.1f}, under "
+                        f"the {threshold:.2f} needed" + caveat}
+    return {"kind": "below the packing noise",
+            "text": f"at the top of its range it shifts the readings by {test['shift_se_at_max_no_refit']:.1f} "
+                    f"standard errors before any refit, under the {threshold:.2f} needed: the packing-to-packing "
+                    "and lab spread hide it at this size" + caveat}
+
+
+def testability(model, candidate, likelihood, theta0, cell_rows, options, rng, level=None):
+    """MDE (at a level-`level` test, default options.alpha), largest shift and per-cell
+    sensitivity of one candidate at the base fit."""
     p = len(theta0)
     u0 = np.append(theta0, 0.0)
     state0 = state_at(model.predict, u0, likelihood)
@@ -97,11 +126,13 @@ def testability(model, candidate, likelihood, theta0, cell_rows, options, rng):
     base = _mean(model, u0)[0]
     dof = likelihood.dof
     after_refit = absorbed(model, L, theta0, p, dof)
-    mde = detectable_from(lambda s: after_refit(s / candidate.hi), cov, candidate.hi, options, dof)
+    level = options.alpha if level is None else level
+    mde = detectable_from(lambda s: after_refit(s / candidate.hi), cov, candidate.hi, options, dof, level)
     top = _mean(model, np.append(theta0, 1.0))[0] - base
     white = linalg.solve_triangular(L, top, lower=True)
     per_cell = [separation_norm(white[m], dof) for m in _cell_masks(likelihood.dataset, cell_rows)]
-    return {"mde": mde, "testable": bool(math.isfinite(mde)),
+    return {"mde": mde, "testable": bool(math.isfinite(mde)), "level": level,
+            "threshold_se": detection_threshold(level, options.power),
             "mde_described": candidate.describe_strength(mde) if math.isfinite(mde) else None,
             "shift_se_at_max": shift_in_standard_errors(after_refit(1.0), cov, dof=dof),
             "shift_se_at_max_no_refit": shift_in_standard_errors(top, cov, dof=dof),
@@ -128,7 +159,8 @@ def _sobol_total(model, likelihood, cell_rows, options, rng):
 
 
 # ---------------------------------------------------------------- which
-def _lrt(model, likelihood, p):
+def lrt(model, likelihood, p):
+    """(full fit, null fit, Lambda, p) of a candidate's strength (input p) against 0."""
     full = fit(model, likelihood)
     null = fit(model, likelihood, fixed={p: 0.0})
     lam, pval = boundary_lrt(null.loglik, max(full.loglik, null.loglik))
@@ -152,33 +184,45 @@ def skill_difference(pointwise_x, pointwise_base):
     return float(d.sum()), float(math.sqrt(len(d)) * d.std(ddof=1)) if len(d) > 1 else math.nan
 
 
-def compare_candidates(emulators, likelihood, noise, options, testable=None):
-    """Fit base + each candidate; LRT, Holm, held-out skill; the ranked rows. A candidate is
-    flagged when Holm rejects its strength 0 AND it is testable (testable: {name: bool}, default
-    all): a significant fit gain from a candidate whose effect no strength in its range shows
-    reliably comes from the emulator's bumps or from a packing outside the noise model, not from
-    the effect (the row keeps lrt_significant). Ranked by held-out skill (by Lambda with one
+def compare_candidates(emulators, likelihood, noise, options, testable=None, lambda_scale=None):
+    """Fit base + each candidate; LRT, Holm, held-out skill; the ranked rows. Holm runs over the
+    testable candidates only (testable: {name: bool}, default all): an untestable candidate's
+    p-value does not take a Holm step, and its row has p_holm None and lrt_significant at the
+    unadjusted level (a gain reported, never a flag). lambda_scale: {name: c >= 1}, the factor by
+    which simulation at the fitted calibration found Lambda inflated under the null
+    (analysis.simulation); p is then that of Lambda / c (p_nominal keeps the uncalibrated one).
+    A candidate is flagged when Holm rejects it. Ranked by held-out skill (by Lambda with one
     test), the flagged candidates first: the gate decides which candidates compete at all."""
     dataset, p = likelihood.dataset, emulators.space.p
+    testable = testable or {}
+    lambda_scale = lambda_scale or {}
     loto = len(dataset.names) >= 2
     base_ho = held_out(emulators.predictor(), dataset, noise)[0] if loto else None
     rows = []
     for c in emulators.space.candidates:
         model = emulators.predictor(c.name)
-        full, null, lam, pval = _lrt(model, likelihood, p)
+        full, null, lam, pval = lrt(model, likelihood, p)
+        scale = float(lambda_scale.get(c.name, 1.0))
         row = {"candidate": c.name, "effect": c.effect, "u": full.u.tolist(), "strength": float(full.u[p] * c.hi),
-               "described": c.describe_strength(float(full.u[p] * c.hi)),
-               "loglik": full.loglik, "loglik_null": null.loglik, "Lambda": lam, "p": pval,
+               "loglik": full.loglik, "loglik_null": null.loglik, "Lambda": lam, "p_nominal": pval,
+               "lambda_scale": scale, "p": boundary_lrt_pvalue(lam / scale),
                "strength_ci95": profile_interval(model, likelihood, full, p, c.hi)}
+        if row["strength_ci95"][2] is not None:  # the profile found a better fit than the grid's
+            row["u"][p] = row["strength_ci95"][2] / c.hi
+            row["strength"], row["loglik"] = row["strength_ci95"][2], row["strength_ci95"][3]
+        row["strength_ci95"] = row["strength_ci95"][:2]
+        row["described"] = c.describe_strength(row["strength"])
         row["ci95_described"] = c.describe_interval(*row["strength_ci95"])
         if loto:
             row["heldout_pointwise"] = held_out(model, dataset, noise)[0]
             row["skill"], row["skill_se"] = skill_difference(row["heldout_pointwise"], base_ho)
         rows.append(row)
-    adjusted, reject = holm([r["p"] for r in rows], options.alpha)
-    for r, a, f in zip(rows, adjusted, reject):
-        r["p_holm"], r["lrt_significant"] = float(a), bool(f)
-        r["flagged"] = bool(f) and (testable or {}).get(r["candidate"], True)
+    family = [r for r in rows if testable.get(r["candidate"], True)]
+    adjusted, reject = holm([r["p"] for r in family], options.alpha) if family else ([], [])
+    for r in rows:
+        r["in_family"], r["p_holm"], r["lrt_significant"], r["flagged"] = False, None, bool(r["p"] < options.alpha), False
+    for r, a, f in zip(family, adjusted, reject):
+        r["in_family"], r["p_holm"], r["lrt_significant"], r["flagged"] = True, float(a), bool(f), bool(f)
     score = (lambda r: r["skill"]) if loto else (lambda r: r["Lambda"])
     rows.sort(key=lambda r: (r["flagged"], score(r)), reverse=True)  # the gate first, then skill
     for i, r in enumerate(rows, start=1):
@@ -186,18 +230,41 @@ def compare_candidates(emulators, likelihood, noise, options, testable=None):
     return rows, ("held-out skill (leave one test out)" if loto else "Lambda (one test: no held-out test)"), base_ho
 
 
+def choose_on(emulators, likelihood, family, lambda_scale, options):
+    """The candidate a diagnosis on `likelihood`'s tests alone would choose: Holm over the family
+    (family: {name: bool}) of the calibrated boundary LRTs, the flagged one with the largest
+    Lambda; None when none is flagged. What the held-out prediction of a test uses: the test
+    plays no part in the choice."""
+    p = emulators.space.p
+    rows = []
+    for name in [n for n, member in family.items() if member]:
+        lam = lrt(emulators.predictor(name), likelihood, p)[2]
+        rows.append((name, lam, boundary_lrt_pvalue(lam / float(lambda_scale.get(name, 1.0)))))
+    if not rows:
+        return None
+    reject = holm([r[2] for r in rows], options.alpha)[1]
+    flagged = [r for r, f in zip(rows, reject) if f]
+    return max(flagged, key=lambda r: r[1])[0] if flagged else None
+
+
 def profile_interval(model, likelihood, full, p, hi, level_drop=1.92, n=21):
-    """The strengths whose profile log-likelihood is within 1.92 of the maximum (a 95 % interval),
-    from a profile on a grid over the range, its crossings interpolated linearly."""
-    s = np.linspace(0, 1, n)
-    prof = np.array([fit(model, likelihood, fixed={p: float(x)}).loglik for x in s]) - (full.loglik - level_drop)
+    """[lo, hi, better strength or None, its loglik]: the strengths whose profile log-likelihood is
+    within 1.92 of the maximum (a 95 % interval), from a profile on a grid over the range and at the
+    fit's own strength, crossings interpolated linearly. Where a profile point fits better than the
+    fit (the zoomed grid missed it), the maximum moves there and is returned, so that the estimate
+    always lies inside its interval."""
+    s = np.union1d(np.linspace(0, 1, n), [float(full.u[p])])
+    ll = np.array([fit(model, likelihood, fixed={p: float(x)}).loglik for x in s])
+    k = int(np.argmax(ll))
+    better = (float(s[k] * hi), float(ll[k])) if ll[k] > full.loglik + 1e-9 else (None, None)
+    prof = ll - (max(full.loglik, ll[k]) - level_drop)
     inside = np.flatnonzero(prof >= 0)
     if len(inside) == 0:
-        return [math.nan, math.nan]
+        return [math.nan, math.nan, None, None]
     i, j = inside[0], inside[-1]
     lo = s[i] if i == 0 else s[i - 1] + (s[i] - s[i - 1]) * (-prof[i - 1]) / (prof[i] - prof[i - 1])
-    up = s[j] if j == n - 1 else s[j] + (s[j + 1] - s[j]) * prof[j] / (prof[j] - prof[j + 1])
-    return [float(lo * hi), float(up * hi)]
+    up = s[j] if j == len(s) - 1 else s[j] + (s[j + 1] - s[j]) * prof[j] / (prof[j] - prof[j + 1])
+    return [float(lo * hi), float(up * hi), *better]
 
 
 def try_pairs(emulators, likelihood, ranked, options):
@@ -243,7 +310,7 @@ def attribution(ranked, pairs, gap_after_remains, testable):
         joint = [p for p in pairs if p.get("flagged")]
         hint = "".join(f" The pair {' + '.join(p['pair'])} fits better than either alone ({_pair_lrt(p)}), "
                        "which is a reason to run both, not a result." for p in joint)
-        return {"effects": [], "explained_by_best": [], "joint_pairs": [p["pair"] for p in joint],
+        return {"effects": [], "explained_by_best": [], "partial": False, "joint_pairs": [p["pair"] for p in joint],
                 "statement": "No candidate is attributed: none is flagged." + hint}
     name = best["candidate"]
     with_best = {p["pair"][1]: p for p in pairs if p["pair"][0] == name}
@@ -263,6 +330,6 @@ def attribution(ranked, pairs, gap_after_remains, testable):
              f"{_pair_lrt(with_best[n])}): the gain it makes is one {name} makes too, so it is not attributed."
              for n in explained]
     if gap_after_remains:
-        text.append(f"A gap remains after {name}" + ("" if needed else ", which no pair explains") + ".")
-    return {"effects": [name] + needed, "explained_by_best": explained,
+        text[0] = text[0][:-1] + ", partially: a gap remains after it" + ("" if needed else ", which no pair explains") + "."
+    return {"effects": [name] + needed, "explained_by_best": explained, "partial": bool(gap_after_remains),
             "joint_pairs": [[name, n] for n in needed], "statement": " ".join(text)}

@@ -395,8 +395,13 @@ def diagnose_facts(facts_doc, tests, space, evaluator, options, log=print, confi
     seed_sd = rep.std(0, ddof=1)
     doc["replicate_features"] = {n: [float(rep[:, i].mean()), float(seed_sd[i])] for i, n in enumerate(outputs.names)}
     try:
-        em = fit_emulators(evaluator, space, layout_tests, Design.make(space, options.sizes), seeds, rep, outputs, log,
-                           options.gp_restarts)
+        em = fit_emulators(evaluator, space, layout_tests, Design.make(space, options.sizes), rep, outputs, log,
+                           options.gp_restarts, sizes=options.sizes)
+        limited = [f"{m}: {'; '.join(v['limited'])}" for m, v in em.validation.items() if v.get("limited")]
+        if limited:  # the facts are read off every emulator: one that stays wrong after the waves refuses
+            err = EmulatorInvalid("; ".join(limited))
+            err.emulators = em
+            raise err
     except EmulatorInvalid as e:
         em = getattr(e, "emulators", None)
         return dict(doc, status="refused", error=str(e), emulators=em.validation if em else None)

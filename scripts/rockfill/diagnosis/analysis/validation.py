@@ -96,7 +96,7 @@ def validate_heldout(evaluator, space, options, paths, target="DU50.2", log=prin
     return {"status": "done", "calibrated_on": others, "predicted": target, "best": best,
             "attribution": chosen.doc["which"]["attribution"],
             "ranking": [(r["candidate"], r["flagged"]) for r in chosen.doc["which"]["candidates"]],
-            "by_phase": shrinkage(full, {target: base}, {target: after} if after else None, tests=[target])}
+            "by_phase": shrinkage(lik, {target: base}, {target: after} if after else None, tests=[target])}
 
 
 def markdown(summary):

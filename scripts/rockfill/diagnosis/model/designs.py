@@ -17,6 +17,7 @@ variance excuses a larger misfit), and an effect would seem to help by that alon
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import stats
 
 from rockfill.diagnosis.model.emulator import EmulatorInvalid, GPEmulator, accept, latin_hypercube, require_points, validation_of
 from rockfill.diagnosis.statistics.fitting import Predictor
@@ -78,22 +79,26 @@ class _IncrementEmulator:
         self.typical_sd = (np.sqrt(np.mean(self.predict_increments(X)[1] ** 2, axis=0)) if len(X)
                            else np.zeros(self.n_out))
 
-    def check(self, X, Y):
+    def validate(self, X, Y):
         """Coverage of new runs (seed noise, and an effect's scatter, included) on held-out runs X, Y
-        (Y: readings), over the emulated increments (GPEmulator's thresholds); EmulatorInvalid
-        when it fails. Per-output fields in the numbering of all increments (NaN: a constant one)."""
+        (Y: readings), over the emulated increments. Per-output fields in the numbering of all
+        increments (NaN: a constant one). EmulatorInvalid when there is nothing to check."""
         checked = self._emulated()
         if not checked.any():
             raise EmulatorInvalid("no output varies over the training runs: nothing to emulate")
         require_points(len(X))
         mean, sd = self.predict_increments(np.asarray(X, float), include_noise=True)
-        v = accept(validation_of(self._increments(Y)[:, checked], mean[:, checked], sd[:, checked]))
+        v = validation_of(self._increments(Y)[:, checked], mean[:, checked], sd[:, checked])
         for name in ("coverage_90_per_output", "coverage_95_per_output", "rmse_per_output"):
             full = np.full(checked.size, np.nan)
             full[checked] = getattr(v, name)
             setattr(v, name, full)
         v.interpolating = self.interpolating()
         return v
+
+    def check(self, X, Y):
+        """validate(), with GPEmulator's pooled thresholds: EmulatorInvalid when it fails."""
+        return accept(self.validate(X, Y))
 
 
 class CurveEmulator(_IncrementEmulator):
@@ -204,6 +209,12 @@ class PairedCurveEmulator(_IncrementEmulator):
         return self.base.varying | self.delta.varying
 
 
+MIN_HOLDOUT = 10       # emulator.require_points
+TRAIN_SEED0 = 2000     # training runs: seeds 2001, 2002, ...
+HOLDOUT_SEED0 = 3000   # held-out runs: seeds 3001, 3002, ...: packings no training run uses
+WAVE_SEED0 = 4000      # the sequential design's wave w: seeds 4000 + 100 w + 1, ...
+
+
 @dataclass
 class DesignSizes:
     base_train: int = 10
@@ -212,6 +223,8 @@ class DesignSizes:
     replicates: int = 5
     seed: int = 2024
     paired: bool = False  # each candidate training run gets a partner without the effect (PairedCurveEmulator)
+    wave: int = 6         # runs added to a candidate's design per wave of the sequential design
+    max_waves: int = 2    # waves before a candidate whose check still fails is "emulator-limited"
 
 
 @dataclass
@@ -282,19 +295,22 @@ class Emulators:
         return Predictor(name or BASE, emu.d, predict)
 
 
-def design_points(space, design, seeds):
-    """[(model, role, unit inputs)] -> design points with seeds cycled over the replicate seeds;
-    with a paired design, then a partner (role "pair": the same inputs, seed and calibration,
-    strength 0) for each candidate training run."""
+def design_points(space, design, train_seed0=TRAIN_SEED0, holdout_seed0=HOLDOUT_SEED0):
+    """[(model, role, unit inputs)] -> design points, each run on a packing of its own: training
+    runs on seeds train_seed0 + 1, + 2, ... (the nugget then carries the packing noise of as many
+    packings as runs), held-out runs on holdout_seed0 + 1, ... (packings no training run uses:
+    the check sees what a new specimen brings); with a paired design, then a partner (role "pair":
+    the same inputs, seed and calibration, strength 0) for each candidate training run."""
     entries = []
     for model in design.train:
         for role, X in (("train", design.train[model]), ("holdout", design.holdout[model])):
             for x in X:
                 entries.append((model, role, x))
-    points = []
-    for i, (model, _, x) in enumerate(entries):
+    points, count = [], {"train": 0, "holdout": 0}
+    for model, role, x in entries:
         u, strengths = (x, {}) if model == BASE else (x[:space.p], {model: x[space.p]})
-        points.append((u, strengths, seeds[i % len(seeds)]))
+        count[role] += 1
+        points.append((u, strengths, (holdout_seed0 if role == "holdout" else train_seed0) + count[role]))
     if design.paired:
         for i in [i for i, (model, role, _) in enumerate(entries) if model != BASE and role == "train"]:
             model, _, x = entries[i]
@@ -319,14 +335,96 @@ def _pairs(entries, Y, model):
     return X, Y[[i for i, _ in ok]], Y[[j for _, j in ok]]
 
 
-def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, outputs=strain_outputs, log=print,
-                  restarts=1):
+def deciding_outputs(dataset, phases=("wetting", "hold")):
+    """Indices (all tests' readings concatenated) of the increments that decide between the
+    candidates of a wetting test: those read in a wetting or hold stage."""
+    out, offset = [], dataset.slices()
+    for t in dataset.tests:
+        out += [offset[t.test].start + i for i, ph in enumerate(t.phase) if ph in phases]
+    return out
+
+
+def max_outside(n, level=0.95, alpha=0.05):
+    """The most held-out runs of n that may fall outside an output's nominal `level` interval
+    before its emulator is said to fail there: the binomial (n, 1 - level) count exceeded with
+    probability <= alpha by an emulator that is right (2 of 10 at the defaults)."""
+    return int(stats.binom.isf(alpha, n, 1 - level))
+
+
+def output_problems(validation, outputs, strength_input=None):
+    """Why an emulator fails on the deciding outputs: those where more held-out runs fall outside
+    the 95 % interval than max_outside allows, and (a candidate's) those where it interpolates in
+    the strength. [] when it passes."""
+    n = validation["n_points"]
+    cov = validation["coverage_95_per_output"]
+    limit = max_outside(n)
+    bad = [k for k in outputs if cov[k] is not None and not np.isnan(cov[k]) and round((1 - cov[k]) * n) > limit]
+    out = [f"increment {k + 1}: {round((1 - cov[k]) * n)} of {n} held-out runs outside its 95 % interval "
+           f"(at most {limit} allowed)" for k in bad]
+    if strength_input is not None:
+        interp = [k for k in validation["interpolating"][strength_input] if k in outputs]
+        out += [f"increment {k + 1}: interpolates in the strength" for k in interp]
+    return out
+
+
+def _fit_model(m, runs, emus, space, blocks, paired, restarts, seed):
+    X, Yt = runs[m]["train"]
+    if m == BASE:
+        return CurveEmulator(X, Yt, seed=seed, n_restarts=restarts, blocks=blocks)
+    Xb, Yb = runs[BASE]["train"]
+    if paired:
+        Xp, Yp = runs[m]["pair"]
+        return PairedCurveEmulator(emus[BASE], X, Yt, Yp, np.vstack([Xb, X[:, :space.p]]), seed=seed,
+                                   n_restarts=restarts)
+    X = np.vstack([X, np.hstack([Xb, np.zeros((len(Xb), 1))])])
+    return CurveEmulator(X, np.vstack([Yt, Yb]), seed=seed, n_restarts=restarts, blocks=blocks, strength_noise=True)
+
+
+def _checked(emu, holdout, deciding, strength_input):
+    """(validation summary, problems): the pooled check (EmulatorInvalid: refused) and the
+    per-output check on the deciding increments."""
+    emu.set_typical_sd(holdout[0])
+    try:
+        checked = emu.validate(*holdout)
+    except EmulatorInvalid as e:
+        return {"refused": str(e)}, [str(e)]
+    v = checked.summary()
+    try:
+        accept(checked)
+        problems = []
+    except EmulatorInvalid as e:
+        problems = [str(e)]
+    return v, problems + (output_problems(v, deciding, strength_input) if deciding else [])
+
+
+def _wave(evaluator, space, dataset, outputs, sizes, m, wave, paired):
+    """New training runs for emulator m (a Latin hypercube of its own seed, each on a new
+    packing): (X, Y, Y of the partners or None)."""
+    d = space.p + (0 if m == BASE else 1)
+    X = latin_hypercube([(0.0, 1.0)] * d, sizes.wave, sizes.seed + 1000 * wave + 7 * len(m))
+    seeds = [WAVE_SEED0 + 100 * wave + i for i in range(1, len(X) + 1)]
+    pts = [((x, {}) if m == BASE else (x[:space.p], {m: x[space.p]})) + (sd,) for x, sd in zip(X, seeds)]
+    Y = run_points(evaluator, space, dataset, pts, outputs)
+    paired = paired and m != BASE
+    Yp = run_points(evaluator, space, dataset, [(u, {}, sd) for u, _, sd in pts], outputs) if paired else None
+    ok = ~np.isnan(Y).any(axis=1) & (~np.isnan(Yp).any(axis=1) if paired else True)
+    return X[ok], Y[ok], (Yp[ok] if paired else None)
+
+
+def fit_emulators(evaluator, space, dataset, design, replicates_Y=None, outputs=strain_outputs, log=print,
+                  restarts=1, deciding=None, sizes=None):
     """Run the design (one batch), fit and check every emulator. replicates_Y: outputs of the
-    replicate runs at the nominal calibration (extra base training runs). Raises EmulatorInvalid
-    naming every emulator that failed its check (the validations are on the exception)."""
+    replicate runs at the nominal calibration (extra base training runs). deciding: the outputs
+    checked one by one (deciding_outputs). An emulator that fails there, or fails the pooled
+    check, gets up to sizes.max_waves waves of sizes.wave new training runs (the sequential
+    design). A candidate's still failing is "emulator-limited" (validation["limited"]: the
+    reasons): it is kept for the report, and the diagnosis does not test it. The base emulator
+    still failing raises EmulatorInvalid (the validations on the exception), as does any emulator
+    with too few held-out runs."""
     # curves of strain are emulated by their increments; other outputs (features) as they are
     blocks = list(dataset.slices().values()) if outputs is strain_outputs else None
-    entries, points = design_points(space, design, seeds)
+    sizes = sizes or DesignSizes(paired=design.paired)
+    entries, points = design_points(space, design)
     Y = run_points(evaluator, space, dataset, points, outputs)
     failed = int(np.isnan(Y).any(axis=1).sum())
     runs = {m: {r: _split(entries, Y, m, r, space.p) for r in ("train", "holdout")} for m in design.train}
@@ -335,29 +433,38 @@ def fit_emulators(evaluator, space, dataset, design, seeds, replicates_Y=None, o
         Xb = np.vstack([Xb, np.tile(space.nominal, (len(replicates_Y), 1))])
         Yb = np.vstack([Yb, replicates_Y])
     runs[BASE]["train"] = (Xb, Yb)
+    if design.paired:
+        for m in design.train:
+            if m != BASE:
+                X, Yt, Yp = _pairs(entries, Y, m)
+                runs[m]["train"], runs[m]["pair"] = (X, Yt), (X, Yp)
     emus, validation, refused = {}, {}, []
-    for m in design.train:  # the base first: a paired candidate's emulator builds on it
-        X, Yt = runs[m]["train"]
-        if m != BASE and design.paired:
-            X, Yt, Yp = _pairs(entries, Y, m)
-            runs[m]["train"], runs[m]["pair"] = (X, Yt), (X, Yp)
-            emus[m] = PairedCurveEmulator(emus[BASE], X, Yt, Yp, np.vstack([Xb, X[:, :space.p]]), seed=len(emus),
-                                          n_restarts=restarts)
-        elif m != BASE:
-            X = np.vstack([X, np.hstack([Xb, np.zeros((len(Xb), 1))])])
-            Yt = np.vstack([Yt, Yb])
-            emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts, blocks=blocks, strength_noise=True)
-        else:
-            emus[m] = CurveEmulator(X, Yt, seed=len(emus), n_restarts=restarts, blocks=blocks)
-        emus[m].set_typical_sd(runs[m]["holdout"][0])
-        try:
-            validation[m] = emus[m].check(*runs[m]["holdout"]).summary()
-        except EmulatorInvalid as e:
-            validation[m] = {"refused": str(e)}
-            refused.append(f"{m}: {e}")
-        log(f"diagnosis: emulator {m}: {len(X)} training runs{' (paired)' if m != BASE and design.paired else ''}, " + (
-            f"held-out coverage 95 % {validation[m]['coverage_95']:.0%}" if "refused" not in validation[m]
-            else "REFUSED"))
+    for i, m in enumerate(design.train):  # the base first: a paired candidate's emulator builds on it
+        too_few = len(runs[m]["holdout"][0]) < MIN_HOLDOUT
+        strength_input = None if m == BASE else space.p
+        emus[m] = _fit_model(m, runs, emus, space, blocks, design.paired, restarts, i)
+        validation[m], problems = _checked(emus[m], runs[m]["holdout"], deciding, strength_input)
+        wave = 0
+        while problems and not too_few and wave < sizes.max_waves:
+            wave += 1
+            X, Yt, Yp = _wave(evaluator, space, dataset, outputs, sizes, m, wave, design.paired)
+            failed += sizes.wave - len(X)
+            runs[m]["train"] = tuple(np.vstack([a, b]) for a, b in zip(runs[m]["train"], (X, Yt)))
+            if design.paired and m != BASE:
+                runs[m]["pair"] = tuple(np.vstack([a, b]) for a, b in zip(runs[m]["pair"], (X, Yp)))
+            emus[m] = _fit_model(m, runs, emus, space, blocks, design.paired, restarts, i)
+            validation[m], problems = _checked(emus[m], runs[m]["holdout"], deciding, strength_input)
+            log(f"diagnosis: emulator {m}: wave {wave}: {len(X)} more training runs, "
+                + ("passes" if not problems else f"{len(problems)} problem(s) left"))
+        validation[m]["waves"] = wave
+        if problems and (m == BASE or too_few):
+            refused.append(f"{m}: {'; '.join(problems)}")
+        elif problems:
+            validation[m]["limited"] = problems
+        n_train = len(runs[m]["train"][0])
+        log(f"diagnosis: emulator {m}: {n_train} training runs{' (paired)' if m != BASE and design.paired else ''}, "
+            + (f"held-out coverage 95 % {validation[m]['coverage_95']:.0%}" if "refused" not in validation[m]
+               else "REFUSED") + (" (emulator-limited)" if "limited" in validation[m] else ""))
     em = Emulators(space, emus.pop(BASE), emus, validation, runs, failed)
     if refused:
         err = EmulatorInvalid("; ".join(refused))

@@ -191,14 +191,27 @@ class GPEmulator:
         return np.array([np.broadcast_to(next(k.length_scale for k in _parts(gp.kernel_) if isinstance(k, (Matern, RBF))),
                                          (self._lo.size,)) for gp in self.gps])
 
+    def signal_share(self):
+        """Per output, the share of the fitted kernel's variance that is signal (the amplitude
+        against amplitude + the noise terms at the top of the inputs)."""
+        out = []
+        for gp in self.gps:
+            parts = _parts(gp.kernel_)
+            amp = sum(k.constant_value for k in parts if isinstance(k, ConstantKernel))
+            noise = float(_noise_diag(gp.kernel_, np.ones((1, self._lo.size)))[0])
+            out.append(amp / (amp + noise) if amp + noise > 0 else 0.0)
+        return np.array(out)
+
     def interpolating(self):
         """Per input, the outputs whose fitted length scale in it is under half the median gap
         between neighbouring training values of that input (neighbouring runs then correlate by
-        < 0.14 in the Matern 5/2: each run is its own bump); empty lists when the length scales are
+        < 0.14 in the Matern 5/2: each run is its own bump) while the signal carries most of the
+        output's variance (signal_share > 0.5: a short length scale under a nugget that dominates
+        leaves the mean flat, which is not interpolation); empty lists when the length scales are
         fixed."""
         if self.length_scale is not None:
             return [[] for _ in range(self._lo.size)]
-        short = self.length_scales() < 0.5 * self._gap[None]
+        short = (self.length_scales() < 0.5 * self._gap[None]) & (self.signal_share() > 0.5)[:, None]
         return [np.flatnonzero(short[:, j]).tolist() for j in range(self._lo.size)]
 
     def noise_variance(self):

@@ -78,7 +78,8 @@ def sub_protocol(protocol, points):
             stages.append(sub)
             if t is not None:
                 row_of[(s, t)] = len(stages)
-    run = {"format": "rockfill-protocol/1", "name": f"{protocol['name']}-readings",
+    # the test's own name: the specimen is prepared with its bond stiffness (bond_stiffness_by_test)
+    run = {"format": "rockfill-protocol/1", "name": protocol["name"],
            "description": f"{protocol['name']} to stage {last}, cut at the reading times (rockfill.diagnosis.model.runs)",
            "initial": dict(protocol["initial"]), "stages": stages}
     params.validate_protocol(run, f"{protocol['name']} cut at its readings")

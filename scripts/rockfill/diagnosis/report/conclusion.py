@@ -27,8 +27,15 @@ def _where(doc):
 
 
 def _untestable(doc):
-    names = [n for n, t in doc["testability"].items() if not t["testable"]]
+    names = [f"{n} ({t['why_not']['kind']})" for n, t in doc["testability"].items() if not t["testable"]]
     return ("Not testable with these data (not evidence of absence): " + ", ".join(names) + ".") if names else ""
+
+
+def _discrepancy(doc):
+    d = doc["base"].get("discrepancy")
+    if not d or d["share_of_gap"] is None:
+        return ""
+    return f"The model-discrepancy term takes {d['share_of_gap']:.0%} of the base's gap (chi2 above its d.o.f.)."
 
 
 def _how_far(doc):
@@ -36,14 +43,21 @@ def _how_far(doc):
         return ""
     h = doc["how_far"]
     a = h["by_phase"]["all"]
-    where = "on held-out tests" if h["held_out"] else "in-sample (one test: no held-out test)"
-    return (f"How far, {where}: RMSE of the innovations {a['before']['rmse']:.3g} -> {a['after']['rmse']:.3g} "
-            f"(ratio {a['rmse_ratio']:.3g}), 95 % coverage {a['before']['coverage_95']:.0%} -> "
+    where = ("on held-out tests (the candidate chosen without each)" if h["held_out"]
+             else "in-sample (one test: no held-out test)")
+    return (f"How far, {where}, on the lab + packing covariance: RMSE {a['before']['rmse']:.3g} -> "
+            f"{a['after']['rmse']:.3g} s.d. (ratio {_g(a['rmse_ratio'])}), {a['before']['rmse_strain']:.3g} -> "
+            f"{a['after']['rmse_strain']:.3g} in strain, 95 % coverage {a['before']['coverage_95']:.0%} -> "
             f"{a['after']['coverage_95']:.0%}.")
+
+
+def _g(x):
+    return "–" if x is None else f"{x:.3g}"
 
 
 def conclusion(doc):
     """The statements, in the order a reader asks: is there a gap, where, which, what cannot be
     said, how far."""
-    lines = [_gap(doc), _where(doc), doc["which"]["attribution"]["statement"], _untestable(doc), _how_far(doc)]
+    lines = [_gap(doc), _discrepancy(doc), _where(doc), doc["which"]["attribution"]["statement"], _untestable(doc),
+             _how_far(doc)]
     return [s for s in lines if s]

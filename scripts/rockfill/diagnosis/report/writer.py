@@ -95,15 +95,39 @@ def _emulators_md(doc):
                         "![emulator check](figures/emulator_check.png)"])
 
 
+def _simulation_md(doc):
+    sim = doc.get("simulation")
+    if not sim:
+        return ("## Null calibrated by simulation\n\nNot made (no model runs at the fitted calibration): the "
+                "p-values are the nominal ones and the noise model is the replicates' at the box centre.")
+    cal = ", ".join(f"{k} = {v:.4g}" for k, v in sim["calibration"].items())
+    rows = [(n, _g(c, ".2f"), _g(sum(sim["lambda"][n]) / max(len(sim["lambda"][n]), 1), ".2f"))
+            for n, c in sim["lambda_scale"].items()]
+    return "\n\n".join(["## Null calibrated by simulation", f"{len(sim['seeds'])} fresh packings (seeds "
+                        f"{sim['seeds'][0]}-{sim['seeds'][-1]}) run at the fitted calibration, snapped to the grid "
+                        f"({cal}). The noise model below is theirs; each, with lab noise drawn, is a null dataset "
+                        f"(noise model of the others). Gap: chi2 inflation {sim['gap_scale']:.2f}. Lambda inflation "
+                        "c per candidate (p-values are of Lambda / c; 1 = none):",
+                        _table(["candidate", "c", "mean null Lambda (0.5 expected)"], rows)])
+
+
 def _base_md(doc):
     b, g = doc["base"], doc["base"]["gap"]
     cal = ", ".join(f"{k} = {v:.4g}" for k, v in b["calibration"].items())
     verdict = "**a gap remains**" if g["remains"] else "no significant gap"
-    return "\n\n".join(["## Base calibration and gap test",
-                        f"Fitted: {cal}. chi2 = {g['chi2']:.1f}, the sum of the squared innovations (chi2/n = "
-                        f"{g['chi2_per_n']:.2f}), against its distribution under the noise model with {g['df']} "
-                        f"terms [{doc['noise'].get('likelihood', 'normal')} innovations]: p = {_pv(g['p'])}, "
-                        f"{verdict}."])
+    noise = doc.get("noise_at_fit", doc["noise"])
+    parts = ["## Base calibration and gap test",
+             f"Fitted: {cal}. chi2 = {g['chi2']:.1f}, the sum of the squared innovations (chi2/n = "
+             f"{g['chi2_per_n']:.2f}), against its distribution under the noise model with {g['df']} "
+             f"terms [{noise.get('likelihood', 'normal')} innovations], of chi2 / {g.get('scale', 1.0):.2f} "
+             f"(the null's inflation): p = {_pv(g['p'])}, {verdict}."]
+    d = b.get("discrepancy")
+    if d:
+        share = f"{d['share_of_gap']:.0%} of its excess over the d.o.f." if d["share_of_gap"] is not None else \
+            "nothing (chi2 without it is not above its d.o.f.)"
+        parts.append(f"Model discrepancy (s.d. {d['cv']:g} x each increment, floor {d['floor']:g}): chi2 "
+                     f"{d['chi2_without']:.1f} without it, {d['chi2_with']:.1f} with it; it takes {share}.")
+    return "\n\n".join(parts)
 
 
 def _cells_md(cells, title):
@@ -136,12 +160,20 @@ def _testability_md(doc, cands):
     for name, t in doc["testability"].items():
         c = cands[name]
         st = t["sobol_total"]
-        rows.append((c["effect"], name, "yes" if t["testable"] else "**not testable with these data**",
-                     f"{_g(t['mde'])} ({t['mde_described']})" if t["testable"] else "–", f"{t['shift_se_at_max']:.2f}", f"{t['shift_se_at_max_no_refit']:.2f}",
+        sp = t.get("simulated_power")
+        rows.append((c["effect"], name, "yes" if t["testable"] else f"**no: {t['why_not']['kind']}**",
+                     f"{_g(t['mde'])} ({t['mde_described']})" if t["testable"] else "–", _g(t.get("level")),
+                     f"{sp['flagged']}/{sp['runs']} [{_g(sp['ci95'][0], '.0%')}, {_g(sp['ci95'][1], '.0%')}]" if sp else "–",
+                     f"{t['shift_se_at_max']:.2f}", f"{t['shift_se_at_max_no_refit']:.2f}",
                      f"{_g(st['index'], '.2f')} ± {_g(st['se'], '.2f')} ({st['cells']})"))
-    return "\n\n".join(["## Testability", _table(["effect", "candidate", "testable", "min. detectable strength",
-                                                  "shift at range top (s.e., after refit)", "(s.e., no refit)",
-                                                  "Sobol total index of the strength"], rows)])
+    why = [f"- **{n}**: {t['why_not']['text']}." for n, t in doc["testability"].items() if not t["testable"]]
+    return "\n\n".join(["## Testability", "A candidate enters the Holm family when it is testable at alpha / (candidates "
+                        "named); a member's minimum detectable strength is then at alpha / (family size), the level "
+                        "Holm's first step tests it at, with the stated power. Simulated power: packings run at the "
+                        "fitted calibration with the effect at its MDE that the calibrated test flags.",
+                        _table(["effect", "candidate", "testable", "min. detectable strength", "level",
+                                "simulated power at the MDE", "shift at range top (s.e., after refit)",
+                                "(s.e., no refit)", "Sobol total index of the strength"], rows)] + ["\n".join(why)] * bool(why))
 
 
 def _which_md(doc):
@@ -150,8 +182,8 @@ def _which_md(doc):
              f"[{_g(r['strength_ci95'][0])}, {_g(r['strength_ci95'][1])}] ({r['ci95_described']})", f"{r['Lambda']:.2f}", _g(r["p"]),
              _g(r["p_holm"]), "yes" if r["flagged"] else ("no (not testable)" if r["lrt_significant"] else "no"),
              f"{r['skill']:+.1f} ± {_g(r['skill_se'], '.1f')}" if "skill" in r else "–") for r in w["candidates"]]
-    parts = ["## Which effect", f"Ranked by {w['ranking_by']}; flagged = boundary LRT significant after Holm over the candidates, "
-             "and the candidate testable.",
+    parts = ["## Which effect", f"Ranked by {w['ranking_by']}; flagged = boundary LRT (of Lambda / c) significant after "
+             f"Holm over the testable candidates ({', '.join(w.get('family', [])) or 'none'}); p Holm – for the others.",
              _table(["rank", "effect", "candidate", "strength", "95 % interval", "Lambda", "p", "p Holm", "flagged",
                      "held-out skill vs base"], rows),
              "\n".join(f"- **{k}**: {v}" for k, v in w["verdicts"].items())]
@@ -177,13 +209,17 @@ def _how_far_md(doc):
     for ph, r in h["by_phase"].items():
         a = r.get("after", {})
         rows.append((ph, r["n"], _g(r["before"]["rmse"]), _g(a.get("rmse")), _g(r.get("rmse_ratio")),
-                     _g(r["before"]["chi2_per_n"]), _g(a.get("chi2_per_n")), _g(r["before"]["coverage_95"], ".0%"),
-                     _g(a.get("coverage_95"), ".0%")))
-    where = "held-out tests (each predicted from a fit to the others)" if h["held_out"] else \
+                     _g(r["before"]["rmse_strain"]), _g(a.get("rmse_strain")), _g(r["before"]["chi2_per_n"]),
+                     _g(a.get("chi2_per_n")), _g(r["before"]["coverage_95"], ".0%"), _g(a.get("coverage_95"), ".0%")))
+    chosen = h.get("chosen_without")
+    where = ("held-out tests: each predicted from a fit to the others, with the candidate chosen on the others alone ("
+             + ", ".join(f"without {t}: {c or 'none'}" for t, c in chosen.items()) + ")") if h["held_out"] else \
         "in-sample (one test: no held-out test)"
-    return "\n\n".join(["## How far the gap shrinks", f"On {where}; before = base, after = best candidate.",
-                        _table(["phase", "readings", "RMSE before", "RMSE after", "RMSE ratio", "chi2/n before",
-                                "chi2/n after", "95 % coverage before", "after"], rows),
+    return "\n\n".join(["## How far the gap shrinks", f"On {where}; before = base, after = the chosen candidate. "
+                        "Both on one covariance, the lab's and the packings' (no emulator variance), so that a "
+                        "candidate cannot shrink its residuals by a larger variance.",
+                        _table(["phase", "readings", "RMSE before (s.d.)", "after", "ratio", "RMSE before (strain)",
+                                "after (strain)", "chi2/n before", "after", "95 % coverage before", "after"], rows),
                         "![coverage](figures/coverage.png)\n\n![curves](figures/curves.png)"])
 
 
@@ -194,7 +230,8 @@ def markdown(doc):
                                    _emulators_md(doc) if "emulators" in doc else ""]) + "\n"
     cands = {c["name"]: c for c in doc["inputs"]["candidates"]}
     summary = ["## Conclusion", "\n".join(f"- {s}" for s in doc["conclusion"])]
-    return "\n\n".join(head + summary + [_inputs_md(doc), _noise_md(doc), _emulators_md(doc), _base_md(doc), _where_md(doc),
+    return "\n\n".join(head + summary + [_inputs_md(doc), _noise_md(doc), _emulators_md(doc), _simulation_md(doc),
+                                         _base_md(doc), _where_md(doc),
                                _testability_md(doc, cands), _which_md(doc), _how_far_md(doc)]) + "\n"
 
 

@@ -59,7 +59,9 @@ class Likelihood:
         self.dataset = dataset
         self.tests = list(tests or dataset.names)
         self.slices = dataset.slices()
-        self.fixed = {t.test: np.diag(t.sigma ** 2) + noise.cov_seed[t.test] for t in dataset.tests}
+        extra = getattr(noise, "extra_inc_var", {}) or {}
+        self.fixed = {t.test: np.diag(t.sigma ** 2) + noise.cov_seed[t.test]
+                      + (cumulative_covariance(extra[t.test]) if t.test in extra else 0.0) for t in dataset.tests}
         self.fixed_inc = {k: increment_covariance(v) for k, v in self.fixed.items()}
         self.dof = noise.dof
 

@@ -17,7 +17,7 @@ to unit variance (NoiseModel.dof = R - 1; None: the normal, LIKELIHOODS): its ta
 packing outside the R replicates looks like, and a reading many s.d. out gains a fit only
 logarithmically, where under the normal one reading 30 s.d. out outweighs a true effect
 elsewhere (docs/diagnosis-statistics.md)."""
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from sklearn.covariance import ledoit_wolf
@@ -75,6 +75,7 @@ class NoiseModel:
     cov_seed: dict
     shrinkage: dict
     dof: float = None
+    extra_inc_var: dict = field(default_factory=dict)  # {test: variance of each increment}: user terms
 
     def describe_likelihood(self):
         return (f"Student t with {self.dof:g} d.o.f. (R - 1), unit variance" if self.dof
@@ -102,3 +103,22 @@ def noise_model(replicates_by_test, seeds, likelihood="student"):
     dof = float(min(len(Y) for Y in replicates_by_test.values()) - 1) if likelihood == "student" else None
     return NoiseModel(list(seeds), {k: np.asarray(v, float) for k, v in replicates_by_test.items()}, cov, shrink,
                       dof)
+
+
+def with_user_terms(noise, dataset, discrepancy_cv=0.0, discrepancy_floor=0.0, specimen_cv=None):
+    """The noise model with the user's terms added to each increment's variance (independent
+    between increments, like the packing part):
+    - the lab specimen's own variability: (cv |mean increment|)^2, cv a test's sidecar
+      `specimen_cv` (specimen_cv: {test: cv} overrides; the replicates' mean increments);
+    - a model discrepancy for what the 2D model cannot represent: (discrepancy_cv |mean increment|)^2
+      + discrepancy_floor^2 (strain units; the floor gives readings the model hardly moves, e.g.
+      holds, a discrepancy too)."""
+    specimen_cv = dict(specimen_cv or {})
+    extra = {}
+    for t in dataset.tests:
+        cv = float(specimen_cv.get(t.test, t.meta.get("specimen_cv", 0.0) if t.meta else 0.0))
+        mean_inc = np.abs(to_increments(noise.replicates[t.test].mean(0)[None], [slice(None)])[0])
+        extra[t.test] = (cv ** 2 + discrepancy_cv ** 2) * mean_inc ** 2 + discrepancy_floor ** 2
+        extra[t.test][np.asarray(t.stage) == 0] = 0.0  # seating: eps_v = 0 by definition
+    return replace(noise, extra_inc_var=extra)
+
