@@ -31,6 +31,9 @@ from rockfill.diagnosis.statistics.noise import LIKELIHOODS, MIN_REPLICATES
 from rockfill.inputs.params import InputFileError
 
 
+DEFAULT_SCALE = 0.1
+
+
 def add_model_options(ap):
     """The options of the model runs, the design and the tests (shared with validate_diagnosis.py)."""
     ap.add_argument("--candidate", action="append", metavar="NAME[=HI]",
@@ -42,19 +45,21 @@ def add_model_options(ap):
     ap.add_argument("--effect-setting", action="append", metavar="NAME=VALUE", help="fixed effect shape parameter")
     ap.add_argument("--cache", default=os.path.join("out", "diagnosis", "dem-cache"),
                     help="DEM runs (shared by diagnoses: a rerun reuses them)")
-    ap.add_argument("--scale", type=float, default=0.03, help="specimen scale (default 0.03: 10 grains)")
+    ap.add_argument("--scale", type=float, default=DEFAULT_SCALE,
+                    help=f"specimen scale (default {DEFAULT_SCALE}: 32 grains, docs/results/diagnosis-size.md)")
     ap.add_argument("--max-stage-steps", type=int, default=50_000)
     ap.add_argument("--workers", type=int, default=None, help="local worker processes (default one per CPU)")
     ap.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="dask.distributed scheduler")
     ap.add_argument("--specimens", default=None, help="specimen cache (default CACHE/specimens)")
-    ap.add_argument("--replicates", type=int, default=5, help="replicate specimen seeds (noise model)")
-    ap.add_argument("--train-base", type=int, default=10)
-    ap.add_argument("--train-candidate", type=int, default=14)
-    ap.add_argument("--holdout", type=int, default=10, help="held-out runs per emulator (>= 10)")
+    sizes = designs.DesignSizes()
+    ap.add_argument("--replicates", type=int, default=sizes.replicates, help="replicate specimen seeds (noise model)")
+    ap.add_argument("--train-base", type=int, default=sizes.base_train)
+    ap.add_argument("--train-candidate", type=int, default=sizes.candidate_train)
+    ap.add_argument("--holdout", type=int, default=sizes.holdout, help="held-out runs per emulator (>= 10)")
     ap.add_argument("--design-seed", type=int, default=2024)
-    ap.add_argument("--paired", action="store_true",
-                    help="run each candidate training run again without the effect on the same packing, and "
-                         "emulate the effect as the difference (common random numbers; more runs)")
+    ap.add_argument("--unpaired", dest="paired", action="store_false",
+                    help="do not run each candidate training run again without the effect on the same packing (by "
+                         "default it is, and the effect is emulated as the difference: common random numbers)")
     ap.add_argument("--likelihood", choices=LIKELIHOODS, default="student",
                     help="density of the innovations: student (t with R - 1 d.o.f., the default: a packing outside "
                          "the replicates' spread) or normal")
@@ -62,9 +67,9 @@ def add_model_options(ap):
                     "noise model there and the null of every test calibrated by simulation (0: none; else >= 5)")
     ap.add_argument("--power-runs", type=int, default=5, help="fresh packings per tested candidate at its MDE "
                     "(simulated power; 0: none)")
-    ap.add_argument("--wave", type=int, default=6, help="runs a wave of the sequential design adds to an emulator "
+    ap.add_argument("--wave", type=int, default=sizes.wave, help="runs a wave of the sequential design adds to an emulator "
                     "that fails its check on the wetting and hold increments")
-    ap.add_argument("--max-waves", type=int, default=2, help="waves before such a candidate is emulator-limited")
+    ap.add_argument("--max-waves", type=int, default=sizes.max_waves, help="waves before such a candidate is emulator-limited")
     ap.add_argument("--discrepancy", type=float, default=0.0, metavar="CV", help="model discrepancy: an independent "
                     "s.d. of CV times each strain increment, for what a 2D model cannot represent (0 to 1)")
     ap.add_argument("--discrepancy-floor", type=float, default=0.0, metavar="SD",
@@ -134,7 +139,8 @@ def evaluator_for(a, log):
 
 def space_for(a):
     p = params.load_study()
-    space = designs.Space(candidates.parse_calibrations(a.calibrate, p), candidates.parse_candidates(a.candidate))
+    calibrate = a.calibrate or ([stand_in.CALIBRATION] if a.stand_in else None)
+    space = designs.Space(candidates.parse_calibrations(calibrate, p), candidates.parse_candidates(a.candidate))
     nominal = {}
     for item in a.nominal or []:
         name, _, v = item.partition("=")

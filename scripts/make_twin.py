@@ -37,7 +37,7 @@ def parse_args(argv):
     ap.add_argument("--last-stage", type=int, default=None, help="read the protocol up to this stage only")
     ap.add_argument("--out", required=True, help="the twin's table, NAME.csv")
     ap.add_argument("--cache", default=os.path.join("out", "diagnosis", "dem-cache"), help="DEM runs")
-    ap.add_argument("--scale", type=float, default=0.03)
+    ap.add_argument("--scale", type=float, default=0.1, help="specimen scale (default 0.1: 32 grains, the diagnosis's)")
     ap.add_argument("--max-stage-steps", type=int, default=50_000)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--scheduler", default=None)

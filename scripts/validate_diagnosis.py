@@ -5,12 +5,16 @@
         --seeds 101,102,103,104,105 --null-seeds 201,202,203,204,205,206,207,208,209,210 --out out/diagnosis/validation
     /usr/bin/python3 scripts/validate_diagnosis.py heldout --hidden weakeningLoss=0.6 --seeds 101
     /usr/bin/python3 scripts/validate_diagnosis.py twins --stand-in ...        # the analytic stand-in, seconds
+    /usr/bin/python3 scripts/validate_diagnosis.py plan --plan docs/results/diagnosis-validation-plan.json --out OUT
 
 twins: each hidden effect on each seed (is it ranked first and flagged?) and null twins (is
 nothing flagged?), all on one test (--test, default DU50.2), diagnosed with one set of model runs
 and emulators; writes OUT/twins.json and OUT/twins.md (confusion matrix, run times).
 heldout: twins of DU50.1, DU50.2 and DU50.3 with the hidden effect; the diagnosis calibrates and
 chooses on DU50.1 and DU50.3 and predicts DU50.2; writes OUT/heldout.json.
+plan: the twins of a pre-registered plan (docs/results/diagnosis-validation-plan.md), each made at
+its own scale with its effects and calibration, diagnosed at --scale; writes OUT/validation.json
+and OUT/validation.md (confusion matrix, rates with exact 95 % intervals, wall time).
 Model options (--scale, --cache, --candidate, --calibrate, design sizes) as in diagnose.py.
 Exit status: 0 done, 1 a model run failed (one line on stderr for each twin not made, naming the
 run and the log that holds its traceback; the twins made are still diagnosed), 2 bad input,
@@ -33,7 +37,8 @@ from rockfill.inputs.params import InputFileError
 def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog="\n".join(__doc__.split("\n")[2:]))
-    ap.add_argument("mode", choices=("twins", "heldout"))
+    ap.add_argument("mode", choices=("twins", "heldout", "plan"))
+    ap.add_argument("--plan", default=None, help="plan mode: the pre-registered plan (rockfill-validation-plan/1 JSON)")
     ap.add_argument("--hidden", action="append", default=[], metavar="NAME=VALUE", help="hidden effect (engine value)")
     ap.add_argument("--seeds", default="101,102,103,104,105", help="twin specimen seeds")
     ap.add_argument("--null-seeds", default="", help="seeds of the null twins (twins mode)")
@@ -45,7 +50,26 @@ def parse_args(argv):
     cli.add_model_options(ap)
     a = ap.parse_args(argv)
     cli.check_model_options(ap, a)
+    if (a.mode == "plan") != bool(a.plan):
+        ap.error("--plan PLAN.json goes with the plan mode (and the plan mode needs it)")
     return a
+
+
+def run_plan(a, space, options, log):
+    """Every twin of the plan made at its own scale, diagnosed at --scale with the plan's options."""
+    plan = validation.load_plan(a.plan)
+    scales = sorted({float(t["scale"]) for t in plan["twins"]} | {a.scale})
+    evaluators = {}
+    for sc in scales:
+        a_scale = argparse.Namespace(**dict(vars(a), scale=sc))
+        evaluators[sc] = cli.evaluator_for(a_scale, log)
+    folder = os.path.join(a.out, "twins")
+    os.makedirs(folder, exist_ok=True)
+    summary = validation.run_plan(evaluators, space, options, plan, folder, a.scale, log)
+    atomic_write_text(os.path.join(a.out, "validation.json"), json.dumps(writer.jsonable(summary), indent=1) + "\n")
+    atomic_write_text(os.path.join(a.out, "validation.md"), validation.plan_markdown(summary) + "\n")
+    log(validation.plan_markdown(summary))
+    return 1 if summary["failures"] else 0
 
 
 def _pairs(items):
@@ -76,6 +100,8 @@ def main(argv):
     try:
         space, evaluator, options = cli.space_for(a), cli.evaluator_for(a, log), cli.options_for(a)
         hidden, calibration = _pairs(a.hidden), dict(_pairs(a.true) or [("test.bond_strength", 5e6)])
+        if a.mode == "plan":
+            return run_plan(a, space, options, log)
         folder = os.path.join(a.out, "twins" if a.mode == "twins" else "heldout-twins")
         os.makedirs(folder, exist_ok=True)
         if a.mode == "twins":

@@ -75,7 +75,7 @@ def test_paired_design_gives_each_candidate_training_run_a_partner_on_the_same_p
     from rockfill.diagnosis.model.candidates import CalibrationParameter, Candidate
     space = designs.Space([CalibrationParameter("test.bond_strength", 1e6, 1e7, True)],
                             [Candidate("weakeningLoss", 0.9), Candidate("corrosionRate", 1.0)])
-    sizes = designs.DesignSizes(base_train=4, candidate_train=5, holdout=3)
+    sizes = designs.DesignSizes(base_train=4, candidate_train=5, holdout=3, paired=False)
     plain = designs.design_points(space, designs.Design.make(space, sizes))
     sizes.paired = True
     entries, points = designs.design_points(space, designs.Design.make(space, sizes))

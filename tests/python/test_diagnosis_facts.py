@@ -17,8 +17,8 @@ from rockfill.diagnosis.report import writer
 def test_facts_mode_says_which_candidates_reproduce_the_facts_and_what_it_cannot_evaluate(tmp_path):
     """The stand-in's base collapses too little on flooding; E1 (weakening) can reproduce the
     collapse and the bend together, E5 (moves nothing) cannot."""
-    opts = pipeline.Options(sizes=designs.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
-    sp = designs.Space(candidates.parse_calibrations(None),
+    opts = pipeline.Options(sizes=designs.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3, paired=False))
+    sp = designs.Space(candidates.parse_calibrations([stand_in.CALIBRATION]),
                          candidates.parse_candidates(["weakeningLoss=0.8", "rollingCoefficient=0.5"]))
     doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.2"], sp, stand_in.synthetic_evaluator, opts, lambda m: None,
                                confirm_runs=4)
@@ -108,8 +108,8 @@ def test_confirmation_runs_that_contradict_the_emulator_are_said_to():
 def test_the_order_fact_over_the_box_and_in_single_specimens_on_the_stand_in():
     """The stand-in's compression index grows as the suction falls (DU50.3 > DU50.2 > DU50.1 by
     construction): the order holds over the whole box, and in every confirmation specimen."""
-    opts = pipeline.Options(sizes=designs.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3))
-    sp = designs.Space(candidates.parse_calibrations(None), candidates.parse_candidates(["weakeningLoss=0.8"]))
+    opts = pipeline.Options(sizes=designs.DesignSizes(base_train=10, candidate_train=14, holdout=10, replicates=3, paired=False))
+    sp = designs.Space(candidates.parse_calibrations([stand_in.CALIBRATION]), candidates.parse_candidates(["weakeningLoss=0.8"]))
     doc = facts.diagnose_facts(labdata.load_facts(), ["DU50.1", "DU50.2", "DU50.3"], sp, stand_in.synthetic_evaluator,
                                opts, lambda m: None, confirm_runs=3)
     assert "compressibility_order" in doc["facts_evaluated"]

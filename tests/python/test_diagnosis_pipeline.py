@@ -24,11 +24,11 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 SCRIPTS = os.path.join(REPO, "scripts")
 CANDIDATES = ["weakeningLoss=0.8", "corrosionRate=0.01", "sideWallFriction=0.5", "rollingCoefficient=0.5"]
 TRUE_BOND = {"test.bond_strength": 5e6}
-SIZES = designs.DesignSizes(base_train=10, candidate_train=18, holdout=10, replicates=5)
+SIZES = designs.DesignSizes(base_train=10, candidate_train=18, holdout=10, replicates=5, paired=False)
 
 
 def space():
-    return designs.Space(candidates.parse_calibrations(None), candidates.parse_candidates(CANDIDATES))
+    return designs.Space(candidates.parse_calibrations([stand_in.CALIBRATION]), candidates.parse_candidates(CANDIDATES))
 
 
 def make(folder, name, effect=None, strength=0.0, seed=101, test="DU50.2"):

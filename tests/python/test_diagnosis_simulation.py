@@ -94,7 +94,7 @@ def test_design_runs_each_on_its_own_packing_and_held_out_on_packings_no_trainin
     from rockfill.diagnosis.model.candidates import CalibrationParameter, Candidate
     space = designs.Space([CalibrationParameter("test.bond_strength", 1e6, 1e7, True)], [Candidate("weakeningLoss", 0.9)])
     entries, points = designs.design_points(space, designs.Design.make(space, designs.DesignSizes(base_train=4,
-                                                                                                  candidate_train=5, holdout=3)))
+                                                                                                  candidate_train=5, holdout=3, paired=False)))
     train = [p[2] for e, p in zip(entries, points) if e[1] == "train"]
     held = [p[2] for e, p in zip(entries, points) if e[1] == "holdout"]
     assert len(set(train)) == len(train) == 9 and len(set(held)) == len(held) == 6 and not set(train) & set(held)
@@ -115,13 +115,13 @@ def test_null_draws_of_a_candidate_that_moves_nothing_stay_near_the_boundary_mix
     draws whose mean is of the order of the mixture's 0.5, so the inflation stays small."""
     from rockfill.diagnosis.model import candidates, stand_in
     from rockfill.diagnosis.model.twin import reading_points
-    space = designs.Space(candidates.parse_calibrations(None), candidates.parse_candidates(["rollingCoefficient=0.5"]))
+    space = designs.Space(candidates.parse_calibrations([stand_in.CALIBRATION]), candidates.parse_candidates(["rollingCoefficient=0.5"]))
     pts = reading_points(params.load_protocol("DU50.2"))
     ds = dataclasses.replace(_dataset(np.zeros(len(pts))))
     t = ds.tests[0]
     ds.tests[0] = dataclasses.replace(t, stage=np.array([s for s, _ in pts]), time_h=np.array([h for _, h in pts]),
                                       phase=["seating"] + ["loading"] * (len(pts) - 1))
-    sizes = designs.DesignSizes(base_train=10, candidate_train=12, holdout=10, replicates=5)
+    sizes = designs.DesignSizes(base_train=10, candidate_train=12, holdout=10, replicates=5, paired=False)
     Yrep = designs.run_points(stand_in.synthetic_evaluator, space, ds, [(space.nominal, {}, s) for s in range(1, 6)],
                               designs.strain_outputs)
     em = designs.fit_emulators(stand_in.synthetic_evaluator, space, ds, designs.Design.make(space, sizes), Yrep,

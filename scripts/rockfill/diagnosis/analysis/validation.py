@@ -99,15 +99,165 @@ def validate_heldout(evaluator, space, options, paths, target="DU50.2", log=prin
             "by_phase": shrinkage(lik, {target: base}, {target: after} if after else None, tests=[target])}
 
 
-def markdown(summary):
-    """A confusion matrix and run times, for docs/diagnosis.md."""
+# ---------------------------------------------------------------- a pre-registered plan
+PLAN_FORMAT = "rockfill-validation-plan/1"
+KINDS = ("candidate", "null", "misspecified")
+
+
+def load_plan(path):
+    """A validation plan (docs/results/diagnosis-validation-plan.md): its twins, each with a kind,
+    a test, a scale, a seed and the effects and calibration it is made with; errors name the twin."""
+    from rockfill.inputs.params import InputFileError, read_json
+    plan = read_json(path)
+    if not isinstance(plan, dict) or plan.get("format") != PLAN_FORMAT:
+        raise InputFileError(f"{path}: format: expected '{PLAN_FORMAT}'")
+    names = set()
+    for i, t in enumerate(plan.get("twins") or []):
+        where = f"{path}: twin {i + 1}"
+        for key in ("name", "kind", "test", "scale", "seed", "effects", "calibration"):
+            if key not in t:
+                raise InputFileError(f"{where}: {key}: missing")
+        if t["kind"] not in KINDS:
+            raise InputFileError(f"{where}: kind: {t['kind']!r}: one of {', '.join(KINDS)}")
+        if t["name"] in names:
+            raise InputFileError(f"{where}: name: {t['name']!r} is given twice")
+        names.add(t["name"])
+        if (t["kind"] == "candidate") != bool(t.get("hidden")):
+            raise InputFileError(f"{where}: hidden: a candidate twin names its hidden effect, the others do not")
+    if not names:
+        raise InputFileError(f"{path}: twins: none")
+    return plan
+
+
+def make_plan_twins(evaluators, folder, plan, log=print):
+    """Each twin of the plan (evaluators: {scale: evaluator}): [(path, twin entry, seconds)] and the
+    failures, one line each."""
+    out, failures = [], []
+    for t in plan["twins"]:
+        path = os.path.join(folder, t["name"] + ".csv")
+        effects = dict(t["effects"])
+        hidden = t.get("hidden") or (next(iter(effects)) if effects else None)
+        start = time.perf_counter()
+        try:
+            make_twin(evaluators[float(t["scale"])], t["test"], path, effect=hidden,
+                      strength=float(effects.pop(hidden, 0.0)) if hidden else 0.0, seed=int(t["seed"]),
+                      sigma_e=float(plan.get("sigma_e", 1e-4)), noise_seed=int(t["seed"]),
+                      calibration=dict(t["calibration"]), settings=effects)
+        except RunFailed as e:
+            failures.append(f"{t['name']}: {e}")
+            continue
+        out.append((path, t, time.perf_counter() - start))
+        log(f"validation: twin {t['name']} made in {out[-1][-1]:.0f} s")
+    return out, failures
+
+
+def plan_outcome(doc, twin):
+    """The scored outcome of one twin under the plan's rules: a candidate twin is right when its
+    hidden effect is ranked first and flagged; a null twin when nothing is flagged; a
+    misspecified twin when no candidate is reported as explaining the gap (nothing flagged, or the
+    attribution says "partially": a gap remains after it)."""
+    row = outcome(doc, twin.get("hidden"))
+    partial = bool(doc.get("which", {}).get("attribution", {}).get("partial")) if doc["status"] == "done" else False
+    if twin["kind"] == "misspecified":
+        row["correct"] = bool(doc["status"] == "done" and (not row["flagged"] or partial))
+    row.update(kind=twin["kind"], partial=partial, mde_multiple=twin.get("mde_multiple"), twin=twin["name"],
+               hidden=twin.get("hidden"), effects=twin["effects"], seed=twin["seed"], scale=twin["scale"],
+               why_not=({k: v.get("why_not", {}).get("kind") for k, v in doc.get("testability", {}).items()}
+                        if doc["status"] == "done" else {}))
+    return row
+
+
+def run_plan(evaluators, space, options, plan, folder, scale, log=print):
+    """Make every twin, prepare once at the diagnosis's scale, diagnose each: the summary."""
+    start = time.perf_counter()
+    twins, failures = make_plan_twins(evaluators, folder, plan, log)
+    made = time.perf_counter() - start
+    t = time.perf_counter()
+    prepared = prepare(load_dataset([twins[0][0]]), space, evaluators[scale], options, log)
+    prep_seconds = time.perf_counter() - t
+    rows = []
+    for path, twin, make_seconds in twins:
+        t = time.perf_counter()
+        res = diagnose(load_dataset([path]), space, evaluators[scale], options, log=lambda m: None, progress=False,
+                       prepared=prepared)
+        rows.append(dict(plan_outcome(res.doc, twin), make_seconds=make_seconds,
+                         diagnose_seconds=time.perf_counter() - t))
+        log(f"validation: {twin['name']}: rank 1 {rows[-1]['rank1']}, flagged {rows[-1]['flagged'] or 'none'}: "
+            f"{'right' if rows[-1]['correct'] else 'WRONG'}")
+    return {"plan": plan.get("name"), "twins": rows, "failures": failures, "make_seconds": made,
+            "prepare_seconds": prep_seconds, "wall_seconds": time.perf_counter() - start,
+            "emulators": prepared.emulators.validation if prepared.emulators else None,
+            "refused": str(prepared.error) if prepared.error else None,
+            "confusion": confusion([r for r in rows if r["kind"] != "misspecified"], [c.name for c in space.candidates]),
+            "scores": plan_scores(rows, [c.name for c in space.candidates])}
+
+
+def _rate(k, n):
+    from rockfill.diagnosis.statistics.hypothesis_tests import clopper_pearson
+    return {"k": k, "n": n, "rate": k / n if n else None, "ci95": list(clopper_pearson(k, n)) if n else None}
+
+
+def plan_scores(rows, names):
+    """The plan's measures: per candidate, found (ranked first and flagged) among its twins above
+    the MDE and among all; false flags on the nulls; misspecified twins right; the in-sample RMSE
+    ratios (common covariance) where a candidate twin was right."""
+    out = {"candidates": {}}
+    for n in names:
+        mine = [r for r in rows if r["kind"] == "candidate" and r["hidden"] == n]
+        above = [r for r in mine if (r.get("mde_multiple") or 0) > 1]
+        out["candidates"][n] = {"above_mde": _rate(sum(r["correct"] for r in above), len(above)),
+                                "all": _rate(sum(r["correct"] for r in mine), len(mine)),
+                                "rmse_ratio": [r["rmse_ratio"] for r in mine if r["correct"]]}
+    nulls = [r for r in rows if r["kind"] == "null"]
+    out["null_false_flags"] = _rate(sum(bool(r["flagged"]) for r in nulls), len(nulls))
+    mis = [r for r in rows if r["kind"] == "misspecified"]
+    out["misspecified_right"] = _rate(sum(r["correct"] for r in mis), len(mis))
+    return out
+
+
+def plan_markdown(summary):
+    """The results of a plan's run: the confusion matrix, the rates with exact 95 % intervals, the
+    misspecified twins one by one, and the wall times."""
+    def rate(r):
+        if not r["n"]:
+            return "– (none)"
+        return f"{r['k']}/{r['n']} ({r['rate']:.0%}; 95 % interval {r['ci95'][0]:.0%}-{r['ci95'][1]:.0%})"
+    lines = [markdown_matrix(summary), "", "| candidate | found, twins above the MDE | found, all its twins | "
+             "RMSE ratio where found (in-sample, common covariance) |", "|---|---|---|---|"]
+    for n, s in summary["scores"]["candidates"].items():
+        ratios = ", ".join(f"{x:.2f}" for x in s["rmse_ratio"] if x is not None) or "–"
+        lines.append(f"| {n} | {rate(s['above_mde'])} | {rate(s['all'])} | {ratios} |")
+    lines += ["", f"Null twins flagging anything: {rate(summary['scores']['null_false_flags'])}.",
+              f"Misspecified twins right (nothing flagged, or reported partial): "
+              f"{rate(summary['scores']['misspecified_right'])}.", ""]
+    for r in summary["twins"]:
+        if r["kind"] == "misspecified":
+            lines.append(f"- {r['twin']} ({r['effects']}): flagged {r['flagged'] or 'none'}, attributed "
+                         f"{r['attributed'] or 'none'}{' (partial)' if r['partial'] else ''}, gap at base "
+                         f"{r['gap_at_base']}, after the best {r['gap_after_best']}: {'right' if r['correct'] else 'WRONG'}")
+    lines += ["", f"Wall time: twins made in {summary['make_seconds']:.0f} s, model runs and emulators "
+              f"{summary['prepare_seconds']:.0f} s, {len(summary['twins'])} diagnoses in "
+              f"{sum(r['diagnose_seconds'] for r in summary['twins']):.0f} s (their null and power runs included); "
+              f"{summary['wall_seconds']:.0f} s in all."]
+    return "\n".join(lines)
+
+
+def markdown_matrix(summary):
+    """The confusion matrix (hidden x the candidate ranked first and flagged), each row's right count."""
     conf = summary["confusion"]
     cols = list(next(iter(conf.values())))
     lines = ["| hidden \\ said | " + " | ".join(cols) + " | right |", "|" + "---|" * (len(cols) + 2)]
     for h, row in conf.items():
-        right = sum(1 for r in summary["twins"] if (r["hidden"] or "none") == h and r["correct"])
-        total = sum(row.values())
-        lines.append(f"| {h} | " + " | ".join(str(row[c]) for c in cols) + f" | {right}/{total} |")
+        right = sum(1 for r in summary["twins"] if (r["hidden"] or "none") == h and r["correct"]
+                    and r.get("kind") != "misspecified")
+        lines.append(f"| {h} | " + " | ".join(str(row[c]) for c in cols) + f" | {right}/{sum(row.values())} |")
+    return "\n".join(lines)
+
+
+def markdown(summary):
+    """A confusion matrix and run times, for docs/diagnosis.md."""
+    conf = summary["confusion"]
+    lines = [markdown_matrix(summary)]
     t = summary["twins"]
     lines.append("")
     for h in conf:

@@ -18,12 +18,16 @@ import rockfill as rf
 
 from rockfill.inputs.params import InputFileError, has_parameter, load_study
 
-# The switch of each effect (docs/effects/README.md) and its default strength range.
-SWITCHES = {"weakeningLoss": ("E1", 0.8), "corrosionRate": ("E2", 1e-2), "weibullModulus": ("E3", 2.0),
+# The switch of each effect (docs/effects/README.md) and its default strength range, where each
+# acts on the calibrated model without saturating (study scale, DU50.2: E1 a = 0.3 collapses the
+# flooded specimen by 7 times the lab's 0.257 mm; E2 saturates from A = 1e-5 1/s on).
+SWITCHES = {"weakeningLoss": ("E1", 0.5), "corrosionRate": ("E2", 3e-5), "weibullModulus": ("E3", 2.0),
             "sideWallFriction": ("E4", 0.5), "rollingCoefficient": ("E5", 0.5)}
 INVERSE = ("weibullModulus",)  # strength = 1 / value (its range is given as the smallest value)
 
-DEFAULT_CALIBRATION = "test.bond_strength=2e6:3e7:log"
+# The calibrated reading's bond strength is a force per bond (data/study.json: 2258 N); the box
+# spans it by a factor of about 2.2 each way, on a log scale.
+DEFAULT_CALIBRATION = "test.bond_strength=1000:5000:log"
 CALIBRATION_GROUPS = ("test",)  # the group the specimen builder does not read (specimen_cache.TEST_ONLY)
 
 

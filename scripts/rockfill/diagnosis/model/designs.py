@@ -217,12 +217,13 @@ WAVE_SEED0 = 4000      # the sequential design's wave w: seeds 4000 + 100 w + 1,
 
 @dataclass
 class DesignSizes:
+    """The design's sizes; the defaults are the configuration docs/results/diagnosis-validation.md validates."""
     base_train: int = 10
-    candidate_train: int = 14
+    candidate_train: int = 12
     holdout: int = 10
-    replicates: int = 5
+    replicates: int = 8
     seed: int = 2024
-    paired: bool = False  # each candidate training run gets a partner without the effect (PairedCurveEmulator)
+    paired: bool = True   # each candidate training run gets a partner without the effect (PairedCurveEmulator)
     wave: int = 6         # runs added to a candidate's design per wave of the sequential design
     max_waves: int = 2    # waves before a candidate whose check still fails is "emulator-limited"
 

@@ -30,6 +30,7 @@ C_CREEP = 0.05                                    # creep per log cycle of time,
 SEED_SD, JITTER = 0.05, 1.5e-5
 BOND_REF, SIGMA_Y_REF = 1e7, 300.0                # sigma_y = 300 kPa at a bond strength of 1e7 Pa
 PSI_REF = 10e6
+CALIBRATION = "test.bond_strength=2e6:3e7:log"     # the stand-in's calibration box (its own bond scale)
 WET_GAIN = 0.03                                   # wetter specimens are 3 % more compressible
 
 
