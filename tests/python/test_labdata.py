@@ -98,6 +98,9 @@ def test_missing_columns_are_named(tmp_path, drop, message):
     ({"units": {"sigma_v_kPa": "MPa"}}, "units.sigma_v_kPa", "no conversion"),
     ({"source": ""}, "source", "missing or empty"),
     ({"uncertainty": 0.1}, "uncertainty", "unknown field"),
+    ({"specimen_cv": 1.5}, "specimen_cv", "a number in [0, 1)"),
+    ({"specimen_cv": "10 %"}, "specimen_cv", "relative spread"),
+    ({"example": "yes"}, "example", "true for a table made up as an example"),
 ])
 def test_bad_sidecars_name_file_and_field(tmp_path, sidecar, field, message):
     path = write_table(tmp_path, GOOD_ROWS, **sidecar)
@@ -161,3 +164,16 @@ def test_fact_checks():
     order = facts["compressibility_order"]
     assert labdata.order_holds(order, {"DU50.1": 1.0, "DU50.2": 2.0, "DU50.3": 3.0})
     assert not labdata.order_holds(order, {"DU50.1": 2.5, "DU50.2": 2.0, "DU50.3": 3.0})
+
+
+def test_optional_specimen_spread_and_example_label(tmp_path):
+    _, meta = labdata.load_lab(write_table(tmp_path, GOOD_ROWS, specimen_cv=0.05, example=True))
+    assert meta["specimen_cv"] == 0.05 and meta["example"] is True
+
+
+def test_the_shipped_example_is_labelled_and_loads_with_its_specimen_spread():
+    import os
+    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    frame, meta = labdata.load_lab(os.path.join(repo, "data", "lab", "example", "DU50.2-example.csv"))
+    assert meta["example"] is True and "EXAMPLE" in meta["source"] and 0 < meta["specimen_cv"] < 1
+    assert meta["rows"] == len(frame) > 20 and set(labdata.load_all_lab()) == {"DU50.1", "DU50.2", "DU50.3"}
