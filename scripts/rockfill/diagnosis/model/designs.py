@@ -142,8 +142,7 @@ class CurveEmulator(_IncrementEmulator):
         U = np.atleast_2d(np.asarray(U, float))
         mean = np.tile(self.constant, (len(U), 1))
         if self.gp is not None:
-            z = np.column_stack([gp.predict(U) for gp in self.gp.gps])
-            mean[:, self.varying] = z * self.gp.y_sd + self.gp.y_mean
+            mean[:, self.varying] = self.gp.mean_standardised(U) * self.gp.y_sd + self.gp.y_mean
         return self._cumulative(mean)
 
     def seed_variance(self):

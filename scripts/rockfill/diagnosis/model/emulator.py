@@ -191,6 +191,12 @@ class GPEmulator:
         return np.array([np.broadcast_to(next(k.length_scale for k in _parts(gp.kernel_) if isinstance(k, (Matern, RBF))),
                                          (self._lo.size,)) for gp in self.gps])
 
+    def mean_standardised(self, U):
+        """The posterior means of every output at unit-box inputs U, in standardised units: K(U, X) alpha
+        per GP, what sklearn's predict computes for the mean (without its variance work)."""
+        U = np.atleast_2d(np.asarray(U, float))
+        return np.column_stack([gp.kernel_(U, gp.X_train_) @ gp.alpha_ for gp in self.gps])
+
     def signal_share(self):
         """Per output, the share of the fitted kernel's variance that is signal (the amplitude
         against amplitude + the noise terms at the top of the inputs)."""
