@@ -228,7 +228,9 @@ def test_report_files_and_cli(folder, hidden, tmp_path):  # hidden: makes e1.csv
     md = open(out / "report.md").read()
     assert "# Sim-to-real gap diagnosis" in md and "| interpolates |" in md
     assert "## Conclusion\n\n- A gap remains at the base" in md and "Attribution: Attributed to weakeningLoss" in md
-    assert doc["noise"]["dof"] == 4.0 and "Student t with 4 d.o.f." in md  # 5 replicates (the default)
+    assert doc["noise"]["dof"] == 7.0 and "Student t with 7 d.o.f." in md  # 8 replicates (the default)
+    assert doc["noise_at_fit"]["dof"] == 11.0 and "Student t with 11 d.o.f." in md  # 12 null runs at the fit
+    assert "## Null calibrated by simulation" in md and "| simulated power at the MDE |" in md
     for name, v in doc["emulators"].items():  # per input of each emulator, the increments it interpolates in
         assert len(v["interpolating"]) == (1 if name == "base" else 2)
     assert "<table" in open(out / "report.html").read()

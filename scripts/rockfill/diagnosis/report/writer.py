@@ -56,15 +56,20 @@ def _inputs_md(doc):
 
 
 def _noise_md(doc):
-    n = doc["noise"]
-    rows = [(t, v["replicates"], _g(v["median_sd_seed"]), _g(v["max_sd_seed"]), _g(v["median_sd_lab"]),
-             _g(v["shrinkage"], ".2f")) for t, v in n.items() if isinstance(v, dict)]
-    return "\n\n".join(["## Noise model", f"Replicate specimen seeds: {n['seeds']}. The seed covariance is "
-                        "estimated on the increments of the curves (Ledoit-Wolf shrinkage of their correlation) and "
-                        "multiplied by (R - 1)/(R - 3) for R replicates; s.d. below are of the readings. "
-                        f"Likelihood of the innovations: {n.get('likelihood', 'normal')}.",
-                        _table(["test", "replicates", "median s.d. seed", "max s.d. seed", "median s.d. lab",
-                                "Ledoit-Wolf shrinkage (increments)"], rows)])
+    parts = ["## Noise model", "The seed covariance is estimated on the increments of the curves (Ledoit-Wolf "
+             "shrinkage of their correlation) and multiplied by (R - 1)/(R - 3) for R packings; s.d. below are of "
+             "the readings."]
+    for key in ("noise", "noise_at_fit"):
+        n = doc.get(key)
+        if not n:
+            continue
+        rows = [(t, v["replicates"], _g(v["median_sd_seed"]), _g(v["max_sd_seed"]), _g(v["median_sd_lab"]),
+                 _g(v["shrinkage"], ".2f")) for t, v in n.items() if isinstance(v, dict)]
+        parts += [f"**{n.get('taken', 'replicates')}** (seeds {n['seeds']}); likelihood of the innovations: "
+                  f"{n.get('likelihood', 'normal')}" + (" (used from the base fit on)" if key == "noise_at_fit" else "")
+                  + ".", _table(["test", "packings", "median s.d. seed", "max s.d. seed", "median s.d. lab",
+                                 "Ledoit-Wolf shrinkage (increments)"], rows)]
+    return "\n\n".join(parts)
 
 
 def _interpolating_md(v, inputs):
@@ -76,12 +81,14 @@ def _emulators_md(doc):
     rows = []
     calibration = [c.split(" ")[0] for c in doc.get("inputs", {}).get("calibration", [])]
     for m, v in doc.get("emulators", {}).items():
+        state = ("emulator-limited: " + "; ".join(v["limited"])) if v.get("limited") else "passes"
         if "refused" in v:
-            rows.append((m, "REFUSED", "–", "–", v["refused"], "–"))
+            rows.append((m, "REFUSED", "–", "–", v["refused"], "–", v.get("waves", 0), state))
         else:
             inputs = calibration + ([] if m == "base" else ["strength"])
             rows.append((m, v["n_points"], _g(v["coverage_90"], ".0%"), _g(v["coverage_95"], ".0%"),
-                         f"mean z {v['mean_z']:.2f}, s.d. z {v['sd_z']:.2f}", _interpolating_md(v, inputs)))
+                         f"mean z {v['mean_z']:.2f}, s.d. z {v['sd_z']:.2f}", _interpolating_md(v, inputs),
+                         v.get("waves", 0), state))
     paired = doc.get("inputs", {}).get("options", {}).get("sizes", {}).get("paired")
     design = (" Paired design: each candidate's training runs were run again without the effect on the same "
               "packing, and its emulator is the base's plus a GP of the differences (zero where the effect moved "
@@ -90,8 +97,9 @@ def _emulators_md(doc):
                         "increments of held-out runs." + design + " *Interpolates*: per input, how many increments have their "
                         "length scale in it under half the gap between neighbouring runs, where the GP gives each "
                         "run its own bump instead of a trend (the coverage can still pass: between runs its intervals are as wide as their "
-                        "spread).", _table(["emulator", "held-out runs", "90 % coverage", "95 % coverage",
-                                             "standardised errors", "interpolates"], rows),
+                        "spread). Waves: runs added by the sequential design where the check on the wetting and "
+                        "hold increments failed.", _table(["emulator", "held-out runs", "90 % coverage", "95 % coverage",
+                                                           "standardised errors", "interpolates", "waves", "check"], rows),
                         "![emulator check](figures/emulator_check.png)"])
 
 
