@@ -6,7 +6,7 @@ from a pilot diagnosis's minimum detectable strengths.
         --out docs/results/diagnosis-validation-plan.json
 
 The pilot is a diagnosis of a twin the plan never uses; only its MDEs are read. Each candidate
-testable there gets twins at 0.5, 0.8, 1.25, 1.5, 1.75 and 2 times its MDE (strength units,
+testable there gets twins at 0.5, 1.25, 1.5, 1.75 and 2 times its MDE (strength units,
 capped at the top of its range); an untestable one two twins at the top of its range; ten null
 twins; three misspecified twins: the grain friction halved (not a candidate), E1 and E2 together,
 and a null twin at another size (100 grains). Seeds from --seed0 on, one per twin, never used by
@@ -22,7 +22,7 @@ from rockfill.diagnosis.model import candidates
 from rockfill.diagnosis.analysis.validation import PLAN_FORMAT
 from rockfill.inputs.params import InputFileError, load_study, lookup, read_json
 
-MULTIPLES = (0.5, 0.8, 1.25, 1.5, 1.75, 2.0)
+MULTIPLES = (0.5, 1.25, 1.5, 1.75, 2.0)
 NULLS = 10
 
 

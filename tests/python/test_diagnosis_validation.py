@@ -80,9 +80,9 @@ def test_plan_generator_reads_the_pilot_mdes(tmp_path):
     assert r.returncode == 0, r.stderr
     plan = validation.load_plan(str(out))
     kinds = [t["kind"] for t in plan["twins"]]
-    assert kinds.count("candidate") == 6 + 2 and kinds.count("null") == 10 and kinds.count("misspecified") == 3
+    assert kinds.count("candidate") == 5 + 2 and kinds.count("null") == 10 and kinds.count("misspecified") == 3
     seeds = [t["seed"] for t in plan["twins"]] + [h["seed"] for h in plan["heldout"]]
     assert len(set(seeds)) == len(seeds) and min(seeds) > 8100
     e1 = [t for t in plan["twins"] if t["hidden"] == "weakeningLoss"]
-    assert [t["mde_multiple"] for t in e1] == [0.5, 0.8, 1.25, 1.5, 1.75, 2.0]
+    assert [t["mde_multiple"] for t in e1] == [0.5, 1.25, 1.5, 1.75, 2.0]
     assert e1[0]["effects"]["weakeningLoss"] == pytest.approx(1 - 10 ** -0.05)  # s = -log10(1 - a)

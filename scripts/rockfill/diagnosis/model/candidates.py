@@ -18,10 +18,11 @@ import rockfill as rf
 
 from rockfill.inputs.params import InputFileError, has_parameter, load_study
 
-# The switch of each effect (docs/effects/README.md) and its default strength range, where each
-# acts on the calibrated model without saturating (study scale, DU50.2: E1 a = 0.3 collapses the
-# flooded specimen by 7 times the lab's 0.257 mm; E2 saturates from A = 1e-5 1/s on).
-SWITCHES = {"weakeningLoss": ("E1", 0.5), "corrosionRate": ("E2", 3e-5), "weibullModulus": ("E3", 2.0),
+# The switch of each effect (docs/effects/README.md) and its default strength range on the
+# calibrated model. E2 saturates from A = 1e-5 1/s on (study scale, DU50.2). E1's range reaches
+# a = 0.95: at 32 grains its collapse on flooding is all-or-nothing from packing to packing, and
+# up to a = 0.5 it moved a table by 1.8 standard errors at most (docs/results/diagnosis-validation.md).
+SWITCHES = {"weakeningLoss": ("E1", 0.95), "corrosionRate": ("E2", 3e-5), "weibullModulus": ("E3", 2.0),
             "sideWallFriction": ("E4", 0.5), "rollingCoefficient": ("E5", 0.5)}
 INVERSE = ("weibullModulus",)  # strength = 1 / value (its range is given as the smallest value)
 
