@@ -12,12 +12,17 @@ For each specimen size (scale; grains from the runs' manifests) and test DU50.2 
     1-10 and 15-18; the root mean square of the 14 increments' s.d.), wetting (stage 19, RH to 1.0
     at 1 MPa) and hold (stage 20, 120 h after wetting);
 (b) whether each effect acts: the same seeds (same packings) with the effect switched on; for a
-    packing, the paired shift of each of the effect's increments (E1: wetting; E2: hold; E3-E5:
-    the loading increments) against the base run of that packing, over the detection noise of
-    that increment, sqrt(packing variance + 2 * (1e-4)^2) (1e-4: the lab's strain uncertainty);
+    packing, the paired shift of each of the effect's increments (E1: wetting and hold; E2: hold;
+    E3-E5: the loading increments) against the base run of that packing, over the detection noise
+    of that increment, sqrt(packing variance + 2 * (1e-4)^2) (1e-4: the lab's strain uncertainty);
     the effect acts in the packing when the largest |shift| / noise exceeds 2; reported as the
-    fraction of packings where it acts;
-(c) the wall time of one run (run_seconds of the runs' manifests; one engine thread each).
+    fraction of packings where it acts. Two references by the same criterion: a near-null
+    control (E1 read on the loading increments, where at RH 0.75 it weakens bonds by 0.6 %) and
+    the base runs of two different packings (no pairing);
+(c) the wall time of one run (run_seconds of the runs' manifests; one engine thread each), and
+    how many stages hit the step cap or end off their target stress.
+
+It imports the installed rockfill package (scripts/build.sh installs this checkout's).
 
 New runs go through the diagnosis's evaluator (rockfill.diagnosis.model.runs.DEMEvaluator, one
 worker) under OUT/scaleS/; a rerun reuses the finished runs. Sizes in --existing are not run:
@@ -34,9 +39,7 @@ import re
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # this checkout's scripts/
-
-import numpy as np  # noqa: E402
+import numpy as np
 
 TEST = "DU50.2"
 EFFECTS = {"E1": ("weakeningLoss", 0.3), "E2": ("corrosionRate", 1e-5), "E3": ("weibullModulus", 2.0),
@@ -147,6 +150,13 @@ def increments(eps):
     return eps[1:STAGES + 1] - eps[:STAGES]
 
 
+def off_target(curve, tolerance=0.05):
+    """Stage ends 1..STAGES whose vertical stress is more than `tolerance` off the stage's target
+    (a stage stopped by the step cap before its servo got there)."""
+    return sum(1 for r in curve[1:STAGES + 1]
+               if abs(float(r["sigma_v_kPa"]) - float(r["target_kPa"])) > tolerance * float(r["target_kPa"]))
+
+
 def _manifest(folder):
     with open(os.path.join(folder, "manifest.json")) as f:
         return json.load(f)
@@ -181,8 +191,10 @@ def run_new_size(scale, seeds, effects, a, log):
                 continue
             folder = os.path.join(ev.out, "dem", "runs", row["key"])
             m = _manifest(folder)
-            seating = csv_table.read_table(os.path.join(folder, "curve.csv")).rows()[0]
+            curve = csv_table.read_table(os.path.join(folder, "curve.csv")).rows()
+            seating = curve[0]
             runs.append({"inc": increments(r["eps_v"]).tolist(), "seconds": float(m["run_seconds"]),
+                         "off_target": off_target(curve),
                          "grains": int(m["specimen"]["grains"]), "unconverged": int(row["unconverged_stages"]),
                          "seating_converged": bool(int(seating["converged"])),
                          "seating_sigma_kPa": float(seating["sigma_v_kPa"]), "key": row["key"]})
@@ -218,6 +230,7 @@ def _read_existing_run(folder, scale, seed, effect, cap):
     return {"inc": increments([float(r["eps_v"]) for r in rows]).tolist(), "seconds": float(m["run_seconds"]),
             "grains": int(m["specimen"]["grains"]), "unconverged": sum(1 for r in rows if int(r["converged"]) == 0),
             "seating_converged": bool(int(rows[0]["converged"])), "seating_sigma_kPa": float(rows[0]["sigma_v_kPa"]),
+            "off_target": off_target(rows),
             "folder": folder, "code_version": m.get("code_version"), "steps": sum(steps),
             "steps_at_cap": sum(min(n, cap) for n in steps),
             "stages_over_cap": sum(1 for n in steps if n > cap)}
@@ -262,6 +275,7 @@ def analyse(scale, seeds, runs, source, none_is_failure=True):
            "runs": len(all_runs), "failed": sum(1 for v in runs.values() for r in v if r is None) if none_is_failure else 0,
            "unconverged_stages": sum(r["unconverged"] for r in all_runs),
            "seating_unconverged": sum(not r["seating_converged"] for r in all_runs),
+           "stage_ends_off_target": sum(r["off_target"] for r in all_runs), "stage_ends": STAGES * len(all_runs),
            "seating_sigma_kPa_base": [r["seating_sigma_kPa"] for r in base],
            "seconds_per_run": {"mean": float(np.mean([r["seconds"] for r in all_runs])),
                                "min": float(min(r["seconds"] for r in all_runs)),
@@ -350,7 +364,8 @@ def write_md(path, results, a):
               f"Step cap of new runs: {a.max_stage_steps} per stage.\n\n" + table_md(results) + "\n")
     for r in results:
         text += (f"- scale {r['scale']:g}: {r['source']}; seeds {r['seeds']}; {r['failed']} failed runs, "
-                 f"{r['unconverged_stages']} unconverged stages over all runs (seating: {r['seating_unconverged']} "
+                 f"{r['unconverged_stages']} unconverged stages over all runs, {r['stage_ends_off_target']} of "
+                 f"{r['stage_ends']} ends of stages 1-{STAGES} over 5 % off their target stress (seating: {r['seating_unconverged']} "
                  f"of {r['runs']}; base runs' seating sigma_v "
                  + ", ".join(f"{x:.0f}" for x in r["seating_sigma_kPa_base"]) + " kPa, target 5)")
         if "estimated_at_cap" in r["seconds_per_run"]:
