@@ -30,9 +30,10 @@ from rockfill.diagnosis.model.emulator import EmulatorInvalid
 from rockfill.diagnosis.model.runs import Evaluator, RunFailed
 from rockfill.diagnosis.statistics.fitting import Likelihood, fit, state_at
 from rockfill.diagnosis.analysis.localise import feature_residuals, where
-from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model, with_user_terms
+from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model_of_runs, with_user_terms
 from rockfill.diagnosis.analysis.gap_shrinkage import shrinkage
 from rockfill.diagnosis.statistics.hypothesis_tests import sum_of_squares_sf
+from rockfill.diagnosis.statistics.sensitivity import detection_threshold
 
 if TYPE_CHECKING:
     from rockfill.diagnosis.data.observations import Dataset
@@ -89,8 +90,7 @@ def replicate_noise(evaluator: Evaluator, space: Space, dataset: Dataset, sizes:
                         + (f"; {failed[0]}{more}" if failed else ""))
     if len(ok) < len(seeds):
         log(f"diagnosis: replicate seeds {[seeds[i] for i in range(len(seeds)) if i not in ok]} failed and are dropped")
-    sl = dataset.slices()
-    noise = noise_model({t: Y[ok][:, sl[t]] for t in dataset.names}, [seeds[i] for i in ok], likelihood)
+    noise = noise_model_of_runs(dataset, Y[ok], [seeds[i] for i in ok], likelihood)
     return noise, Y[ok]
 
 
@@ -234,7 +234,7 @@ def _simulate_null(evaluator, em, dataset, space, noise, u0, options, doc, log, 
         return None
     def terms(n):
         return _user_terms(n, dataset, options)
-    sim_noise = terms(simulation.noise_from_runs(dataset, Y, seeds, options.likelihood))
+    sim_noise = terms(noise_model_of_runs(dataset, Y, seeds, options.likelihood))
     chi2, lams = simulation.null_statistics(em, dataset, Y, seeds, [c.name for c in space.candidates],
                                             options.likelihood, rng, terms)
     df = max(dataset.n - space.p, 1)
@@ -303,12 +303,14 @@ def _testability(em, space, lik, u0, cells, options, rng, dataset):
     """Per candidate: the family is decided at alpha / (candidates named); its members' MDE and
     power are then stated at alpha / (family size), the level Holm's first step tests at
     (attribution.family_levels). A candidate whose emulator is limited is not testable."""
-    screen, _ = family_levels(len(space.candidates), len(space.candidates), options.alpha)
+    n = len(space.candidates)
+    screen = family_levels(n, n, options.alpha)[0]
+    levels = [family_levels(n, m, options.alpha)[1] for m in range(n, 0, -1)]  # alpha/n first: the screen
     out = {}
     for c in space.candidates:
         v = em.validation[c.name]
         interp = describe_readings(dataset, (v.get("interpolating") or [[]] * (space.p + 1))[space.p])
-        t = testability(em.predictor(c.name), c, lik, u0, cells, options, rng, level=screen)
+        t = testability(em.predictor(c.name), c, lik, u0, cells, options, rng, levels=levels)
         t["interpolated_in_strength"] = interp
         if v.get("limited"):
             t["testable"], t["mde"], t["mde_described"] = False, math.inf, None
@@ -317,14 +319,15 @@ def _testability(em, space, lik, u0, cells, options, rng, dataset):
         elif not t["testable"]:
             t["why_not"] = why_not_testable(t, t["threshold_se"], interp)
         out[c.name] = t
-    members = [n for n, t in out.items() if t["testable"]]
-    _, level = family_levels(len(space.candidates), len(members), options.alpha)
-    for n in members:
-        c = space.candidate(n)
-        t = testability(em.predictor(n), c, lik, u0, cells, options, rng, level=level)
-        t.update(interpolated_in_strength=out[n]["interpolated_in_strength"], screened_at=screen)
-        out[n] = t
+    members = [name for name, t in out.items() if t["testable"]]
+    level = family_levels(n, len(members), options.alpha)[1]
+    for name in members:
+        t = out[name]
+        t.update(mde=t["mde_at"][level], level=level, threshold_se=detection_threshold(level, options.power),
+                 screened_at=screen)
+        t["mde_described"] = space.candidate(name).describe_strength(t["mde"])
     for t in out.values():
+        t.pop("mde_at")
         t["power"] = options.power
     return out
 

@@ -20,6 +20,7 @@ ranked by held-out skill
 (leave one test out; with one test, by Lambda), the flagged ones first; pairs of the best with the
 other flagged and top candidates, additively; the attribution: the best and what a flagged pair
 adds to it."""
+import functools
 import itertools
 import math
 
@@ -115,9 +116,10 @@ def why_not_testable(test, threshold, interpolating=""):
                     "and lab spread hide it at this size" + caveat}
 
 
-def testability(model, candidate, likelihood, theta0, cell_rows, options, rng, level=None):
-    """MDE (at a level-`level` test, default options.alpha), largest shift and per-cell
-    sensitivity of one candidate at the base fit."""
+def testability(model, candidate, likelihood, theta0, cell_rows, options, rng, levels=None):
+    """MDE at each level of `levels` (default [options.alpha]; "mde_at" maps each to it, "mde" is
+    at the first), largest shift and per-cell sensitivity of one candidate at the base fit. The
+    shift after a refit is computed once per strength whatever the number of levels."""
     p = len(theta0)
     u0 = np.append(theta0, 0.0)
     state0 = state_at(model.predict, u0, likelihood)
@@ -125,14 +127,16 @@ def testability(model, candidate, likelihood, theta0, cell_rows, options, rng, l
     L = linalg.cholesky(cov, lower=True)
     base = _mean(model, u0)[0]
     dof = likelihood.dof
-    after_refit = absorbed(model, L, theta0, p, dof)
-    level = options.alpha if level is None else level
-    mde = detectable_from(lambda s: after_refit(s / candidate.hi), cov, candidate.hi, options, dof, level)
+    after_refit = functools.lru_cache(maxsize=None)(absorbed(model, L, theta0, p, dof))
+    levels = list(levels or [options.alpha])
+    mde_at = {lv: detectable_from(lambda s: after_refit(s / candidate.hi), cov, candidate.hi, options, dof, lv)
+              for lv in levels}
+    mde = mde_at[levels[0]]
     top = _mean(model, np.append(theta0, 1.0))[0] - base
     white = linalg.solve_triangular(L, top, lower=True)
     per_cell = [separation_norm(white[m], dof) for m in _cell_masks(likelihood.dataset, cell_rows)]
-    return {"mde": mde, "testable": bool(math.isfinite(mde)), "level": level,
-            "threshold_se": detection_threshold(level, options.power),
+    return {"mde": mde, "testable": bool(math.isfinite(mde)), "level": levels[0], "mde_at": mde_at,
+            "threshold_se": detection_threshold(levels[0], options.power),
             "mde_described": candidate.describe_strength(mde) if math.isfinite(mde) else None,
             "shift_se_at_max": shift_in_standard_errors(after_refit(1.0), cov, dof=dof),
             "shift_se_at_max_no_refit": shift_in_standard_errors(top, cov, dof=dof),

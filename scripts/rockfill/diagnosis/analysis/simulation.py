@@ -27,7 +27,7 @@ from rockfill.diagnosis.analysis.attribution import lrt
 from rockfill.diagnosis.model.designs import run_points, strain_outputs
 from rockfill.diagnosis.statistics.fitting import Likelihood, fit, state_at
 from rockfill.diagnosis.statistics.hypothesis_tests import boundary_lrt_pvalue, clopper_pearson
-from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model
+from rockfill.diagnosis.statistics.noise import MIN_REPLICATES, noise_model_of_runs
 
 SNAP = 0.05                  # grid of the unit box the simulation's inputs are snapped to
 NULL_SEED0 = 5000            # null runs: seeds 5001, 5002, ...
@@ -47,12 +47,6 @@ def pseudo_dataset(dataset, y, rng):
     sl = dataset.slices()
     tests = [dataclasses.replace(t, value=y[sl[t.test]] + rng.normal(0.0, 1.0, t.n) * t.sigma) for t in dataset.tests]
     return dataclasses.replace(dataset, tests=tests)
-
-
-def noise_from_runs(dataset, Y, seeds, likelihood="student"):
-    """The noise model of runs Y (runs x readings, tests concatenated) on seeds."""
-    sl = dataset.slices()
-    return noise_model({t: Y[:, sl[t]] for t in dataset.names}, list(seeds), likelihood)
 
 
 def _ok(Y, seeds):
@@ -77,7 +71,7 @@ def null_statistics(emulators, dataset, Y, seeds, names, likelihood_kind, rng, t
     chi2, lam = [], {n: [] for n in names}
     for j in range(len(Y)):
         others = [i for i in range(len(Y)) if i != j]
-        noise = terms(noise_from_runs(dataset, Y[others], [seeds[i] for i in others], likelihood_kind))
+        noise = terms(noise_model_of_runs(dataset, Y[others], [seeds[i] for i in others], likelihood_kind))
         lik = Likelihood(pseudo_dataset(dataset, Y[j], rng), noise)
         b = fit(emulators.predictor(), lik)
         chi2.append(state_at(emulators.predictor().predict, b.u, lik).chi2(dataset.names))

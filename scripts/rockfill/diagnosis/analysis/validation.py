@@ -13,6 +13,8 @@ from rockfill.diagnosis.pipeline import diagnose, prepare
 from rockfill.diagnosis.analysis.gap_shrinkage import shrinkage
 from rockfill.diagnosis.model.runs import RunFailed
 from rockfill.diagnosis.model.twin import make_twin
+from rockfill.diagnosis.statistics.hypothesis_tests import clopper_pearson
+from rockfill.inputs.params import InputFileError, read_json
 
 
 def make_twins(evaluator, folder, test, hidden, seeds, null_seeds, calibration, sigma_e=1e-4, log=print):
@@ -107,7 +109,6 @@ KINDS = ("candidate", "null", "misspecified")
 def load_plan(path):
     """A validation plan (docs/results/diagnosis-validation-plan.md): its twins, each with a kind,
     a test, a scale, a seed and the effects and calibration it is made with; errors name the twin."""
-    from rockfill.inputs.params import InputFileError, read_json
     plan = read_json(path)
     if not isinstance(plan, dict) or plan.get("format") != PLAN_FORMAT:
         raise InputFileError(f"{path}: format: expected '{PLAN_FORMAT}'")
@@ -193,7 +194,6 @@ def run_plan(evaluators, space, options, plan, folder, scale, log=print):
 
 
 def _rate(k, n):
-    from rockfill.diagnosis.statistics.hypothesis_tests import clopper_pearson
     return {"k": k, "n": n, "rate": k / n if n else None, "ci95": list(clopper_pearson(k, n)) if n else None}
 
 

@@ -122,3 +122,8 @@ def with_user_terms(noise, dataset, discrepancy_cv=0.0, discrepancy_floor=0.0, s
         extra[t.test][np.asarray(t.stage) == 0] = 0.0  # seating: eps_v = 0 by definition
     return replace(noise, extra_inc_var=extra)
 
+
+def noise_model_of_runs(dataset, Y, seeds, likelihood="student"):
+    """noise_model of runs Y (runs x readings, the dataset's tests concatenated) on seeds."""
+    sl = dataset.slices()
+    return noise_model({t: Y[:, sl[t]] for t in dataset.names}, list(seeds), likelihood)
