@@ -22,6 +22,7 @@ The sources' references to docs/ pages must exist too.
 Each test lists every finding in its assertion message, with file and line.
 """
 import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -139,6 +140,27 @@ def written_markdown_names():
     return names
 
 
+def shipped_files():
+    """The files a fresh clone has: tracked by git, so that a local output under a git-ignored
+    folder cannot hide a dangling name (the tree itself where git is not available)."""
+    try:
+        listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT,
+                                capture_output=True, text=True, check=True).stdout.split("\n")
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return {(ROOT / name).resolve() for name in listed if name}
+
+
+SHIPPED = shipped_files()
+
+
+def is_shipped(path):
+    if SHIPPED is None:
+        return path.exists()
+    resolved = path.resolve()
+    return resolved in SHIPPED or (resolved.is_dir() and any(resolved in f.parents for f in SHIPPED))
+
+
 def test_page_and_file_names_in_backticks_exist():
     names = {p.name for d in ("pkg", "scripts", "tests") for p in (ROOT / d).rglob("*") if p.is_file()}
     outputs = written_markdown_names()
@@ -147,9 +169,9 @@ def test_page_and_file_names_in_backticks_exist():
         for n, line in enumerate(lines_of(f), 1):
             for m in PAGE_IN_CODE.finditer(line):
                 page = m.group(1)
-                if is_placeholder(page) or page in outputs:
+                if is_placeholder(page) or Path(page).name in outputs:
                     continue
-                if not any((base / page).exists() for base in (f.parent, ROOT / "docs", ROOT)):
+                if not any(is_shipped(base / page) for base in (f.parent, ROOT / "docs", ROOT)):
                     bad.append(f"{rel(f)}:{n}: page {page} not found (from {rel(f.parent)}, docs/ or the root)")
             for m in FILE_IN_CODE.finditer(line):
                 if m.group(1) not in names:
