@@ -9,7 +9,7 @@
 Builds a noise model from replicate DEM packings, trains and checks GP emulators of the DEM
 over the calibration (--calibrate) and each candidate effect (--candidate), calibrates, tests
 for a gap, locates it (test x phase x stress band), says which candidates are testable, which
-one explains the gap and how far it shrinks. Writes OUT/report.md, report.html, report.json
+one explains the gap and how far it shrinks. Writes OUT/index.html (the page), report.md, report.json
 and OUT/figures/. DEM runs go through the study runner (local pool, or --scheduler for dask)
 into --cache, and a rerun reuses every finished run.
 Exit status: 0 done, 1 the replicate runs failed (one line on stderr names a failed run and the log
@@ -166,7 +166,8 @@ def run_tables(a, space, evaluator, log):
     out = a.out or os.path.join("out", "diagnosis", "_".join(dataset.names))
     result = pipeline.diagnose(dataset, space, evaluator, options_for(a), log=log, progress=not a.quiet)
     doc = writer.write_report(result, dataset, out)
-    log(f"diagnosis: {doc['status']}; report: {out}/report.md (also report.html, report.json, figures/)")
+    log(f"diagnosis: {doc['status']}; report: {out}/report.md (also report.json, figures/)")
+    log(f"page: {os.path.join(out, writer.PAGE)} (open it in a browser)")
     if doc["status"] == "done":
         w = doc["which"]
         log(f"diagnosis: gap at base: {'yes' if doc['base']['gap']['remains'] else 'no'}; best: {w['best']}")
@@ -187,6 +188,7 @@ def run_facts(a, space, evaluator, log):
                      "stand_in": a.stand_in, "max_stage_steps": a.max_stage_steps}
     writer.write_facts_report(doc, out)
     log(f"diagnosis (facts): {doc['status']}; report: {out}/report.md")
+    log(f"page: {os.path.join(out, writer.PAGE)} (open it in a browser)")
     for line in doc.get("conclusions", []):
         log(f"  {line}")
     return 0 if doc["status"] == "done" else 3

@@ -4,7 +4,8 @@
 set -euo pipefail
 PKGS=(build-essential cmake libeigen3-dev libboost-python-dev python3-dev python3-numpy
       python3-matplotlib python3-pandas python3-pytest python3-scipy python3-vtk9 googletest libgtest-dev yade
-      python3-distributed python3-hypothesis python3-sklearn python3-pyflakes)
+      python3-distributed python3-hypothesis python3-sklearn python3-pyflakes
+      chromium chromium-driver python3-selenium)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -107,6 +107,7 @@ def main(argv):
           f"(strain {100 * s['eps_peak']:.2f} %), bonds broken at peak {100 * s['broken_fraction_at_peak']:.2f} %, "
           f"broken during unloading {s['broken_during_unloading']}, irrecoverable strain {100 * s['irrecoverable_eps']:.2f} %")
     print(f"results: {out}/curve.csv, plots: {out}/curve.png, force chains: {out}/forcechains/")
+    print(f"page: {os.path.join(out, 'index.html')} (open it in a browser)")
     return 0
 
 

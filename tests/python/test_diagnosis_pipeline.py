@@ -233,7 +233,7 @@ def test_report_files_and_cli(folder, hidden, tmp_path):  # hidden: makes e1.csv
     assert "## Null calibrated by simulation" in md and "| simulated power at the MDE |" in md
     for name, v in doc["emulators"].items():  # per input of each emulator, the increments it interpolates in
         assert len(v["interpolating"]) == (1 if name == "base" else 2)
-    assert "<table" in open(out / "report.html").read()
+    assert "<table>" in open(out / "index.html").read() and "<h2>In plain words</h2>" in open(out / "index.html").read()
     for f in ("curves", "heatmap", "ranking", "emulator_check", "coverage"):
         assert os.path.getsize(out / "figures" / f"{f}.png") > 1000
     assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]

@@ -94,7 +94,7 @@ def test_both_engines_write_the_same_files(both_runs):
     ours, yade = both_runs
     assert files(ours) == files(yade)
     expected = {"manifest.json", "curve.png", "curve.csv", "breaks.csv", "packing.csv", "grain_sizes.csv",
-                "strong_network.csv"} | {f"forcechains/stage_{s:02d}{x}" for s in SNAPSHOTS
+                "strong_network.csv", "breakage.png", "index.html"} | {f"forcechains/stage_{s:02d}{x}" for s in SNAPSHOTS
                                          for x in (".csv", "_disks.csv", ".vtp", ".png", "_top.png")}
     assert set(files(ours)) == expected
 

@@ -395,15 +395,17 @@ def test_row_key_covers_what_sets_the_result():
     assert len(keys) == 7 and base not in keys
 
 
-def test_run_keys_follow_the_engine_sources_not_docs_or_the_diagnosis(tmp_path):
+def test_run_keys_follow_the_engine_sources_not_docs_the_diagnosis_or_the_pages(tmp_path):
     from rockfill.common.manifest import engine_version
     files = {"CMakeLists.txt": "project(x)", "pkg/dem/Law.cpp": "int k = 1;", "scripts/rockfill/protocol/oedometer.py": "A = 1",
-             "scripts/rockfill/diagnosis/statistics/fitting.py": "B = 1", "docs/law.md": "# law", "tests/t.py": "C = 1"}
+             "scripts/rockfill/diagnosis/statistics/fitting.py": "B = 1", "docs/law.md": "# law", "tests/t.py": "C = 1",
+             "scripts/rockfill/protocol/run_page.py": "D = 1", "scripts/rockfill/common/plots.py": "E = 1"}
     for rel, text in files.items():
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text(text)
     v0 = engine_version(str(tmp_path))
-    for rel in ("scripts/rockfill/diagnosis/statistics/fitting.py", "docs/law.md", "tests/t.py"):
+    for rel in ("scripts/rockfill/diagnosis/statistics/fitting.py", "docs/law.md", "tests/t.py",
+                "scripts/rockfill/protocol/run_page.py", "scripts/rockfill/common/plots.py"):
         (tmp_path / rel).write_text("changed")
     assert engine_version(str(tmp_path)) == v0
     for rel in ("pkg/dem/Law.cpp", "scripts/rockfill/protocol/oedometer.py", "CMakeLists.txt"):

@@ -28,9 +28,11 @@ def code_version() -> str:
 
 
 # What decides a run's numbers: the engine (C++ and its build) and the Python package that sets
-# up and drives the runs. The diagnosis library and the docs only request or read runs.
+# up and drives the runs. The diagnosis library only requests or reads runs, and the plots and
+# pages only show them.
 ENGINE_SOURCES = ("CMakeLists.txt", "pkg", "scripts/rockfill")
-NOT_ENGINE = ("scripts/rockfill/diagnosis",)
+NOT_ENGINE = ("scripts/rockfill/diagnosis", "scripts/rockfill/common/plots.py", "scripts/rockfill/common/html_page.py",
+              "scripts/rockfill/protocol/run_page.py", "scripts/rockfill/study/study_page.py")
 
 
 def engine_version(root: str | None = None) -> str:
@@ -44,8 +46,9 @@ def engine_version(root: str | None = None) -> str:
     for top in ENGINE_SOURCES:
         path = os.path.join(root, top)
         files = [path] if os.path.isfile(path) else sorted(
-            os.path.join(d, f) for d, dirs, fs in os.walk(path) if not d.startswith(skip) and "__pycache__" not in d
-            for f in fs if f.endswith((".py", ".cpp", ".hpp", ".h", ".txt", ".cmake")))
+            os.path.join(d, f) for d, dirs, fs in os.walk(path) if "__pycache__" not in d
+            for f in fs if f.endswith((".py", ".cpp", ".hpp", ".h", ".txt", ".cmake"))
+            and not os.path.join(d, f).startswith(skip))
         for f in files:
             h.update(os.path.relpath(f, root).encode() + b"\0")
             with open(f, "rb") as fh:

@@ -147,7 +147,8 @@ def _strip(row):
 
 
 def _inputs(dataset, space, options):
-    return {"tests": [{"test": t.test, "path": t.path, "readings": t.n} for t in dataset.tests],
+    return {"tests": [{"test": t.test, "path": t.path, "readings": t.n,
+                       "height_mm": (t.meta.get("specimen") or {}).get("height_mm")} for t in dataset.tests],
             "calibration": [c.describe() for c in space.calibration],
             "candidates": [{"name": c.name, "effect": c.effect, "range": c.describe_range()} for c in space.candidates],
             "nominal_calibration": space.calibration_values(space.nominal), "bands_kPa": list(dataset.bands_kPa),

@@ -252,6 +252,7 @@ def run_protocol(engine: EngineAdapter, spec, p: dict, protocol: dict, outdir: s
                                              e0={"subdisks": rows[0]["e"], "envelopes": rows[0]["e_envelope"]},
                                              run_seconds=time.perf_counter() - t0,
                                              checkpoints=positions.summary(time.perf_counter() - t0)))
+    outputs.write_page()
     return rows
 
 

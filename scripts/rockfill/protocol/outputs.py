@@ -10,7 +10,7 @@ import os
 import rockfill as rf
 
 from rockfill.common import csv_table, manifest, plots
-from rockfill.protocol import forcechains, packing_state
+from rockfill.protocol import forcechains, packing_state, run_page
 
 
 def _typed(columns, ints=(), strs=()):
@@ -76,6 +76,10 @@ class RunOutputs:
 
     def write_manifest(self, p, seed, fields: dict) -> None:
         manifest.write_manifest(self.outdir, p, seed, fields)
+
+    def write_page(self) -> str:
+        """index.html, the run's page, from the files written so far; returns its path."""
+        return run_page.write_run_page(self.outdir)
 
 
 def read_curve(path):

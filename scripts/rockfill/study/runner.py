@@ -27,7 +27,7 @@ from rockfill.protocol import oedometer
 from rockfill.inputs import params
 from rockfill.common import atomic, csv_table, manifest
 from rockfill.common.progress import Progress
-from rockfill.study import table as studytable
+from rockfill.study import study_page, table as studytable
 from rockfill.common.atomic import atomic_write_text
 from rockfill.inputs.params import InputFileError
 from rockfill.specimen.cache import preparation_bond_stiffness, specimen_for, specimen_path
@@ -38,6 +38,7 @@ EFFECT = "effect."
 OUTPUTS = ("e0", "e_final", "Cc", "Cs", "broken_bonds", "unconverged_stages", "run_seconds", "status", "error")
 MAX_STAGE_STEPS = 2_000_000
 DASK_HINT = "do the dask workers have this checkout's scripts/ folder on PYTHONPATH? (docs/study.md)"
+SUMMARY_PNG = "summary.png"
 RUN_LOG = "run.log"  # in a row's folder: the run's messages, and the traceback of a failure
 
 
@@ -343,13 +344,17 @@ def result_columns(table: Table) -> list[str]:
             + list(OUTPUTS))
 
 
+def result_row(result: dict) -> dict:
+    """A row's line of results.csv by column: the defaults, its values, its outputs."""
+    row = dict(DEFAULTS)
+    row.update(result["values"])
+    row.update({k: result[k] for k in ("index", "key", "line") + OUTPUTS})
+    return row
+
+
 def write_results(table: Table, results: Iterable[dict], path: str) -> None:
-    cols, rows = result_columns(table), []
-    for r in sorted(results, key=lambda r: r["index"]):
-        row = dict(DEFAULTS)
-        row.update(r["values"])
-        row.update({k: r[k] for k in ("index", "key", "line") + OUTPUTS})
-        rows.append([row.get(c) for c in cols])
+    cols = result_columns(table)
+    rows = [[result_row(r).get(c) for c in cols] for r in sorted(results, key=lambda r: r["index"])]
     csv_table.write_table(path, cols, rows, digits=None)
 
 
@@ -488,7 +493,8 @@ def run_study(source: str | os.PathLike | Table, out: str, base: dict | None = N
               scheduler: str | None = None, max_stage_steps: int = MAX_STAGE_STEPS, specimens: str | None = None,
               progress: bool = True, log: Callable[[str], object] = print) -> Report:
     """Run every row of a table or sweep (a path or a studytable.Table) that is not finished yet;
-    write <out>/results.csv (after each row) and <out>/summary.png. Returns a Report."""
+    write <out>/results.csv (after each row), <out>/summary.png and the page <out>/index.html.
+    Returns a Report."""
     table = studytable.load(source) if isinstance(source, (str, os.PathLike)) else source
     base = params.load_study() if base is None else base
     check_columns(table, base)
@@ -508,7 +514,11 @@ def run_study(source: str | os.PathLike | Table, out: str, base: dict | None = N
             log(f"study: {len(tasks)} rows: {len(report.skipped)} finished earlier, {len(pending)} to run on {ex.name}")
             _run_pending(ex, groups, results, lambda: write_results(table, results.values(), path), progress)
     report.results = [results[i] for i in sorted(results)]
-    summary_plot(table, report.results, os.path.join(options["out"], "summary.png"))
+    summary_plot(table, report.results, os.path.join(options["out"], SUMMARY_PNG))
+    ordered = sorted(report.results, key=lambda r: r["index"])
+    study_page.write_study_page(study_page.title_of(options["out"]), result_columns(table),
+                                [result_row(r) for r in ordered], [r["log"] for r in ordered], SUMMARY_PNG,
+                                options["out"])
     return report
 
 

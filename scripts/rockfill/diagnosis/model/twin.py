@@ -66,8 +66,16 @@ def table_text(protocol: dict, points: Sequence[tuple[int, float]], eps: Sequenc
     return csv_table.table_text(labdata.COLUMNS, rows)
 
 
+def lab_specimen(test: str) -> dict:
+    """The specimen sizes of the lab test a twin stands for (data/lab/TEST.json), so that its
+    report gives lengths in mm of that specimen; none for a test without a lab sidecar."""
+    path = os.path.join(labdata.LAB_DIR, f"{test}.json")
+    return labdata.load_sidecar(path).get("specimen", {}) if os.path.isfile(path) else {}
+
+
 def sidecar(test: str, csv_name: str) -> dict:
-    return {"format": labdata.LAB_FORMAT, "test": test,
+    specimen = lab_specimen(test)
+    return {"format": labdata.LAB_FORMAT, "test": test, **({"specimen": specimen} if specimen else {}),
             "source": f"synthetic twin {csv_name}, made by scripts/make_twin.py (rockfill DEM or a stand-in); "
                       "what was hidden in it is in a separate truth file",
             "units": dict(labdata.UNITS), "uncertainty_of": "eps_v",

@@ -17,44 +17,98 @@ def _plt():
 
 
 def _save(fig, path):
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:  # a figure made with layout="constrained" keeps it
+        fig.tight_layout()
     atomic_savefig(fig, path, dpi=90)
     _plt().close(fig)
 
 
+PHASE_COLOURS = {"seating": "0.85", "loading": "#deebf7", "unloading": "#fdd0a2", "reloading": "#e5f5e0",
+                 "wetting": "#6baed6", "drying": "#fee391", "hold": "#bcbddc"}
+MODELS = (("base", "C0", "base"), ("best", "C3", "best"))
+
+
 def _phase_runs(phases):
-    """Index ranges of consecutive readings of one phase, each extended by the reading before it
-    (so the runs join up): along each, sigma_v is monotone and a band can be filled."""
+    """(phase, first, last) of each run of consecutive readings of one phase, in test order."""
     runs, start = [], 0
     for i in range(1, len(phases) + 1):
         if i == len(phases) or phases[i] != phases[start]:
-            runs.append(np.arange(max(start - 1, 0), i))
+            runs.append((phases[start], start, i - 1))
             start = i
     return runs
 
 
-def curves(result, dataset, path):
+def _phase_spans(ax, phases, labelled):
+    """Each phase run as a shaded span behind the data (its name at the top of the upper panel)."""
+    for phase, a, b in _phase_runs(phases):
+        ax.axvspan(a - 0.5, b + 0.5, color=PHASE_COLOURS.get(phase, "0.92"), alpha=0.45, lw=0, zorder=0)
+        if labelled:
+            ax.text((a + b) / 2, 0.98, phase, transform=ax.get_xaxis_transform(), ha="center", va="top",
+                    fontsize=7, rotation=90 if b - a < 3 else 0, zorder=6)
+
+
+def _stress_ticks(ax, t):
+    """sigma_v [kPa] on a top axis at the last reading of each phase run where it changes."""
+    ticks = []
+    for _, _, b in _phase_runs(t.phase):
+        if not ticks or t.sigma_v_kPa[b] != t.sigma_v_kPa[ticks[-1]]:
+            ticks.append(b)
+    top = ax.secondary_xaxis("top")
+    top.set_xticks(ticks, [f"{t.sigma_v_kPa[i]:g}" for i in ticks], fontsize=7)
+    top.set_xlabel("sigma_v [kPa] at the end of each phase", fontsize=8)
+
+
+def _model_along(ax, x, st, test, colour, label):
+    """A model's mean along the protocol and its ±2 s.d. band (under the readings)."""
+    m, s = st.mean[test], st.marginal_sd[test]
+    ax.fill_between(x, m - 2 * s, m + 2 * s, color=colour, alpha=0.18, lw=0, zorder=1)
+    ax.plot(x, m, "-", color=colour, lw=1.2, label=f"{label} (±2 s.d.)", zorder=2)
+
+
+def _residuals(ax, x, t, st, colour, label):
+    """(lab - model mean) / the band's s.d., per reading."""
+    m, s = st.mean[t.test], st.marginal_sd[t.test]
+    z = np.divide(t.value - m, s, out=np.full(t.n, np.nan), where=s > 0)
+    ax.plot(x, z, "o-", color=colour, ms=3, lw=0.8, label=label, zorder=3)
+
+
+def curves_figure(result, dataset):
+    """(figure, axes 2 x tests): per test, the readings along the protocol (x = reading number,
+    phases shaded, sigma_v on the top axis) with the lab's ±2 s.d., the base's and the best's
+    mean ±2 s.d. band; below, each reading's residual in s.d. of that band, with ±2 lines."""
     plt = _plt()
-    f = result.figures
-    fig, axes = plt.subplots(1, len(dataset.tests), figsize=(5.5 * len(dataset.tests), 4.2), squeeze=False)
-    for ax, t in zip(axes[0], dataset.tests):
-        x = np.maximum(t.sigma_v_kPa, 1.0)
-        ax.errorbar(x, t.value, yerr=2 * t.sigma, fmt="o", ms=3, color="k", label="lab (±2 s.d.)")
-        for key, colour, label in (("base", "C0", "base"), ("best", "C3", "best")):
-            st = f.get(key)
-            if st is None:
-                continue
-            m, s = st.mean[t.test], st.marginal_sd[t.test]
-            ax.plot(x, m, "-", color=colour, lw=1, label=f"{label} (±2 s.d.)")
-            for idx in _phase_runs(t.phase):
-                ax.fill_between(x[idx], (m - 2 * s)[idx], (m + 2 * s)[idx], color=colour, alpha=0.12, lw=0)
-        ax.set_xscale("log")
-        ax.invert_yaxis()
-        ax.set_xlabel("sigma_v [kPa]")
-        ax.set_ylabel("eps_v [-]")
-        ax.set_title(t.test)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+    f, n = result.figures, len(dataset.tests)
+    fig, axes = plt.subplots(2, n, figsize=(6.5 * n, 6.4), squeeze=False, sharex="col",
+                             gridspec_kw={"height_ratios": [3, 1.3]})
+    models = [(f[key], colour, label) for key, colour, label in MODELS if f.get(key) is not None]
+    for j, t in enumerate(dataset.tests):
+        top, bottom, x = axes[0][j], axes[1][j], np.arange(t.n)
+        for ax in (top, bottom):
+            _phase_spans(ax, t.phase, ax is top)
+        for st, colour, label in models:
+            _model_along(top, x, st, t.test, colour, label)
+            _residuals(bottom, x, t, st, colour, label)
+        top.errorbar(x, t.value, yerr=2 * t.sigma, fmt="o", ms=3.5, color="k", ecolor="k", elinewidth=1,
+                     capsize=2, label="lab (±2 s.d.)", zorder=5)
+        lo, hi = top.get_ylim()
+        top.set_ylim(hi, lo - 0.15 * (hi - lo))  # compression down; room at the top for the phase names
+        top.set_ylabel("eps_v [-] (compression down)")
+        top.set_title(t.test, pad=28)
+        top.legend(fontsize=7, loc="lower left")
+        _stress_ticks(top, t)
+        for level in (-2, 2):
+            bottom.axhline(level, color="k", ls="--", lw=0.7, zorder=2)
+        bottom.axhline(0, color="k", lw=0.5, zorder=2)
+        bottom.set_xlabel("reading, in test order")
+        bottom.set_ylabel("(lab - mean) / s.d.")
+        bottom.set_xlim(-0.5, t.n - 0.5)
+        zlo, zhi = bottom.get_ylim()
+        bottom.set_ylim(min(zlo, -3.0), max(zhi, 3.0))
+    return fig, axes
+
+
+def curves(result, dataset, path):
+    fig, _ = curves_figure(result, dataset)
     _save(fig, path)
 
 
@@ -69,22 +123,37 @@ def _cell_grid(cells, dataset):
     return rows, bands, Z, mark
 
 
+def _shared_limit(grids):
+    """One colour limit for every panel: the largest |z| of any, at least 3."""
+    zs = np.concatenate([np.abs(Z[np.isfinite(Z)]) for _, _, Z, _ in grids])
+    return max(3.0, float(zs.max()) if zs.size else 3.0)
+
+
 def heatmap(result, dataset, path):
+    """Signed z per test x phase x stress band, base and best side by side on one colour scale
+    (value in each cell, * BH-flagged). Returns the colour limits of each panel, read back from
+    the drawn images."""
     plt = _plt()
     f = result.figures
     panels = [("base", f["cells_before"])] + ([("best", f["cells_after"])] if "cells_after" in f else [])
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 0.4 * 12 + 1.5), squeeze=False)
-    for ax, (title, cells) in zip(axes[0], panels):
-        rows, bands, Z, mark = _cell_grid(cells, dataset)
-        lim = max(3.0, float(np.nanmax(np.abs(Z))) if np.isfinite(Z).any() else 3.0)
+    grids = [_cell_grid(cells, dataset) for _, cells in panels]
+    lim = _shared_limit(grids)
+    n_rows = len(grids[0][0])
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels) + 1.0, 0.4 * n_rows + 2.0), squeeze=False,
+                             layout="constrained")
+    clims = []
+    for ax, (title, _), (rows, bands, Z, mark) in zip(axes[0], panels, grids):
         im = ax.imshow(Z, cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
-        for i, j in zip(*np.nonzero(mark)):
-            ax.text(j, i, "*", ha="center", va="center", fontsize=14)
+        clims.append(tuple(float(c) for c in im.get_clim()))
+        for i, j in zip(*np.nonzero(np.isfinite(Z))):
+            ax.text(j, i, f"{Z[i, j]:+.1f}" + ("*" if mark[i, j] else ""), ha="center", va="center", fontsize=7,
+                    color="w" if abs(Z[i, j]) > 0.6 * lim else "k")
         ax.set_xticks(range(len(bands)), bands, rotation=30, fontsize=7)
         ax.set_yticks(range(len(rows)), [f"{a} {b}" for a, b in rows], fontsize=7)
         ax.set_title(f"{title}: signed z per cell (* BH-flagged)", fontsize=9)
-        fig.colorbar(im, ax=ax, shrink=0.8)
+    fig.colorbar(im, ax=axes[0].tolist(), shrink=0.9, label="signed z (> 0: lab more compressed)")
     _save(fig, path)
+    return clims
 
 
 def ranking(result, path):

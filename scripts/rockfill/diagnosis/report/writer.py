@@ -1,14 +1,14 @@
-"""The diagnosis report (docs/diagnosis.md): report.json (everything), report.md, report.html (a
-plain conversion of the markdown) and figures, all written atomically."""
-import html
+"""The diagnosis report (docs/diagnosis.md): report.json (everything), report.md, the page
+index.html (the markdown as HTML, with its figures) and figures, all written atomically."""
 import json
 import math
 import os
-import re
 
 import numpy as np
 
+from rockfill.common import html_page
 from rockfill.common.atomic import atomic_write_text
+from rockfill.diagnosis.report import plain_words
 from rockfill.diagnosis.statistics.hypothesis_tests import at_monte_carlo_floor
 
 
@@ -47,9 +47,9 @@ def _table(header, rows):
 # ---------------------------------------------------------------- markdown sections
 def _inputs_md(doc):
     i = doc["inputs"]
-    rows = [(t["test"], t["path"], t["readings"]) for t in i["tests"]]
+    rows = [(t["test"], t["path"], t["readings"], _g(t.get("height_mm"), "g")) for t in i["tests"]]
     cands = [(c["effect"], c["name"], c["range"]) for c in i["candidates"]]
-    return "\n\n".join(["## Inputs", _table(["test", "file", "readings"], rows),
+    return "\n\n".join(["## Inputs", _table(["test", "file", "readings", "specimen height [mm]"], rows),
                         "Calibration: " + "; ".join(i["calibration"]) + ". Nominal (replicates): "
                         + ", ".join(f"{k} = {v:.4g}" for k, v in i["nominal_calibration"].items()) + ".",
                         _table(["effect", "candidate", "range"], cands)])
@@ -232,9 +232,9 @@ def _how_far_md(doc):
 
 
 def markdown(doc):
-    head = ["# Sim-to-real gap diagnosis", f"Status: **{doc['status']}**."]
+    head = ["# Sim-to-real gap diagnosis", f"Status: **{doc['status']}**.", plain_words.markdown(doc)]
     if doc["status"] == "refused":
-        return "\n\n".join(head + [f"The diagnosis stopped: {doc['error']}", _inputs_md(doc), _noise_md(doc),
+        return "\n\n".join(head + [_inputs_md(doc), _noise_md(doc),
                                    _emulators_md(doc) if "emulators" in doc else ""]) + "\n"
     cands = {c["name"]: c for c in doc["inputs"]["candidates"]}
     summary = ["## Conclusion", "\n".join(f"- {s}" for s in doc["conclusion"])]
@@ -243,56 +243,30 @@ def markdown(doc):
                                _testability_md(doc, cands), _which_md(doc), _how_far_md(doc)]) + "\n"
 
 
-# ---------------------------------------------------------------- markdown to HTML
-def _inline(text):
-    t = html.escape(text)
-    t = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", t)
-    return re.sub(r"!\[(.*?)\]\((.+?)\)", r'<img alt="\1" src="\2" style="max-width:100%">', t)
-
-
-def to_html(md, title="diagnosis"):
-    out, table, items = [], [], []
-
-    def flush():
-        if table:
-            rows = [r for r in table if not re.match(r"^\|(-+\|)+$", r.replace(" ", ""))]
-            cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
-            out.append("<table border=1 cellspacing=0 cellpadding=3>" + "".join(
-                "<tr>" + "".join(f"<{'th' if i == 0 else 'td'}>{_inline(c)}</{'th' if i == 0 else 'td'}>" for c in r)
-                + "</tr>" for i, r in enumerate(cells)) + "</table>")
-            table.clear()
-        if items:
-            out.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in items) + "</ul>")
-            items.clear()
-    for block in md.split("\n"):
-        if block.startswith("|"):
-            table.append(block)
-            continue
-        if block.startswith("- "):
-            items.append(block[2:])
-            continue
-        flush()
-        m = re.match(r"^(#+) (.*)", block)
-        if m:
-            out.append(f"<h{len(m.group(1))}>{_inline(m.group(2))}</h{len(m.group(1))}>")
-        elif block.strip():
-            out.append(f"<p>{_inline(block)}</p>")
-    flush()
-    return f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{html.escape(title)}</title></head><body>\n" \
-           + "\n".join(out) + "\n</body></html>\n"
-
-
 # ---------------------------------------------------------------- writing
+PAGE = "index.html"
+
+
+def write_page(out, title="gap diagnosis"):
+    """OUT/index.html, the report as a page, from OUT/report.md (its figures beside it); returns
+    its path."""
+    with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
+        md = f.read()
+    path = os.path.join(out, PAGE)
+    atomic_write_text(path, html_page.markdown_page(md, title))
+    return path
+
+
 def _write_documents(doc, md, out, title):
-    """report.json, report.md and report.html (atomically); figures/ made for the figures."""
+    """report.json, report.md and the page index.html (atomically); figures/ made for the figures."""
     os.makedirs(os.path.join(out, "figures"), exist_ok=True)
     atomic_write_text(os.path.join(out, "report.json"), json.dumps(doc, indent=1, sort_keys=True) + "\n")
     atomic_write_text(os.path.join(out, "report.md"), md)
-    atomic_write_text(os.path.join(out, "report.html"), to_html(md, title))
+    write_page(out, title)
 
 
 def write_report(result, dataset, out):
-    """report.json, report.md, report.html and figures/ under `out`."""
+    """report.json, report.md, index.html and figures/ under `out`."""
     doc = jsonable(result.doc)
     _write_documents(doc, markdown(doc), out, "gap diagnosis")
     from rockfill.diagnosis.report import figures
