@@ -51,7 +51,7 @@ def _summary(rows, manifest):
     return html_page.table(["e0 (sub-disks)", "e0 (grain envelopes)", "e at the peak", "strain at the peak",
                             "bonds broken at the peak", "broken during unloading", "strain left after unloading"],
                            [(f"{s['e0']:.4f}", f"{s['e0_envelope']:.4f}", f"{s['e_peak']:.4f}", _pct(s["eps_peak"]),
-                             _pct(s["broken_fraction_at_peak"]), s["broken_during_unloading"],
+                             _pct(s["broken_fraction_at_peak"]), int(s["broken_during_unloading"]),
                              _pct(s["irrecoverable_eps"]))])
 
 
@@ -94,8 +94,9 @@ def write_run_page(folder: str) -> str:
         body += [_summary(rows, manifest) if manifest.get("status") == "finished" else "",
                  html_page.heading("Curve"),
                  html_page.figure("curve.png", "Void ratio e and e/e0 against the vertical stress, natural and log "
-                                  "scale; readings in the test's order, each phase in its own colour and marker "
-                                  "(a wetting or a hold stays at its stress: a vertical step)."),
+                                  "scale, readings in the test's order, each phase in its own colour and marker; "
+                                  "below, e stage by stage with the phases shaded (a wetting or a hold, at a "
+                                  "constant stress, shows there as a step of its own)."),
                  html_page.heading("Breakage"),
                  html_page.figure(BREAKAGE_PNG, "Share of the bonds broken against the vertical stress.")]
     viewer, script = html_page.stage_viewer("chains", saved_stages(folder, strong), {

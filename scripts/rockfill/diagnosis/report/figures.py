@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from rockfill.common import plots
 from rockfill.common.atomic import atomic_savefig
 
 NOMINAL = 0.95
@@ -23,39 +24,7 @@ def _save(fig, path):
     _plt().close(fig)
 
 
-PHASE_COLOURS = {"seating": "0.85", "loading": "#deebf7", "unloading": "#fdd0a2", "reloading": "#e5f5e0",
-                 "wetting": "#6baed6", "drying": "#fee391", "hold": "#bcbddc"}
 MODELS = (("base", "C0", "base"), ("best", "C3", "best"))
-
-
-def _phase_runs(phases):
-    """(phase, first, last) of each run of consecutive readings of one phase, in test order."""
-    runs, start = [], 0
-    for i in range(1, len(phases) + 1):
-        if i == len(phases) or phases[i] != phases[start]:
-            runs.append((phases[start], start, i - 1))
-            start = i
-    return runs
-
-
-def _phase_spans(ax, phases, labelled):
-    """Each phase run as a shaded span behind the data (its name at the top of the upper panel)."""
-    for phase, a, b in _phase_runs(phases):
-        ax.axvspan(a - 0.5, b + 0.5, color=PHASE_COLOURS.get(phase, "0.92"), alpha=0.45, lw=0, zorder=0)
-        if labelled:
-            ax.text((a + b) / 2, 0.98, phase, transform=ax.get_xaxis_transform(), ha="center", va="top",
-                    fontsize=7, rotation=90 if b - a < 3 else 0, zorder=6)
-
-
-def _stress_ticks(ax, t):
-    """sigma_v [kPa] on a top axis at the last reading of each phase run where it changes."""
-    ticks = []
-    for _, _, b in _phase_runs(t.phase):
-        if not ticks or t.sigma_v_kPa[b] != t.sigma_v_kPa[ticks[-1]]:
-            ticks.append(b)
-    top = ax.secondary_xaxis("top")
-    top.set_xticks(ticks, [f"{t.sigma_v_kPa[i]:g}" for i in ticks], fontsize=7)
-    top.set_xlabel("sigma_v [kPa] at the end of each phase", fontsize=8)
 
 
 def _model_along(ax, x, st, test, colour, label):
@@ -84,7 +53,7 @@ def curves_figure(result, dataset):
     for j, t in enumerate(dataset.tests):
         top, bottom, x = axes[0][j], axes[1][j], np.arange(t.n)
         for ax in (top, bottom):
-            _phase_spans(ax, t.phase, ax is top)
+            plots.phase_spans(ax, t.phase, ax is top)
         for st, colour, label in models:
             _model_along(top, x, st, t.test, colour, label)
             _residuals(bottom, x, t, st, colour, label)
@@ -95,7 +64,7 @@ def curves_figure(result, dataset):
         top.set_ylabel("eps_v [-] (compression down)")
         top.set_title(t.test, pad=28)
         top.legend(fontsize=7, loc="lower left")
-        _stress_ticks(top, t)
+        plots.stress_ticks(top, t.phase, t.sigma_v_kPa)
         for level in (-2, 2):
             bottom.axhline(level, color="k", ls="--", lw=0.7, zorder=2)
         bottom.axhline(0, color="k", lw=0.5, zorder=2)
