@@ -47,7 +47,8 @@ def add_model_options(ap):
                     help="DEM runs (shared by diagnoses: a rerun reuses them)")
     ap.add_argument("--scale", type=float, default=DEFAULT_SCALE,
                     help=f"specimen scale (default {DEFAULT_SCALE}: 32 grains, docs/results/diagnosis-size.md)")
-    ap.add_argument("--max-stage-steps", type=int, default=50_000)
+    ap.add_argument("--max-stage-steps", type=int, default=runs.MAX_STAGE_STEPS,
+                    help=f"step cap per stage (default {runs.MAX_STAGE_STEPS})")
     ap.add_argument("--workers", type=int, default=None, help="local worker processes (default one per CPU)")
     ap.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="dask.distributed scheduler")
     ap.add_argument("--specimens", default=None, help="specimen cache (default CACHE/specimens)")

@@ -38,7 +38,8 @@ def parse_args(argv):
     ap.add_argument("--out", required=True, help="the twin's table, NAME.csv")
     ap.add_argument("--cache", default=os.path.join("out", "diagnosis", "dem-cache"), help="DEM runs")
     ap.add_argument("--scale", type=float, default=0.1, help="specimen scale (default 0.1: 32 grains, the diagnosis's)")
-    ap.add_argument("--max-stage-steps", type=int, default=50_000)
+    ap.add_argument("--max-stage-steps", type=int, default=runs.MAX_STAGE_STEPS,
+                    help=f"step cap per stage (default {runs.MAX_STAGE_STEPS})")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--scheduler", default=None)
     ap.add_argument("--stand-in", action="store_true", help="the analytic stand-in instead of the DEM")

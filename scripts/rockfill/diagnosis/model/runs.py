@@ -98,6 +98,12 @@ def at_points(curve_rows, rows):
 
 
 # ---------------------------------------------------------------- the DEM, through the study runner
+# The diagnosis's step cap per stage: at 32 and 100 grains it lets the seating and nearly every
+# stage reach its target (50 000 left half the 32-grain seatings at 0.02-1.7 MPa, where E1 cannot
+# collapse them; docs/results/diagnosis-size.md).
+MAX_STAGE_STEPS = 200_000
+
+
 class DEMEvaluator:
     """Runs requests as rows of a study (rockfill.study.runner.run_study) under out/: runs/KEY/ per run;
     a rerun finds finished runs by their key and reads them back (resume after interruption).
