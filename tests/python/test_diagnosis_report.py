@@ -10,6 +10,7 @@ import re
 
 import numpy as np
 import pytest
+import matplotlib.pyplot as plt
 from matplotlib.collections import PolyCollection
 
 from rockfill.diagnosis.model import candidates, designs, stand_in, twin
@@ -118,4 +119,4 @@ def test_curves_run_along_the_protocol_with_residuals_below(hidden):
             np.testing.assert_allclose(base.get_ydata(), z)
             assert base.get_ydata()[t.phase.index("wetting")] > 2  # the collapse on flooding, unexplained
     finally:
-        figures._plt().close(fig)
+        plt.close(fig)

@@ -18,7 +18,8 @@ PHASE_SPAN_COLOURS = {"seating": "0.85", "loading": "#deebf7", "unloading": "#fd
                       "wetting": "#6baed6", "drying": "#fee391", "hold": "#bcbddc"}
 
 
-def _plt():
+def pyplot():
+    """matplotlib's pyplot on the file-only Agg backend (no display needed)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -71,7 +72,7 @@ def curve_plot(rows: Sequence[Mapping], path: str, title: str) -> None:
     """e and e/e0 against sigma_v, each in natural and log scale (the study's Figures 2 and 5),
     along the test's path with each phase marked; below, e against the stage number with the
     phases shaded, where a wetting or a hold (no change of stress) shows as a step of its own."""
-    plt = _plt()
+    plt = pyplot()
     s = [max(r["sigma_v_kPa"], 1e-3) for r in rows]
     phases = [r["phase"] for r in rows]
     fig, axes = plt.subplots(3, 2, figsize=(11, 10.5), gridspec_kw={"height_ratios": [1, 1, 0.8]})
@@ -104,7 +105,7 @@ def curve_plot(rows: Sequence[Mapping], path: str, title: str) -> None:
 
 def breakage_plot(rows: Sequence[Mapping], path: str, title: str) -> None:
     """Broken share of the bonds against sigma_v (log scale), along the test's path."""
-    plt = _plt()
+    plt = pyplot()
     s = [max(r["sigma_v_kPa"], 1e-3) for r in rows]
     fig, ax = plt.subplots(figsize=(5.5, 4))
     _along_path(ax, s, [100.0 * r["broken_fraction"] for r in rows], [r["phase"] for r in rows])

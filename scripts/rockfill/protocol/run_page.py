@@ -23,14 +23,6 @@ def _read(folder, name):
     return csv_table.read_table(path).rows() if os.path.isfile(path) else []
 
 
-def _manifest(folder):
-    try:
-        with open(os.path.join(folder, "manifest.json")) as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return {}
-
-
 def flatten(d, prefix=""):
     """A nested dict as (dotted key, value) pairs in key order; lists as JSON text."""
     for k in sorted(d):
@@ -45,9 +37,18 @@ def _pct(x):
     return "–" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{100 * x:.2f} %"
 
 
-def _summary(rows, manifest):
+def _manifest(folder):
+    """manifest.json of the run ({} where it cannot be read: a run that died before writing it)."""
+    try:
+        with open(os.path.join(folder, "manifest.json")) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return {}
+
+
+def _summary(rows, man):
     from rockfill.protocol.oedometer import summary  # the curve's numbers, as the run prints them
-    s = summary(rows, manifest.get("bonds") or 1)
+    s = summary(rows, man.get("bonds") or 1)
     return html_page.table(["e0 (sub-disks)", "e0 (grain envelopes)", "e at the peak", "strain at the peak",
                             "bonds broken at the peak", "broken during unloading", "strain left after unloading"],
                            [(f"{s['e0']:.4f}", f"{s['e0_envelope']:.4f}", f"{s['e_peak']:.4f}", _pct(s["eps_peak"]),
@@ -83,15 +84,16 @@ def _strong_table(rows):
 
 def write_run_page(folder: str) -> str:
     """OUT/index.html of the run in `folder` (and breakage.png, drawn from curve.csv); returns its path."""
-    rows, strong, manifest = _read(folder, "curve.csv"), _read(folder, "strong_network.csv"), _manifest(folder)
-    test = manifest.get("test") or "run"
-    title = f"{test} run, seed {manifest.get('seed')}, scale {manifest.get('scale')} ({manifest.get('engine', '?')})"
-    body = [html_page.paragraph(f"Status: {manifest.get('status', 'unknown')}; code version "
-                                f"{manifest.get('code_version', '?')}; made {manifest.get('created_utc', '?')}; "
-                                f"run time {manifest.get('run_seconds') or 0:.0f} s.")]
+    rows, strong = _read(folder, "curve.csv"), _read(folder, "strong_network.csv")
+    man = _manifest(folder)
+    test = man.get("test") or "run"
+    title = f"{test} run, seed {man.get('seed')}, scale {man.get('scale')} ({man.get('engine', '?')})"
+    body = [html_page.paragraph(f"Status: {man.get('status', 'unknown')}; code version "
+                                f"{man.get('code_version', '?')}; made {man.get('created_utc', '?')}; "
+                                f"run time {man.get('run_seconds') or 0:.0f} s.")]
     if rows:
         plots.breakage_plot(rows, os.path.join(folder, BREAKAGE_PNG), test)
-        body += [_summary(rows, manifest) if manifest.get("status") == "finished" else "",
+        body += [_summary(rows, man) if man.get("status") == "finished" else "",
                  html_page.heading("Curve"),
                  html_page.figure("curve.png", "Void ratio e and e/e0 against the vertical stress, natural and log "
                                   "scale, readings in the test's order, each phase in its own colour and marker; "
@@ -108,7 +110,7 @@ def write_run_page(folder: str) -> str:
              html_page.heading("Strong network"),
              html_page.paragraph("Strong: a contact whose normal force exceeds the mean; a chain: a connected set of "
                                  "strong contacts.", "note"), _strong_table(strong),
-             html_page.heading("Manifest"), html_page.table(["key", "value"], flatten(manifest)),
+             html_page.heading("Manifest"), html_page.table(["key", "value"], flatten(man)),
              html_page.heading("Files"),
              "<ul>" + "".join(f"<li>{html_page.link(n, n)}</li>" for n in TABLES
                               if os.path.isfile(os.path.join(folder, n))) + "</ul>"]

@@ -10,18 +10,11 @@ from rockfill.common.atomic import atomic_savefig
 NOMINAL = 0.95
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def _save(fig, path):
     if fig.get_layout_engine() is None:  # a figure made with layout="constrained" keeps it
         fig.tight_layout()
     atomic_savefig(fig, path, dpi=90)
-    _plt().close(fig)
+    plots.pyplot().close(fig)
 
 
 MODELS = (("base", "C0", "base"), ("best", "C3", "best"))
@@ -45,7 +38,7 @@ def curves_figure(result, dataset):
     """(figure, axes 2 x tests): per test, the readings along the protocol (x = reading number,
     phases shaded, sigma_v on the top axis) with the lab's ±2 s.d., the base's and the best's
     mean ±2 s.d. band; below, each reading's residual in s.d. of that band, with ±2 lines."""
-    plt = _plt()
+    plt = plots.pyplot()
     f, n = result.figures, len(dataset.tests)
     fig, axes = plt.subplots(2, n, figsize=(6.5 * n, 6.4), squeeze=False, sharex="col",
                              gridspec_kw={"height_ratios": [3, 1.3]})
@@ -102,7 +95,7 @@ def heatmap(result, dataset, path):
     """Signed z per test x phase x stress band, base and best side by side on one colour scale
     (value in each cell, * BH-flagged). Returns the colour limits of each panel, read back from
     the drawn images."""
-    plt = _plt()
+    plt = plots.pyplot()
     f = result.figures
     panels = [("base", f["cells_before"])] + ([("best", f["cells_after"])] if "cells_after" in f else [])
     grids = [_cell_grid(cells, dataset) for _, cells in panels]
@@ -126,7 +119,7 @@ def heatmap(result, dataset, path):
 
 
 def ranking(result, path):
-    plt = _plt()
+    plt = plots.pyplot()
     rows = result.doc["which"]["candidates"]
     names = [r["candidate"] for r in rows]
     held = "skill" in rows[0]
@@ -147,7 +140,7 @@ def ranking(result, path):
 
 
 def emulator_check(result, path):
-    plt = _plt()
+    plt = plots.pyplot()
     doc = result.doc["emulators"]
     em = result.figures.get("emulators")
     names = list(doc)
@@ -172,7 +165,7 @@ def emulator_check(result, path):
 
 
 def coverage(result, path):
-    plt = _plt()
+    plt = plots.pyplot()
     by = result.doc["how_far"]["by_phase"]
     phases = list(by)
     before = [by[p]["before"]["coverage_95"] for p in phases]
@@ -205,7 +198,7 @@ def write_all(result, dataset, folder):
 
 def facts_figure(doc, path):
     """|z| of each quantitative fact at each model's best point (dashed: the reproduction limit)."""
-    plt = _plt()
+    plt = plots.pyplot()
     models = doc["models"]
     ids = sorted({k for m in models for k in m["best_z"]})
     fig, ax = plt.subplots(figsize=(7, 0.5 * len(models) + 1.8))
@@ -225,7 +218,7 @@ def confirmation_figure(doc, path):
     """The direct runs at each model's best point, one dot per packing, beside the fact's
     +-2 s.d. band and the emulator's mean +-2 s.d. of one specimen: an all-or-nothing effect shows
     as dots at 0 and far beyond the fact, around an emulated mean that no specimen has."""
-    plt = _plt()
+    plt = plots.pyplot()
     c, values = doc["confirmation"], doc.get("fact_values", {})
     panels = [(fid, doc["fact_targets"][fid][0]) for fid, v in values.items()
               if v["relation"] != "order" and fid in doc["fact_targets"]]

@@ -247,11 +247,12 @@ def markdown(doc):
 PAGE = "index.html"
 
 
-def write_page(out, title="gap diagnosis"):
-    """OUT/index.html, the report as a page, from OUT/report.md (its figures beside it); returns
-    its path."""
-    with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
-        md = f.read()
+def write_page(out, title="gap diagnosis", md=None):
+    """OUT/index.html, the report `md` as a page (default: OUT/report.md; its figures beside
+    it); returns its path."""
+    if md is None:
+        with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
+            md = f.read()
     path = os.path.join(out, PAGE)
     atomic_write_text(path, html_page.markdown_page(md, title))
     return path
@@ -262,7 +263,7 @@ def _write_documents(doc, md, out, title):
     os.makedirs(os.path.join(out, "figures"), exist_ok=True)
     atomic_write_text(os.path.join(out, "report.json"), json.dumps(doc, indent=1, sort_keys=True) + "\n")
     atomic_write_text(os.path.join(out, "report.md"), md)
-    write_page(out, title)
+    write_page(out, title, md)
 
 
 def write_report(result, dataset, out):
