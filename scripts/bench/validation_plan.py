@@ -9,9 +9,11 @@ The pilot is a diagnosis of a twin the plan never uses; only its MDEs are read. 
 testable there gets twins at 0.5, 1.25, 1.5, 1.75 and 2 times its MDE (strength units,
 capped at the top of its range); an untestable one two twins at the top of its range; ten null
 twins; three misspecified twins: the grain friction halved (not a candidate), E1 and E2 together,
-and a null twin at another size (100 grains). Seeds from --seed0 on, one per twin, never used by
-the diagnosis (docs/diagnosis.md, synthetic twins). The held-out part: four seeds, each a twin of
-DU50.1, DU50.2 and DU50.3 with E1 at twice its MDE."""
+and a null twin at another size (100 grains). Seeds from --seed0 on, one per table, never used by
+the diagnosis (docs/diagnosis.md, synthetic twins). With --tests T1,T2,... each twin is a table
+of every test, each on a specimen seed of its own (the lab's tests are separate specimens). The
+held-out part (--heldout, default 4): seeds, each a twin of DU50.1, DU50.2 and DU50.3 with E1 at
+twice its MDE."""
 import argparse
 import json
 import os
@@ -35,15 +37,24 @@ def parse_args(argv):
     ap.add_argument("--true", default="test.bond_strength=2000", metavar="NAME=VALUE", help="the twins' calibration")
     ap.add_argument("--scale", type=float, default=0.1, help="the twins' and the diagnosis's scale")
     ap.add_argument("--other-scale", type=float, default=0.316, help="the misspecified twin's scale")
+    ap.add_argument("--tests", default="DU50.2", help="each twin's tests, comma-separated (default DU50.2)")
+    ap.add_argument("--heldout", type=int, default=4, help="held-out seeds (default 4)")
     a = ap.parse_args(argv)
+    a.tests = [t.strip() for t in a.tests.split(",") if t.strip()]
+    if not a.tests or len(set(a.tests)) != len(a.tests):
+        ap.error(f"--tests = {','.join(a.tests)!r}: one or more distinct tests")
+    if a.heldout < 0:
+        ap.error(f"--heldout = {a.heldout}: must be >= 0")
     if a.seed0 < 7000:
         ap.error(f"--seed0 = {a.seed0}: must be >= 7000 (lower seeds are the diagnosis's own)")
     return a
 
 
-def twin(name, kind, seed, scale, effects, calibration, hidden=None, multiple=None, test="DU50.2"):
-    return {"name": name, "kind": kind, "test": test, "scale": scale, "seed": seed, "effects": effects,
-            "calibration": calibration, "hidden": hidden, "mde_multiple": multiple}
+def twin(name, kind, seeds, scale, effects, calibration, tests, hidden=None, multiple=None):
+    """A twin entry: one table (test, seed) or, for several tests, one per test on its own seed."""
+    where = ({"test": tests[0], "seed": seeds[0]} if len(tests) == 1 else {"tests": list(tests), "seeds": list(seeds)})
+    return dict({"name": name, "kind": kind, "scale": scale}, **where, effects=effects, calibration=calibration,
+                hidden=hidden, mde_multiple=multiple)
 
 
 def plan(pilot, a):
@@ -52,41 +63,41 @@ def plan(pilot, a):
     # the pilot's candidates at their default ranges (the plan's diagnosis uses the defaults too)
     cands = {c["name"]: candidates.parse_candidates([c["name"]])[0] for c in pilot["inputs"]["candidates"]}
     tests = pilot["testability"]
-    seed = a.seed0
+    last = [a.seed0]
+
+    def seeds():  # the next twin's seeds, one per table
+        first = last[0] + 1
+        last[0] += len(a.tests)
+        return list(range(first, last[0] + 1))
+
+    def add(label, kind, scale, effects, calibration, hidden=None, multiple=None):
+        s = seeds()
+        twins.append(twin(f"{label}_{s[0]}", kind, s, scale, effects, calibration, a.tests, hidden, multiple))
+
     twins, mde = [], {}
     for n, c in cands.items():
         t = tests[n]
         if t["testable"]:
             mde[n] = t["mde"]
             for m in MULTIPLES:
-                seed += 1
-                s = min(m * t["mde"], c.hi)
-                twins.append(twin(f"{c.effect}_x{m:g}_{seed}", "candidate", seed, a.scale, {n: c.engine_value(s)},
-                                  truth, n, m))
+                add(f"{c.effect}_x{m:g}", "candidate", a.scale, {n: c.engine_value(min(m * t["mde"], c.hi))}, truth,
+                    n, m)
         else:
             for _ in range(2):
-                seed += 1
-                twins.append(twin(f"{c.effect}_top_{seed}", "candidate", seed, a.scale, {n: c.engine_value(c.hi)},
-                                  truth, n, None))
+                add(f"{c.effect}_top", "candidate", a.scale, {n: c.engine_value(c.hi)}, truth, n)
     for _ in range(NULLS):
-        seed += 1
-        twins.append(twin(f"null_{seed}", "null", seed, a.scale, {}, truth))
+        add("null", "null", a.scale, {}, truth)
     friction = lookup(load_study(), "test.friction")
-    seed += 1
-    twins.append(twin(f"mis_friction_{seed}", "misspecified", seed, a.scale, {},
-                      dict(truth, **{"test.friction": 0.5 * friction})))
+    add("mis_friction", "misspecified", a.scale, {}, dict(truth, **{"test.friction": 0.5 * friction}))
 
     def strength(n, m):
         c = cands[n]
         return c.engine_value(min(m * mde[n], c.hi) if n in mde else c.hi)
-    seed += 1
-    twins.append(twin(f"mis_E1E2_{seed}", "misspecified", seed, a.scale,
-                      {"weakeningLoss": strength("weakeningLoss", 1.5), "corrosionRate": strength("corrosionRate", 1.5)},
-                      truth))
-    seed += 1
-    twins.append(twin(f"mis_size_{seed}", "misspecified", seed, a.other_scale, {}, truth))
-    heldout = [{"seed": seed + i, "effects": {"weakeningLoss": strength("weakeningLoss", 2.0)}, "calibration": truth,
-                "tests": ["DU50.1", "DU50.3", "DU50.2"], "scale": a.scale} for i in range(1, 5)]
+    add("mis_E1E2", "misspecified", a.scale,
+        {"weakeningLoss": strength("weakeningLoss", 1.5), "corrosionRate": strength("corrosionRate", 1.5)}, truth)
+    add("mis_size", "misspecified", a.other_scale, {}, truth)
+    heldout = [{"seed": last[0] + i, "effects": {"weakeningLoss": strength("weakeningLoss", 2.0)}, "calibration": truth,
+                "tests": ["DU50.1", "DU50.3", "DU50.2"], "scale": a.scale} for i in range(1, a.heldout + 1)]
     return {"format": PLAN_FORMAT, "name": os.path.splitext(os.path.basename(a.out))[0], "sigma_e": 1e-4,
             "diagnosis_scale": a.scale, "pilot_mde": mde,
             "pilot_testable": {n: t["testable"] for n, t in tests.items()}, "twins": twins, "heldout": heldout}

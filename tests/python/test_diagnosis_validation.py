@@ -22,7 +22,7 @@ def _doc(flagged=(), partial=False, rank1=None):
 
 
 def _twin(kind, hidden=None, multiple=None):
-    return {"name": "t", "kind": kind, "hidden": hidden, "effects": {}, "seed": 8101, "scale": 0.1,
+    return {"name": "t", "kind": kind, "hidden": hidden, "effects": {}, "test": "DU50.2", "seed": 8101, "scale": 0.1,
             "mde_multiple": multiple}
 
 
@@ -61,6 +61,8 @@ def test_a_bad_plan_names_the_twin_and_the_field(tmp_path):
                           (lambda p: p["twins"][0].update(kind="maybe"), "twin 1: kind: 'maybe'"),
                           (lambda p: p["twins"][0].update(hidden="weakeningLoss"), "twin 1: hidden"),
                           (lambda p: p["twins"].append(dict(p["twins"][0])), "twin 2: name: 'a' is given twice"),
+                          (lambda p: p["twins"][0].update(tests=["DU50.1", "DU50.2"], seeds=[1]),
+                           "twin 1: tests and seeds: 2 tests, 1 seeds"),
                           (lambda p: p.update(format="x"), "format")):
         bad = json.loads(json.dumps(good))
         change(bad)
@@ -86,3 +88,22 @@ def test_plan_generator_reads_the_pilot_mdes(tmp_path):
     e1 = [t for t in plan["twins"] if t["hidden"] == "weakeningLoss"]
     assert [t["mde_multiple"] for t in e1] == [0.5, 1.25, 1.5, 1.75, 2.0]
     assert e1[0]["effects"]["weakeningLoss"] == pytest.approx(1 - 10 ** -0.05)  # s = -log10(1 - a)
+
+
+def test_a_twin_of_several_tests_has_a_specimen_per_table(tmp_path):
+    pilot = {"inputs": {"candidates": [{"name": "weakeningLoss"}, {"name": "corrosionRate"}]},
+             "testability": {"weakeningLoss": {"testable": False}, "corrosionRate": {"testable": False}}}
+    (tmp_path / "pilot.json").write_text(json.dumps(pilot))
+    out = tmp_path / "plan.json"
+    r = subprocess.run([sys.executable, os.path.join(REPO, "scripts", "bench", "validation_plan.py"), "--pilot",
+                        str(tmp_path / "pilot.json"), "--out", str(out), "--seed0", "8300",
+                        "--tests", "DU50.1,DU50.2,DU50.3", "--heldout", "0"], capture_output=True, text=True,
+                       timeout=60, env=dict(os.environ, PYTHONPATH=os.path.join(REPO, "scripts")))
+    assert r.returncode == 0, r.stderr
+    plan = validation.load_plan(str(out))
+    tables = [validation.twin_tables(t) for t in plan["twins"]]
+    assert all([test for test, _ in t] == ["DU50.1", "DU50.2", "DU50.3"] for t in tables)
+    seeds = [s for t in tables for _, s in t]
+    assert len(set(seeds)) == len(seeds) == 3 * len(plan["twins"]) and min(seeds) == 8301
+    assert plan["heldout"] == [] and plan["twins"][0]["name"] == "E1_top_8301"
+    assert validation.twin_tables({"test": "DU50.2", "seed": 8101}) == [("DU50.2", 8101)]

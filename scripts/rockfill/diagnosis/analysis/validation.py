@@ -108,16 +108,22 @@ KINDS = ("candidate", "null", "misspecified")
 
 def load_plan(path):
     """A validation plan (docs/results/diagnosis-validation-plan.md): its twins, each with a kind,
-    a test, a scale, a seed and the effects and calibration it is made with; errors name the twin."""
+    a test and its specimen seed (or tests and a seed for each), a scale, and the effects and
+    calibration it is made with; errors name the twin."""
     plan = read_json(path)
     if not isinstance(plan, dict) or plan.get("format") != PLAN_FORMAT:
         raise InputFileError(f"{path}: format: expected '{PLAN_FORMAT}'")
     names = set()
     for i, t in enumerate(plan.get("twins") or []):
         where = f"{path}: twin {i + 1}"
-        for key in ("name", "kind", "test", "scale", "seed", "effects", "calibration"):
+        # one table (test, seed) or several (tests, seeds)
+        for key in ("name", "kind", "scale", "effects", "calibration") + (("tests", "seeds") if "tests" in t
+                                                                           else ("test", "seed")):
             if key not in t:
                 raise InputFileError(f"{where}: {key}: missing")
+        if "tests" in t and (not t["tests"] or len(t["tests"]) != len(t["seeds"])):
+            raise InputFileError(f"{where}: tests and seeds: {len(t['tests'])} tests, {len(t['seeds'])} seeds: "
+                                 "one seed per test (each table its own specimen)")
         if t["kind"] not in KINDS:
             raise InputFileError(f"{where}: kind: {t['kind']!r}: one of {', '.join(KINDS)}")
         if t["name"] in names:
@@ -130,24 +136,33 @@ def load_plan(path):
     return plan
 
 
+def twin_tables(t):
+    """[(test, specimen seed)] of a plan's twin: one table (test, seed) or several (tests, seeds)."""
+    if "tests" in t:
+        return [(str(test), int(seed)) for test, seed in zip(t["tests"], t["seeds"])]
+    return [(str(t["test"]), int(t["seed"]))]
+
+
 def make_plan_twins(evaluators, folder, plan, log=print):
-    """Each twin of the plan (evaluators: {scale: evaluator}): [(path, twin entry, seconds)] and the
-    failures, one line each."""
+    """Each twin of the plan (evaluators: {scale: evaluator}): [(paths, twin entry, seconds)], one
+    table per test, and the failures, one line each."""
     out, failures = [], []
     for t in plan["twins"]:
-        path = os.path.join(folder, t["name"] + ".csv")
+        tables = twin_tables(t)
         effects = dict(t["effects"])
         hidden = t.get("hidden") or (next(iter(effects)) if effects else None)
-        start = time.perf_counter()
+        strength = float(effects.pop(hidden, 0.0)) if hidden else 0.0
+        start, paths = time.perf_counter(), []
         try:
-            make_twin(evaluators[float(t["scale"])], t["test"], path, effect=hidden,
-                      strength=float(effects.pop(hidden, 0.0)) if hidden else 0.0, seed=int(t["seed"]),
-                      sigma_e=float(plan.get("sigma_e", 1e-4)), noise_seed=int(t["seed"]),
-                      calibration=dict(t["calibration"]), settings=effects)
+            for test, seed in tables:
+                paths.append(os.path.join(folder, t["name"] + (f"_{test}" if "tests" in t else "") + ".csv"))
+                make_twin(evaluators[float(t["scale"])], test, paths[-1], effect=hidden, strength=strength, seed=seed,
+                          sigma_e=float(plan.get("sigma_e", 1e-4)), noise_seed=seed,
+                          calibration=dict(t["calibration"]), settings=effects)
         except RunFailed as e:
             failures.append(f"{t['name']}: {e}")
             continue
-        out.append((path, t, time.perf_counter() - start))
+        out.append((paths, t, time.perf_counter() - start))
         log(f"validation: twin {t['name']} made in {out[-1][-1]:.0f} s")
     return out, failures
 
@@ -162,7 +177,7 @@ def plan_outcome(doc, twin):
     if twin["kind"] == "misspecified":
         row["correct"] = bool(doc["status"] == "done" and (not row["flagged"] or partial))
     row.update(kind=twin["kind"], partial=partial, mde_multiple=twin.get("mde_multiple"), twin=twin["name"],
-               hidden=twin.get("hidden"), effects=twin["effects"], seed=twin["seed"], scale=twin["scale"],
+               hidden=twin.get("hidden"), effects=twin["effects"], tables=twin_tables(twin), scale=twin["scale"],
                why_not=({k: v.get("why_not", {}).get("kind") for k, v in doc.get("testability", {}).items()}
                         if doc["status"] == "done" else {}))
     return row
@@ -174,12 +189,12 @@ def run_plan(evaluators, space, options, plan, folder, scale, log=print):
     twins, failures = make_plan_twins(evaluators, folder, plan, log)
     made = time.perf_counter() - start
     t = time.perf_counter()
-    prepared = prepare(load_dataset([twins[0][0]]), space, evaluators[scale], options, log)
+    prepared = prepare(load_dataset(twins[0][0]), space, evaluators[scale], options, log)
     prep_seconds = time.perf_counter() - t
     rows = []
-    for path, twin, make_seconds in twins:
+    for paths, twin, make_seconds in twins:
         t = time.perf_counter()
-        res = diagnose(load_dataset([path]), space, evaluators[scale], options, log=lambda m: None, progress=False,
+        res = diagnose(load_dataset(paths), space, evaluators[scale], options, log=lambda m: None, progress=False,
                        prepared=prepared)
         rows.append(dict(plan_outcome(res.doc, twin), make_seconds=make_seconds,
                          diagnose_seconds=time.perf_counter() - t))
