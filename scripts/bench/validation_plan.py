@@ -11,9 +11,10 @@ capped at the top of its range); an untestable one two twins at the top of its r
 twins; three misspecified twins: the grain friction halved (not a candidate), E1 and E2 together,
 and a null twin at another size (100 grains). Seeds from --seed0 on, one per table, never used by
 the diagnosis (docs/diagnosis.md, synthetic twins). With --tests T1,T2,... each twin is a table
-of every test, each on a specimen seed of its own (the lab's tests are separate specimens). The
-held-out part (--heldout, default 4): seeds, each a twin of DU50.1, DU50.2 and DU50.3 with E1 at
-twice its MDE."""
+of every test, each on a specimen seed of its own (the lab's tests are separate specimens). With
+--predict T each twin is diagnosed without its table of T, which is then predicted from that
+choice. The held-out part (--heldout, default 4): seeds, each a twin of DU50.1, DU50.2 and DU50.3
+with E1 at twice its MDE."""
 import argparse
 import json
 import os
@@ -39,10 +40,14 @@ def parse_args(argv):
     ap.add_argument("--other-scale", type=float, default=0.316, help="the misspecified twin's scale")
     ap.add_argument("--tests", default="DU50.2", help="each twin's tests, comma-separated (default DU50.2)")
     ap.add_argument("--heldout", type=int, default=4, help="held-out seeds (default 4)")
+    ap.add_argument("--predict", default=None, help="a test of --tests each twin is diagnosed without and that "
+                    "is then predicted from the choice (default: none)")
     a = ap.parse_args(argv)
     a.tests = [t.strip() for t in a.tests.split(",") if t.strip()]
     if not a.tests or len(set(a.tests)) != len(a.tests):
         ap.error(f"--tests = {','.join(a.tests)!r}: one or more distinct tests")
+    if a.predict is not None and (a.predict not in a.tests or len(a.tests) < 2):
+        ap.error(f"--predict = {a.predict!r}: must be one of --tests, beside at least one other")
     if a.heldout < 0:
         ap.error(f"--heldout = {a.heldout}: must be >= 0")
     if a.seed0 < 7000:
@@ -100,7 +105,8 @@ def plan(pilot, a):
                 "tests": ["DU50.1", "DU50.3", "DU50.2"], "scale": a.scale} for i in range(1, a.heldout + 1)]
     return {"format": PLAN_FORMAT, "name": os.path.splitext(os.path.basename(a.out))[0], "sigma_e": 1e-4,
             "diagnosis_scale": a.scale, "pilot_mde": mde,
-            "pilot_testable": {n: t["testable"] for n, t in tests.items()}, "twins": twins, "heldout": heldout}
+            "pilot_testable": {n: t["testable"] for n, t in tests.items()}, "twins": twins, "heldout": heldout,
+            **({"predict": a.predict} if a.predict else {})}
 
 
 def main(argv):

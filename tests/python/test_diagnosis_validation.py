@@ -107,3 +107,30 @@ def test_a_twin_of_several_tests_has_a_specimen_per_table(tmp_path):
     assert len(set(seeds)) == len(seeds) == 3 * len(plan["twins"]) and min(seeds) == 8301
     assert plan["heldout"] == [] and plan["twins"][0]["name"] == "E1_top_8301"
     assert validation.twin_tables({"test": "DU50.2", "seed": 8101}) == [("DU50.2", 8101)]
+
+
+def test_a_plan_with_a_predicted_test_chooses_without_it_and_predicts_it(tmp_path):
+    """On the analytic stand-in: each twin is diagnosed on DU50.1 + DU50.3 only, and DU50.2, whose
+    flooding the hidden E1 collapses, is predicted from that choice: the E1 twin's DU50.2 misfit
+    falls, the null twin chooses nothing."""
+    def twin_entry(name, kind, seeds, effects, hidden):
+        return {"name": name, "kind": kind, "scale": 0.1, "tests": ["DU50.1", "DU50.2", "DU50.3"], "seeds": seeds,
+                "effects": effects, "calibration": {"test.bond_strength": 5e6}, "hidden": hidden,
+                "mde_multiple": None}
+    plan = {"format": validation.PLAN_FORMAT, "name": "tiny", "sigma_e": 1e-4, "predict": "DU50.2",
+            "twins": [twin_entry("E1_a", "candidate", [8901, 8902, 8903], {"weakeningLoss": 0.6}, "weakeningLoss"),
+                      twin_entry("null_a", "null", [8904, 8905, 8906], {}, None)]}
+    (tmp_path / "plan.json").write_text(json.dumps(plan))
+    r = subprocess.run([sys.executable, os.path.join(REPO, "scripts", "validate_diagnosis.py"), "plan", "--plan",
+                        str(tmp_path / "plan.json"), "--stand-in", "--candidate", "weakeningLoss", "--candidate",
+                        "corrosionRate", "--quiet", "--out", str(tmp_path / "out")], capture_output=True, text=True,
+                       timeout=600, env=dict(os.environ, PYTHONPATH=os.path.join(REPO, "scripts")))
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_path / "out" / "validation.json").read_text())
+    rows = {t["twin"]: t for t in summary["twins"]}
+    e1, null = rows["E1_a"], rows["null_a"]
+    assert e1["correct"] and e1["heldout"]["test"] == "DU50.2" and e1["heldout"]["rmse_ratio"] >= 2
+    assert null["correct"] and null["best"] is None and null["heldout"]["rmse_ratio"] is None
+    assert [t for t, _ in e1["tables"]] == ["DU50.1", "DU50.2", "DU50.3"]
+    assert summary["scores"]["heldout_halved"]["k"] == 1
+    assert "Held-out test's RMSE" in (tmp_path / "out" / "validation.md").read_text()

@@ -82,6 +82,19 @@ def confusion(rows, names):
     return {h: row for h, row in m.items() if sum(row.values())}
 
 
+def heldout_prediction(chosen, prepared_full, full, target):
+    """`target`'s readings predicted from a diagnosis made without them (chosen: its doc): the
+    base and the chosen candidate at their fits to the other tests, through the emulators of all
+    tests (prepared_full), before/after on one common covariance (gap_shrinkage)."""
+    lik = Likelihood(full, prepared_full.noise)
+    em = prepared_full.emulators
+    base = state_at(em.predictor().predict, np.array(chosen["base"]["u"]), lik)
+    best = chosen["which"]["best"]
+    after = state_at(em.predictor(best).predict, np.array(chosen["which"]["best_fit"]["u"]), lik) if best else None
+    return {"best": best, "by_phase": shrinkage(lik, {target: base}, {target: after} if after else None,
+                                                tests=[target])}
+
+
 def validate_heldout(evaluator, space, options, paths, target="DU50.2", log=print):
     """Calibrate and choose on the other tests, predict `target`: before/after on its readings."""
     full = load_dataset(paths)
@@ -90,15 +103,11 @@ def validate_heldout(evaluator, space, options, paths, target="DU50.2", log=prin
     prepared = prepare(full, space, evaluator, options, log)
     if chosen.doc["status"] != "done" or prepared.error is not None:
         return {"status": "refused", "error": chosen.doc.get("error") or str(prepared.error)}
-    lik = Likelihood(full, prepared.noise)
-    em = prepared.emulators
-    base = state_at(em.predictor().predict, np.array(chosen.doc["base"]["u"]), lik)
-    best = chosen.doc["which"]["best"]
-    after = state_at(em.predictor(best).predict, np.array(chosen.doc["which"]["best_fit"]["u"]), lik) if best else None
-    return {"status": "done", "calibrated_on": others, "predicted": target, "best": best,
+    predicted = heldout_prediction(chosen.doc, prepared, full, target)
+    return {"status": "done", "calibrated_on": others, "predicted": target, "best": predicted["best"],
             "attribution": chosen.doc["which"]["attribution"],
             "ranking": [(r["candidate"], r["flagged"]) for r in chosen.doc["which"]["candidates"]],
-            "by_phase": shrinkage(lik, {target: base}, {target: after} if after else None, tests=[target])}
+            "by_phase": predicted["by_phase"]}
 
 
 # ---------------------------------------------------------------- a pre-registered plan
@@ -126,6 +135,10 @@ def load_plan(path):
                                  "one seed per test (each table its own specimen)")
         if t["kind"] not in KINDS:
             raise InputFileError(f"{where}: kind: {t['kind']!r}: one of {', '.join(KINDS)}")
+        tests = [test for test, _ in twin_tables(t)]
+        if plan.get("predict") and (plan["predict"] not in tests or len(tests) < 2):
+            raise InputFileError(f"{where}: predict: {plan['predict']!r} must be one of the twin's tests, "
+                                 "beside at least one other")
         if t["name"] in names:
             raise InputFileError(f"{where}: name: {t['name']!r} is given twice")
         names.add(t["name"])
@@ -183,21 +196,42 @@ def plan_outcome(doc, twin):
     return row
 
 
+def _heldout_row(chosen, prepared_full, full, target):
+    """The plan's record of the held-out test of one twin: DU50.2's RMSE before/after."""
+    if chosen["status"] != "done" or prepared_full.error is not None:
+        return None
+    overall = heldout_prediction(chosen, prepared_full, full, target)["by_phase"]["all"]
+    return {"test": target, "rmse_before": overall["before"]["rmse"],
+            "rmse_after": overall.get("after", {}).get("rmse"), "rmse_ratio": overall.get("rmse_ratio"),
+            "rmse_strain_ratio": overall.get("rmse_strain_ratio")}
+
+
 def run_plan(evaluators, space, options, plan, folder, scale, log=print):
-    """Make every twin, prepare once at the diagnosis's scale, diagnose each: the summary."""
+    """Make every twin, prepare once at the diagnosis's scale, diagnose each: the summary. With
+    the plan's `predict` (a test of every twin), each twin is diagnosed without that test, and
+    the test is predicted from the choice (heldout_prediction)."""
     start = time.perf_counter()
     twins, failures = make_plan_twins(evaluators, folder, plan, log)
     made = time.perf_counter() - start
     t = time.perf_counter()
-    prepared = prepare(load_dataset(twins[0][0]), space, evaluators[scale], options, log)
+    target = plan.get("predict")
+
+    def diagnosed(full):  # the dataset the diagnosis sees
+        return full.subset([n for n in full.names if n != target]) if target else full
+    first = load_dataset(twins[0][0])
+    prepared = prepare(diagnosed(first), space, evaluators[scale], options, log)
+    prepared_full = prepare(first, space, evaluators[scale], options, log) if target else None
     prep_seconds = time.perf_counter() - t
     rows = []
     for paths, twin, make_seconds in twins:
         t = time.perf_counter()
-        res = diagnose(load_dataset(paths), space, evaluators[scale], options, log=lambda m: None, progress=False,
+        full = load_dataset(paths)
+        res = diagnose(diagnosed(full), space, evaluators[scale], options, log=lambda m: None, progress=False,
                        prepared=prepared)
-        rows.append(dict(plan_outcome(res.doc, twin), make_seconds=make_seconds,
-                         diagnose_seconds=time.perf_counter() - t))
+        row = plan_outcome(res.doc, twin)
+        if target:
+            row["heldout"] = _heldout_row(res.doc, prepared_full, full, target)
+        rows.append(dict(row, make_seconds=make_seconds, diagnose_seconds=time.perf_counter() - t))
         log(f"validation: {twin['name']}: rank 1 {rows[-1]['rank1']}, flagged {rows[-1]['flagged'] or 'none'}: "
             f"{'right' if rows[-1]['correct'] else 'WRONG'}")
     return {"plan": plan.get("name"), "twins": rows, "failures": failures, "make_seconds": made,
@@ -227,6 +261,9 @@ def plan_scores(rows, names):
     out["null_false_flags"] = _rate(sum(bool(r["flagged"]) for r in nulls), len(nulls))
     mis = [r for r in rows if r["kind"] == "misspecified"]
     out["misspecified_right"] = _rate(sum(r["correct"] for r in mis), len(mis))
+    gapped = [r for r in rows if r.get("heldout") and r["kind"] == "candidate" and r["gap_at_base"]]
+    if any(r.get("heldout") for r in rows):  # the held-out test's RMSE falling >= 2x, twins with a gap
+        out["heldout_halved"] = _rate(sum((r["heldout"]["rmse_ratio"] or 0) >= 2 for r in gapped), len(gapped))
     return out
 
 
@@ -245,6 +282,16 @@ def plan_markdown(summary):
     lines += ["", f"Null twins flagging anything: {rate(summary['scores']['null_false_flags'])}.",
               f"Misspecified twins right (nothing flagged, or reported partial): "
               f"{rate(summary['scores']['misspecified_right'])}.", ""]
+    if "heldout_halved" in summary["scores"]:
+        lines += [f"Held-out test's RMSE (common covariance) falling at least 2 times, candidate twins with a gap: "
+                  f"{rate(summary['scores']['heldout_halved'])}.", ""]
+        for r in summary["twins"]:
+            h = r.get("heldout")
+            if h:
+                ratio = f"{h['rmse_ratio']:.2f}" if h["rmse_ratio"] is not None else "– (nothing chosen)"
+                lines.append(f"- {r['twin']}: {h['test']} RMSE {h['rmse_before']:.2f} before, ratio {ratio} "
+                             f"(chosen {r['best'] or 'none'}; gap at the base {r['gap_at_base']})")
+        lines.append("")
     for r in summary["twins"]:
         if r["kind"] == "misspecified":
             lines.append(f"- {r['twin']} ({r['effects']}): flagged {r['flagged'] or 'none'}, attributed "
