@@ -12,7 +12,7 @@ from rockfill.diagnosis.data.observations import load_dataset
 from rockfill.diagnosis.pipeline import diagnose, prepare
 from rockfill.diagnosis.analysis.gap_shrinkage import shrinkage
 from rockfill.diagnosis.model.runs import RunFailed
-from rockfill.diagnosis.model.twin import make_twin
+from rockfill.diagnosis.model.twin import make_twin, twin_request
 from rockfill.diagnosis.statistics.hypothesis_tests import clopper_pearson
 from rockfill.inputs.params import InputFileError, read_json
 
@@ -159,12 +159,17 @@ def twin_tables(t):
 def make_plan_twins(evaluators, folder, plan, log=print):
     """Each twin of the plan (evaluators: {scale: evaluator}): [(paths, twin entry, seconds)], one
     table per test, and the failures, one line each."""
+    def split(t):  # (hidden effect, its strength, the other effects)
+        effects = dict(t["effects"])
+        hidden = t.get("hidden") or (next(iter(effects)) if effects else None)
+        return hidden, (float(effects.pop(hidden, 0.0)) if hidden else 0.0), effects
+    for scale in {float(t["scale"]) for t in plan["twins"]}:  # every twin's runs at once, on all workers
+        evaluators[scale]([twin_request(test, *split(t)[:2], seed, dict(t["calibration"]), split(t)[2])
+                           for t in plan["twins"] if float(t["scale"]) == scale for test, seed in twin_tables(t)])
     out, failures = [], []
     for t in plan["twins"]:
         tables = twin_tables(t)
-        effects = dict(t["effects"])
-        hidden = t.get("hidden") or (next(iter(effects)) if effects else None)
-        strength = float(effects.pop(hidden, 0.0)) if hidden else 0.0
+        hidden, strength, effects = split(t)
         start, paths = time.perf_counter(), []
         try:
             for test, seed in tables:

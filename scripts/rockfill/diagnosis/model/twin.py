@@ -105,6 +105,18 @@ def check_effect(effect: str | None, strength: float) -> dict[str, float]:
     return {effect: float(strength)}
 
 
+def twin_request(test: str, effect: str | None = None, strength: float = 0.0, seed: int = 101,
+                 calibration: dict[str, float] | None = None, settings: dict[str, float] | None = None,
+                 last_stage: int | None = None, hold_readings: Iterable[float] = HOLD_READINGS_H) -> RunRequest:
+    """The model run a twin is read from (make_twin): so that many twins' runs can go to the
+    evaluator at once."""
+    name = check_test(test)
+    points = tuple(reading_points(load_protocol(name), last_stage, hold_readings))
+    effects = dict(settings or {}, **check_effect(effect, strength))
+    return RunRequest(name, points, tuple(sorted((calibration or {}).items())), tuple(sorted(effects.items())),
+                      int(seed))
+
+
 def make_twin(evaluator: Evaluator, test: str, out_csv: str, effect: str | None = None, strength: float = 0.0,
               seed: int = 101, sigma_e: float = 1e-4, noise_seed: int = 0, calibration: dict[str, float] | None = None,
               settings: dict[str, float] | None = None, replicate_seeds: Iterable[int] = (),
@@ -118,9 +130,9 @@ def make_twin(evaluator: Evaluator, test: str, out_csv: str, effect: str | None 
     protocol = load_protocol(name)
     effects = dict(settings or {}, **check_effect(effect, strength))
     points = tuple(reading_points(protocol, last_stage, hold_readings))
-    calib = tuple(sorted((calibration or {}).items()))
     seeds = [int(seed)] + [int(s) for s in replicate_seeds]
-    requests = [RunRequest(name, points, calib, tuple(sorted(effects.items())), s) for s in seeds]
+    requests = [twin_request(name, effect, strength, s, calibration, settings, last_stage, hold_readings)
+                for s in seeds]
     runs = evaluator(requests)
     if runs[0] is None:
         raise RunFailed(f"twin {out_csv}: " + (failure_of(evaluator, requests[0])
