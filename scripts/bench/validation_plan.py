@@ -16,6 +16,7 @@ of every test, each on a specimen seed of its own (the lab's tests are separate 
 choice. The held-out part (--heldout, default 4): seeds, each a twin of DU50.1, DU50.2 and DU50.3
 with E1 at twice its MDE."""
 import argparse
+import itertools
 import json
 import os
 import sys
@@ -68,15 +69,10 @@ def plan(pilot, a):
     # the pilot's candidates at their default ranges (the plan's diagnosis uses the defaults too)
     cands = {c["name"]: candidates.parse_candidates([c["name"]])[0] for c in pilot["inputs"]["candidates"]}
     tests = pilot["testability"]
-    last = [a.seed0]
-
-    def seeds():  # the next twin's seeds, one per table
-        first = last[0] + 1
-        last[0] += len(a.tests)
-        return list(range(first, last[0] + 1))
+    next_seed = itertools.count(a.seed0 + 1)
 
     def add(label, kind, scale, effects, calibration, hidden=None, multiple=None):
-        s = seeds()
+        s = [next(next_seed) for _ in a.tests]  # one specimen per table
         twins.append(twin(f"{label}_{s[0]}", kind, s, scale, effects, calibration, a.tests, hidden, multiple))
 
     twins, mde = [], {}
@@ -101,8 +97,8 @@ def plan(pilot, a):
     add("mis_E1E2", "misspecified", a.scale,
         {"weakeningLoss": strength("weakeningLoss", 1.5), "corrosionRate": strength("corrosionRate", 1.5)}, truth)
     add("mis_size", "misspecified", a.other_scale, {}, truth)
-    heldout = [{"seed": last[0] + i, "effects": {"weakeningLoss": strength("weakeningLoss", 2.0)}, "calibration": truth,
-                "tests": ["DU50.1", "DU50.3", "DU50.2"], "scale": a.scale} for i in range(1, a.heldout + 1)]
+    heldout = [{"seed": next(next_seed), "effects": {"weakeningLoss": strength("weakeningLoss", 2.0)}, "calibration": truth,
+                "tests": ["DU50.1", "DU50.3", "DU50.2"], "scale": a.scale} for _ in range(a.heldout)]
     return {"format": PLAN_FORMAT, "name": os.path.splitext(os.path.basename(a.out))[0], "sigma_e": 1e-4,
             "diagnosis_scale": a.scale, "pilot_mde": mde,
             "pilot_testable": {n: t["testable"] for n, t in tests.items()}, "twins": twins, "heldout": heldout,

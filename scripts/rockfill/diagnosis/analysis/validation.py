@@ -163,9 +163,12 @@ def make_plan_twins(evaluators, folder, plan, log=print):
         effects = dict(t["effects"])
         hidden = t.get("hidden") or (next(iter(effects)) if effects else None)
         return hidden, (float(effects.pop(hidden, 0.0)) if hidden else 0.0), effects
+    def request(t, test, seed):
+        hidden, strength, effects = split(t)
+        return twin_request(test, hidden, strength, seed, dict(t["calibration"]), effects)
     for scale in {float(t["scale"]) for t in plan["twins"]}:  # every twin's runs at once, on all workers
-        evaluators[scale]([twin_request(test, *split(t)[:2], seed, dict(t["calibration"]), split(t)[2])
-                           for t in plan["twins"] if float(t["scale"]) == scale for test, seed in twin_tables(t)])
+        evaluators[scale]([request(t, test, seed) for t in plan["twins"] if float(t["scale"]) == scale
+                           for test, seed in twin_tables(t)])
     out, failures = [], []
     for t in plan["twins"]:
         tables = twin_tables(t)
@@ -202,7 +205,7 @@ def plan_outcome(doc, twin):
 
 
 def _heldout_row(chosen, prepared_full, full, target):
-    """The plan's record of the held-out test of one twin: DU50.2's RMSE before/after."""
+    """The plan's record of one twin's held-out test: its RMSE before/after (common covariance)."""
     if chosen["status"] != "done" or prepared_full.error is not None:
         return None
     overall = heldout_prediction(chosen, prepared_full, full, target)["by_phase"]["all"]
