@@ -126,13 +126,11 @@ def make_twin(evaluator: Evaluator, test: str, out_csv: str, effect: str | None 
     fails (a replicate run that fails is left out of the spread)."""
     if not (math.isfinite(sigma_e) and sigma_e > 0):
         raise InputFileError(f"--sigma-e {sigma_e!r}: a lab uncertainty must be > 0")
-    name = check_test(test)
-    protocol = load_protocol(name)
-    effects = dict(settings or {}, **check_effect(effect, strength))
-    points = tuple(reading_points(protocol, last_stage, hold_readings))
     seeds = [int(seed)] + [int(s) for s in replicate_seeds]
-    requests = [twin_request(name, effect, strength, s, calibration, settings, last_stage, hold_readings)
+    requests = [twin_request(test, effect, strength, s, calibration, settings, last_stage, hold_readings)
                 for s in seeds]
+    name, points, effects = requests[0].test, requests[0].points, requests[0].effect_values()
+    protocol = load_protocol(name)
     runs = evaluator(requests)
     if runs[0] is None:
         raise RunFailed(f"twin {out_csv}: " + (failure_of(evaluator, requests[0])
