@@ -5,15 +5,16 @@ import numpy as np
 import pytest
 
 from rockfill.diagnosis.model import designs, emulator
+from rockfill.diagnosis.data.increments import Coordinates
 
 
 def test_curve_emulator_names_the_increments_it_interpolates_in(all_or_nothing):
     X, y = all_or_nothing(1)
     Y = np.cumsum(np.column_stack([np.zeros(30), y, np.sin(3 * X[:, 0]) + X[:, 1]]), axis=1)
     # increment 0 is constant (not emulated): the flag is in the numbering of all increments
-    plain = designs.CurveEmulator(X, Y, blocks=[slice(0, 3)])
+    plain = designs.CurveEmulator(X, Y, coordinates=Coordinates.increments([slice(0, 3)]))
     assert plain.check(X[:10], Y[:10]).interpolating == [[], [1]]
-    scaled = designs.CurveEmulator(X, Y, blocks=[slice(0, 3)], strength_noise=True)
+    scaled = designs.CurveEmulator(X, Y, coordinates=Coordinates.increments([slice(0, 3)]), strength_noise=True)
     assert scaled.check(X[:10], Y[:10]).interpolating == [[], []]
 
 
@@ -31,7 +32,8 @@ def _packed_runs(theta, s, seeds, effect_slope=2.0):
 def _paired_setup():
     blocks = [slice(0, 3)]
     tb = np.tile(np.linspace(0.0, 1.0, 8), 3)  # replicated: the base's GP must see its packing scatter
-    base = designs.CurveEmulator(tb[:, None], _packed_runs(tb, np.zeros(24), range(24)), blocks=blocks)
+    base = designs.CurveEmulator(tb[:, None], _packed_runs(tb, np.zeros(24), range(24)),
+                                 coordinates=Coordinates.increments(blocks))
     X = emulator.latin_hypercube([(0.0, 1.0)] * 2, 14, 5)
     seeds = np.arange(100, 114)
     effect = _packed_runs(X[:, 0], X[:, 1], seeds)
@@ -57,7 +59,7 @@ def test_paired_emulator_leaves_what_the_effect_cannot_move_to_the_base_and_find
     tb = np.tile(np.linspace(0.0, 1.0, 8), 3)
     Xu = np.vstack([X, np.column_stack([tb, np.zeros(24)])])
     Yu = np.vstack([effect, _packed_runs(tb, np.zeros(24), range(24))])
-    unpaired = designs.CurveEmulator(Xu, Yu, blocks=blocks, strength_noise=True)
+    unpaired = designs.CurveEmulator(Xu, Yu, coordinates=Coordinates.increments(blocks), strength_noise=True)
     moved = unpaired.predict_increments(U[[1]])[0][0, 0] - unpaired.predict_increments(U[[0]])[0][0, 0]
     assert abs(moved) > 0.1  # 0.45 with these seeds, where the paired emulator moves it by exactly 0
 

@@ -111,3 +111,26 @@ def test_a_reading_far_outside_the_replicates_passes_for_an_effect_only_under_th
     assert noise_model({"DU50.2": reps}, [1], "normal").dof is None
     with pytest.raises(ValueError, match="likelihood = 'cauchy'"):
         noise_model({"DU50.2": reps}, [1], "cauchy")
+
+
+def test_innovations_with_anchored_emulator_coordinates_are_those_of_the_readings_covariance():
+    """Emulator variances of anchored coordinates (diagnosis.increments.Coordinates) mapped to the
+    increments give the innovations of the readings' covariance C + M diag(v) M' computed directly."""
+    from rockfill.diagnosis.data.increments import Coordinates, increment_covariance
+    from rockfill.diagnosis.statistics.fitting import innovations
+    rng = np.random.default_rng(11)
+    c = Coordinates.anchored([slice(0, 6)], ["seating", "loading", "wetting", "hold", "hold", "unloading"])
+    A = rng.normal(size=(6, 6))
+    C = A @ A.T + 6 * np.eye(6)
+    v = rng.uniform(0.5, 2.0, size=6)
+    y, m = rng.normal(size=6), rng.normal(size=(2, 6))
+    M = c.inverse()
+    G = Coordinates.increments([slice(0, 6)]).matrix() @ M
+    L = np.linalg.cholesky(C + (M * v) @ M.T)
+    direct = np.linalg.solve(L, (y[None] - m).T).T
+    w, logdiag = innovations(y, m, increment_covariance(C), np.tile(v, (2, 1)), G)
+    np.testing.assert_allclose(w, direct, atol=1e-10)
+    np.testing.assert_allclose(logdiag[0], np.log(np.diag(L)), atol=1e-10)
+    w2, _ = innovations(y, m, increment_covariance(C), np.vstack([v, 2 * v]), G)
+    L2 = np.linalg.cholesky(C + (M * (2 * v)) @ M.T)
+    np.testing.assert_allclose(w2[1], np.linalg.solve(L2, y - m[1]), atol=1e-10)

@@ -86,8 +86,8 @@ def test_emulator_output_check_allows_two_of_ten_outside():
     v = {"n_points": 10, "coverage_95_per_output": [1.0, 0.8, 0.7, float("nan")], "interpolating": [[], [1]]}
     assert designs.output_problems(v, [0, 1, 3]) == []
     bad = designs.output_problems(v, [0, 1, 2], strength_input=1)
-    assert bad == ["increment 3: 3 of 10 held-out runs outside its 95 % interval (at most 2 allowed)",
-                   "increment 2: interpolates in the strength"]
+    assert bad == ["reading 3: 3 of 10 held-out runs outside its 95 % interval (at most 2 allowed)",
+                   "reading 2: interpolates in the strength"]
 
 
 def test_design_runs_each_on_its_own_packing_and_held_out_on_packings_no_training_run_uses():

@@ -315,7 +315,7 @@ def _testability(em, space, lik, u0, cells, options, rng, dataset):
         t["interpolated_in_strength"] = interp
         if v.get("limited"):
             t["testable"], t["mde"], t["mde_described"] = False, math.inf, None
-            t["why_not"] = {"kind": "emulator-limited", "text": "its emulator failed its check on the increments that "
+            t["why_not"] = {"kind": "emulator-limited", "text": "its emulator failed its check on the readings that "
                             "decide after the sequential design's waves: " + "; ".join(v["limited"])}
         elif not t["testable"]:
             t["why_not"] = why_not_testable(t, t["threshold_se"], interp)

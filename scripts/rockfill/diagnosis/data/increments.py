@@ -10,8 +10,19 @@ and the emulators' errors are independent per increment; the covariances of the 
 as C = T C_inc T', T the lower-triangular matrix of ones (the cumulative sum).
 
 T is unit lower-triangular, so chol(T C T') = T chol(C) and the innovations of the readings and of
-the increments are the same numbers: the likelihood does not depend on which one computes."""
+the increments are the same numbers: the likelihood does not depend on which one computes.
+
+The emulators use one exception (Coordinates): a reading of a wetting stage, or of a hold after
+it, is emulated as the strain since the reading before the wetting, not since the previous
+reading. A packing collapses on flooding or not, and one that collapses does so in the wetting
+increment, or in the first or second hold increment after it: the timing is random. Increment
+by increment that is a rare, large step in a hold that no Gaussian emulator covers; measured
+from before the wetting it is the one all-or-nothing collapse, read at every reading after it."""
+from dataclasses import dataclass
+
 import numpy as np
+
+ANCHORED_PHASES = ("wetting", "hold")
 
 
 def to_increments(Y, blocks):
@@ -47,3 +58,77 @@ def increment_covariance(C):
     C = np.asarray(C, float)
     D = np.eye(len(C)) - np.eye(len(C), k=-1)
     return D @ C @ D.T
+
+
+@dataclass(frozen=True)
+class Coordinates:
+    """The emulated coordinates of a vector of readings: z_k = y_k - y_ref[k] (ref[k] < k; -1:
+    z_k = y_k). D (z = D y) and its inverse M (y = M z) are unit lower-triangular, so an
+    emulator's independent variances v of the coordinates give the readings the covariance
+    M diag(v) M' (module docstring)."""
+    ref: tuple
+
+    @staticmethod
+    def increments(blocks):
+        """Each reading less the previous one of its block (to_increments)."""
+        n = max(s.stop for s in blocks)
+        ref = [-1] * n
+        for s in blocks:
+            for k in range(s.start + 1, s.stop):
+                ref[k] = k - 1
+        return Coordinates(tuple(ref))
+
+    @staticmethod
+    def anchored(blocks, phases, anchored=ANCHORED_PHASES):
+        """increments, except that each run of readings in an anchored phase (all blocks' phases
+        concatenated) refers to the reading before the run (-1 at the start of a block)."""
+        ref = list(Coordinates.increments(blocks).ref)
+        for s in blocks:
+            anchor = None
+            for k in range(s.start, s.stop):
+                if phases[k] in anchored:
+                    anchor = ref[k] if anchor is None else anchor
+                    ref[k] = anchor
+                else:
+                    anchor = None
+        return Coordinates(tuple(ref))
+
+    @property
+    def n(self):
+        return len(self.ref)
+
+    def matrix(self):
+        """D: the coordinates of readings y are D y."""
+        D = np.eye(self.n)
+        for k, r in enumerate(self.ref):
+            if r >= 0:
+                D[k, r] -= 1.0
+        return D
+
+    def inverse(self):
+        """M = D^-1: readings from coordinates (unit lower-triangular)."""
+        M = np.eye(self.n)
+        for k, r in enumerate(self.ref):
+            if r >= 0:
+                M[k] += M[r]
+        return M
+
+    def to_coordinates(self, Y):
+        return np.asarray(Y, float) @ self.matrix().T
+
+    def to_readings(self, Z):
+        return np.asarray(Z, float) @ self.inverse().T
+
+    def readings_variance(self, var):
+        """The variance of each reading when the coordinates' variances var (..., n) are independent."""
+        return np.asarray(var, float) @ (self.inverse() ** 2).T
+
+    def part(self, s):
+        """The coordinates of the readings in slice s (a test), whose references lie within it."""
+        ref = [r - s.start if r >= 0 else -1 for r in self.ref[s]]
+        if any(r < -1 or r >= k for k, r in enumerate(ref)):
+            raise ValueError(f"readings {s.start}..{s.stop - 1} refer to readings outside them")
+        return Coordinates(tuple(ref))
+
+    def is_increments(self):
+        return all(r == (k - 1 if r >= 0 else -1) for k, r in enumerate(self.ref))

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rockfill.diagnosis.data.increments import Coordinates
 from rockfill.inputs import labdata
 from rockfill.inputs.params import InputFileError, load_protocol
 
@@ -77,6 +78,10 @@ class Dataset:
 
     def concat(self, attribute):
         return np.concatenate([np.asarray(getattr(t, attribute)) for t in self.tests])
+
+    def coordinates(self):
+        """The Coordinates the emulators of these readings use (diagnosis.increments)."""
+        return Coordinates.anchored(list(self.slices().values()), list(self.concat("phase")))
 
 
 def _strain_from_void_ratio(path, frame):

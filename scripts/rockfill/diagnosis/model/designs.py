@@ -9,7 +9,8 @@ the effect, on the same packing) and its emulator is the base's plus an emulated
 (PairedCurveEmulator). Every emulator is checked on its own held-out runs (GPEmulator.check); one
 that fails stops the diagnosis (EmulatorInvalid).
 
-Curves of strain are emulated by their increments (diagnosis.increments). Fits use each
+Curves of strain are emulated by their increments, the wetting and the holds after it from the
+reading before the wetting (diagnosis.increments.Coordinates). Fits use each
 emulator's mean with a fixed emulator variance per increment: the mean square of its
 predictive s.d. over its held-out design (typical_sd). With the s.d. of each input point
 instead, a fit far from the data would drift to where the emulator knows least (a larger
@@ -21,7 +22,6 @@ from scipy import stats
 
 from rockfill.diagnosis.model.emulator import EmulatorInvalid, GPEmulator, accept, latin_hypercube, require_points, validation_of
 from rockfill.diagnosis.statistics.fitting import Predictor
-from rockfill.diagnosis.data.increments import to_cumulative, to_increments
 from rockfill.diagnosis.model.runs import RunRequest
 
 BASE = "base"
@@ -60,18 +60,20 @@ class Space:
 
 
 class _IncrementEmulator:
-    """What CurveEmulator and PairedCurveEmulator share: readings from emulated increments."""
+    """What CurveEmulator and PairedCurveEmulator share: readings from emulated coordinates
+    (self.coordinates: Coordinates; None: the outputs as they are)."""
 
     def _cumulative(self, Z):
-        return to_cumulative(Z, self.blocks) if self.blocks is not None else Z
+        return self.coordinates.to_readings(Z) if self.coordinates is not None else Z
 
     def _increments(self, Y):
-        return to_increments(Y, self.blocks) if self.blocks is not None else np.asarray(Y, float)
+        return self.coordinates.to_coordinates(Y) if self.coordinates is not None else np.asarray(Y, float)
 
     def predict(self, U, include_noise=False):
-        """(mean, sd) of the readings: the increments summed, their variances too (independent)."""
+        """(mean, sd) of the readings, from the coordinates' (independent variances)."""
         mean, sd = self.predict_increments(U, include_noise)
-        return self._cumulative(mean), np.sqrt(self._cumulative(sd ** 2))
+        var = self.coordinates.readings_variance(sd ** 2) if self.coordinates is not None else sd ** 2
+        return self._cumulative(mean), np.sqrt(var)
 
     def set_typical_sd(self, X):
         """The RMS over inputs X (the held-out design) of the s.d. of the mean response of each
@@ -103,14 +105,14 @@ class _IncrementEmulator:
 
 class CurveEmulator(_IncrementEmulator):
     """Independent GPs (GPEmulator) for the outputs that vary over the training runs; the others
-    are constants (a reading that no run moves, e.g. the strain at seating). With blocks (the
-    tests, as slices of the outputs) the outputs are cumulative curves and the GPs emulate their
-    increments (diagnosis.increments): predict_mean gives the readings, the s.d.s
-    (predict_increments, typical_sd, check) are of the increments, independent of each other."""
+    are constants (a reading that no run moves, e.g. the strain at seating). With coordinates
+    (Coordinates of the tests' readings) the outputs are cumulative curves and the GPs emulate
+    their coordinates (increments, mostly): predict_mean gives the readings, the s.d.s
+    (predict_increments, typical_sd, check) are of the coordinates, independent of each other."""
 
-    def __init__(self, X, Y, seed=0, n_restarts=1, blocks=None, strength_noise=False):
+    def __init__(self, X, Y, seed=0, n_restarts=1, coordinates=None, strength_noise=False):
         X, Y = np.asarray(X, float), np.asarray(Y, float)
-        self.blocks = list(blocks) if blocks is not None else None
+        self.coordinates = coordinates
         Z = self._increments(Y)
         self.d, self.n_out = X.shape[1], Z.shape[1]
         spread = Z.max(0) - Z.min(0)
@@ -124,7 +126,7 @@ class CurveEmulator(_IncrementEmulator):
         self.n_train = len(X)
 
     def predict_increments(self, U, include_noise=False):
-        """(mean, sd) of the emulated outputs (the increments with blocks), (k, n_out) each, at
+        """(mean, sd) of the emulated outputs (the coordinates, with coordinates), (k, n_out) each, at
         unit inputs U (k x d); sd of the mean response unless include_noise (a new run, seed
         noise included)."""
         U = np.atleast_2d(np.asarray(U, float))
@@ -176,7 +178,7 @@ class PairedCurveEmulator(_IncrementEmulator):
 
     def __init__(self, base, X, Y_effect, Y_pair, anchors, seed=0, n_restarts=1):
         X = np.asarray(X, float)
-        self.base, self.blocks = base, base.blocks
+        self.base, self.coordinates = base, base.coordinates
         self.d, self.n_out = X.shape[1], base.n_out
         D = self._increments(Y_effect) - self._increments(Y_pair)
         A = np.unique(np.asarray(anchors, float).reshape(-1, self.d - 1), axis=0)
@@ -285,8 +287,8 @@ class Emulators:
         return self.base if name in (None, BASE) else self.candidates[name]
 
     def predictor(self, name=None):
-        """The emulator's mean readings with the typical s.d. of each increment (module
-        docstring): what fits use."""
+        """The emulator's mean readings with the typical s.d. of each emulated coordinate
+        (module docstring): what fits use."""
         emu = self.emulator(name)
 
         def predict(U):
@@ -359,25 +361,26 @@ def output_problems(validation, outputs, strength_input=None):
     cov = validation["coverage_95_per_output"]
     limit = max_outside(n)
     bad = [k for k in outputs if cov[k] is not None and not np.isnan(cov[k]) and round((1 - cov[k]) * n) > limit]
-    out = [f"increment {k + 1}: {round((1 - cov[k]) * n)} of {n} held-out runs outside its 95 % interval "
+    out = [f"reading {k + 1}: {round((1 - cov[k]) * n)} of {n} held-out runs outside its 95 % interval "
            f"(at most {limit} allowed)" for k in bad]
     if strength_input is not None:
         interp = [k for k in validation["interpolating"][strength_input] if k in outputs]
-        out += [f"increment {k + 1}: interpolates in the strength" for k in interp]
+        out += [f"reading {k + 1}: interpolates in the strength" for k in interp]
     return out
 
 
-def _fit_model(m, runs, emus, space, blocks, paired, restarts, seed):
+def _fit_model(m, runs, emus, space, coordinates, paired, restarts, seed):
     X, Yt = runs[m]["train"]
     if m == BASE:
-        return CurveEmulator(X, Yt, seed=seed, n_restarts=restarts, blocks=blocks)
+        return CurveEmulator(X, Yt, seed=seed, n_restarts=restarts, coordinates=coordinates)
     Xb, Yb = runs[BASE]["train"]
     if paired:
         Xp, Yp = runs[m]["pair"]
         return PairedCurveEmulator(emus[BASE], X, Yt, Yp, np.vstack([Xb, X[:, :space.p]]), seed=seed,
                                    n_restarts=restarts)
     X = np.vstack([X, np.hstack([Xb, np.zeros((len(Xb), 1))])])
-    return CurveEmulator(X, np.vstack([Yt, Yb]), seed=seed, n_restarts=restarts, blocks=blocks, strength_noise=True)
+    return CurveEmulator(X, np.vstack([Yt, Yb]), seed=seed, n_restarts=restarts, coordinates=coordinates,
+                         strength_noise=True)
 
 
 def _checked(emu, holdout, deciding, strength_input):
@@ -421,8 +424,8 @@ def fit_emulators(evaluator, space, dataset, design, replicates_Y=None, outputs=
     reasons): it is kept for the report, and the diagnosis does not test it. The base emulator
     still failing raises EmulatorInvalid (the validations on the exception), as does any emulator
     with too few held-out runs."""
-    # curves of strain are emulated by their increments; other outputs (features) as they are
-    blocks = list(dataset.slices().values()) if outputs is strain_outputs else None
+    # curves of strain are emulated in their coordinates; other outputs (features) as they are
+    coordinates = dataset.coordinates() if outputs is strain_outputs else None
     sizes = sizes or DesignSizes(paired=design.paired)
     entries, points = design_points(space, design)
     Y = run_points(evaluator, space, dataset, points, outputs)
@@ -442,7 +445,7 @@ def fit_emulators(evaluator, space, dataset, design, replicates_Y=None, outputs=
     for i, m in enumerate(design.train):  # the base first: a paired candidate's emulator builds on it
         too_few = len(runs[m]["holdout"][0]) < MIN_HOLDOUT
         strength_input = None if m == BASE else space.p
-        emus[m] = _fit_model(m, runs, emus, space, blocks, design.paired, restarts, i)
+        emus[m] = _fit_model(m, runs, emus, space, coordinates, design.paired, restarts, i)
         validation[m], problems = _checked(emus[m], runs[m]["holdout"], deciding, strength_input)
         wave = 0
         while problems and not too_few and wave < sizes.max_waves:
@@ -452,7 +455,7 @@ def fit_emulators(evaluator, space, dataset, design, replicates_Y=None, outputs=
             runs[m]["train"] = tuple(np.vstack([a, b]) for a, b in zip(runs[m]["train"], (X, Yt)))
             if design.paired and m != BASE:
                 runs[m]["pair"] = tuple(np.vstack([a, b]) for a, b in zip(runs[m]["pair"], (X, Yp)))
-            emus[m] = _fit_model(m, runs, emus, space, blocks, design.paired, restarts, i)
+            emus[m] = _fit_model(m, runs, emus, space, coordinates, design.paired, restarts, i)
             validation[m], problems = _checked(emus[m], runs[m]["holdout"], deciding, strength_input)
             log(f"diagnosis: emulator {m}: wave {wave}: {len(X)} more training runs, "
                 + ("passes" if not problems else f"{len(problems)} problem(s) left"))

@@ -93,8 +93,9 @@ def _emulators_md(doc):
     design = (" Paired design: each candidate's training runs were run again without the effect on the same "
               "packing, and its emulator is the base's plus a GP of the differences (zero where the effect moved "
               "no run)." if paired else "")
-    return "\n\n".join(["## Emulators (held-out check)", "One GP per increment of the curve; coverage of the "
-                        "increments of held-out runs." + design + " *Interpolates*: per input, how many increments have their "
+    return "\n\n".join(["## Emulators (held-out check)", "One GP per increment of the curve (a wetting "
+                        "reading and the holds after it: the strain since the reading before the wetting); coverage "
+                        "of held-out runs." + design + " *Interpolates*: per input, how many increments have their "
                         "length scale in it under half the gap between neighbouring runs, where the GP gives each "
                         "run its own bump instead of a trend (the coverage can still pass: between runs its intervals are as wide as their "
                         "spread). Waves: runs added by the sequential design where the check on the wetting and "

@@ -1,9 +1,10 @@
 """The likelihood of readings given a model prediction, and its maximisation (docs/diagnosis.md).
 
 Per test, the residual r = y - m has covariance Sigma = diag(sigma_lab^2) + Sigma_seed +
-T diag(sigma_em^2) T' (lab, seed-to-seed, emulator; sigma_em the emulator s.d. of each increment
-and T the cumulative sum, diagnosis.increments); tests are independent. It is computed in
-increments, D r with D Sigma D' (D = T^-1), which gives the same innovations. With Sigma = L L' (L lower,
+M diag(sigma_em^2) M' (lab, seed-to-seed, emulator; sigma_em the emulator s.d. of each emulated
+coordinate and M the map from coordinates to readings, diagnosis.increments.Coordinates: the
+cumulative sum T where the coordinates are the increments); tests are independent. It is
+computed in increments, D r with D Sigma D' (D = T^-1), which gives the same innovations. With Sigma = L L' (L lower,
 readings in test order), the innovations w = L^-1 r are the standardised surprise of each
 reading given the earlier ones of its test: independent N(0, 1) when the model is right, and
 sum w^2 = r' Sigma^-1 r. They are the residuals of the heat map and of chi2/n. Their density
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg, special
 
-from rockfill.diagnosis.data.increments import cumulative_covariance, increment_covariance, to_increments
+from rockfill.diagnosis.data.increments import Coordinates, cumulative_covariance, increment_covariance, to_increments
 from rockfill.diagnosis.statistics.hypothesis_tests import unit_t_scale2
 
 GRID = {1: 41, 2: 21, 3: 11, 4: 7}
@@ -27,16 +28,20 @@ ZOOMS = 3
 CHUNK = 1500
 
 
-def innovations(y, mean, cov_inc, var_em):
+def innovations(y, mean, cov_inc, var_em, em_to_inc=None):
     """(w, log diag L) of readings y (n,) against predictions mean (k, n), in increments: the
-    increments' covariance cov_inc (n, n) + diag(var_em) (k, n). When every prediction has the
-    same var_em (the fits' fixed emulator variance), one factorisation serves all k."""
+    increments' covariance cov_inc (n, n) + G diag(var_em) G' (var_em (k, n) of the emulated
+    coordinates, G = em_to_inc their map to increments; None: they are the increments). When
+    every prediction has the same var_em (the fits' fixed emulator variance), one factorisation
+    serves all k."""
     r = to_increments(y[None] - mean, [slice(None)])
+    G = np.eye(len(y)) if em_to_inc is None else em_to_inc
     if np.all(var_em == var_em[:1]):
-        L = np.linalg.cholesky(cov_inc + np.diag(var_em[0]))
+        L = np.linalg.cholesky(cov_inc + (G * var_em[0]) @ G.T)
         w = linalg.solve_triangular(L, r.T, lower=True).T
         return w, np.tile(np.log(np.diag(L)), (len(r), 1))
-    S = cov_inc[None] + var_em[:, :, None] * np.eye(len(y))[None]
+    S = cov_inc[None] + (var_em[:, :, None] * np.eye(len(y))[None] if em_to_inc is None
+                         else np.einsum("aj,kj,bj->kab", G, var_em, G))
     L = np.linalg.cholesky(S)
     w = np.linalg.solve(L, r[..., None])[..., 0]
     return w, np.log(np.diagonal(L, axis1=1, axis2=2))
@@ -63,13 +68,17 @@ class Likelihood:
         self.fixed = {t.test: np.diag(t.sigma ** 2) + noise.cov_seed[t.test]
                       + (cumulative_covariance(extra[t.test]) if t.test in extra else 0.0) for t in dataset.tests}
         self.fixed_inc = {k: increment_covariance(v) for k, v in self.fixed.items()}
+        coordinates = dataset.coordinates()
+        self.coordinates = {t: coordinates.part(s) for t, s in self.slices.items()}
+        self.em_to_inc = {t: None if c.is_increments() else Coordinates.increments([slice(0, c.n)]).matrix() @ c.inverse()
+                          for t, c in self.coordinates.items()}
         self.dof = noise.dof
 
     def terms(self, mean, sd_em, test):
-        """(innovations, log diag L) of one test, (k, n_test) each; sd_em of the increments."""
+        """(innovations, log diag L) of one test, (k, n_test) each; sd_em of the emulated coordinates."""
         s = self.slices[test]
         t = self.dataset.by_name(test)
-        return innovations(t.value, mean[:, s], self.fixed_inc[test], sd_em[:, s] ** 2)
+        return innovations(t.value, mean[:, s], self.fixed_inc[test], sd_em[:, s] ** 2, self.em_to_inc[test])
 
     def loglik(self, mean, sd_em):
         """Total log-likelihood over self.tests, (k,)."""
@@ -83,13 +92,14 @@ class Likelihood:
         return out
 
     def covariance(self, sd_em, test):
-        """Sigma of the readings of one test, sd_em (n_test,) of the increments."""
-        return self.fixed[test] + cumulative_covariance(sd_em[self.slices[test]] ** 2)
+        """Sigma of the readings of one test, sd_em (all readings') of the emulated coordinates."""
+        M = self.coordinates[test].inverse()
+        return self.fixed[test] + (M * sd_em[self.slices[test]] ** 2) @ M.T
 
     def marginal_sd(self, sd_em, test):
-        """The s.d. of each reading (lab + seed + emulator, the increments' variances summed)."""
+        """The s.d. of each reading (lab + seed + emulator)."""
         s = self.slices[test]
-        return np.sqrt(np.diag(self.fixed[test]) + np.cumsum(sd_em[s] ** 2))
+        return np.sqrt(np.diag(self.fixed[test]) + self.coordinates[test].readings_variance(sd_em[s] ** 2))
 
 
 @dataclass
@@ -138,8 +148,8 @@ def fit(model, likelihood, fixed=None):
 
 @dataclass
 class Predictor:
-    """A model of all readings: predict(U) -> (mean readings, sd of the mean of each increment)
-    over unit inputs of size d."""
+    """A model of all readings: predict(U) -> (mean readings, sd of the mean of each emulated
+    coordinate) over unit inputs of size d."""
     name: str
     d: int
     predict: object
