@@ -1,5 +1,6 @@
 """Readings and increments of a curve (rockfill.diagnosis.data.increments, docs/diagnosis-statistics.md)."""
 import numpy as np
+import pytest
 
 
 def test_increments_round_trip_within_each_test():
@@ -48,3 +49,11 @@ def test_readings_variance_is_the_diagonal_of_m_diag_v_m_transpose_and_matches_s
     Z = np.random.default_rng(5).normal(size=(200000, 8)) * np.sqrt(v)
     np.testing.assert_allclose(c.to_readings(Z).var(0), c.readings_variance(v), rtol=0.02)
     np.testing.assert_allclose(Coordinates.increments(BLOCKS).readings_variance(v)[:6], np.cumsum(v[:6]))
+
+
+def test_a_part_that_cuts_a_reference_is_refused():
+    from rockfill.diagnosis.data.increments import Coordinates
+    c = Coordinates.anchored(BLOCKS, PHASES)
+    assert c.part(slice(6, 8)).ref == (-1, 0)
+    with pytest.raises(ValueError, match="refer to readings before them"):
+        c.part(slice(2, 6))

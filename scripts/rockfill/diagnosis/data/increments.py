@@ -12,9 +12,9 @@ as C = T C_inc T', T the lower-triangular matrix of ones (the cumulative sum).
 T is unit lower-triangular, so chol(T C T') = T chol(C) and the innovations of the readings and of
 the increments are the same numbers: the likelihood does not depend on which one computes.
 
-The emulators use one exception (Coordinates): a reading of a wetting stage, or of a hold after
-it, is emulated as the strain since the reading before the wetting, not since the previous
-reading. A packing collapses on flooding or not, and one that collapses does so in the wetting
+The emulators use one exception (Coordinates): the readings of a run of wetting and hold stages
+(the wetting of DU50.2 and the holds after it) are emulated as the strain since the reading
+before the run, not since the previous reading. A packing collapses on flooding or not, and one that collapses does so in the wetting
 increment, or in the first or second hold increment after it: the timing is random. Increment
 by increment that is a rare, large step in a hold that no Gaussian emulator covers; measured
 from before the wetting it is the one all-or-nothing collapse, read at every reading after it."""
@@ -125,10 +125,9 @@ class Coordinates:
 
     def part(self, s):
         """The coordinates of the readings in slice s (a test), whose references lie within it."""
-        ref = [r - s.start if r >= 0 else -1 for r in self.ref[s]]
-        if any(r < -1 or r >= k for k, r in enumerate(ref)):
-            raise ValueError(f"readings {s.start}..{s.stop - 1} refer to readings outside them")
-        return Coordinates(tuple(ref))
+        if any(0 <= r < s.start for r in self.ref[s]):
+            raise ValueError(f"readings {s.start}..{s.stop - 1} refer to readings before them")
+        return Coordinates(tuple(r - s.start if r >= 0 else -1 for r in self.ref[s]))
 
     def is_increments(self):
         return all(r == (k - 1 if r >= 0 else -1) for k, r in enumerate(self.ref))
