@@ -14,10 +14,11 @@ the increments are the same numbers: the likelihood does not depend on which one
 
 The emulators use one exception (Coordinates): the readings of a run of wetting and hold stages
 (the wetting of DU50.2 and the holds after it) are emulated as the strain since the reading
-before the run, not since the previous reading. A packing collapses on flooding or not, and one that collapses does so in the wetting
-increment, or in the first or second hold increment after it: the timing is random. Increment
-by increment that is a rare, large step in a hold that no Gaussian emulator covers; measured
-from before the wetting it is the one all-or-nothing collapse, read at every reading after it."""
+before the run, not since the previous reading. A packing collapses on flooding or not, and one
+that collapses does so in the wetting increment, or in the first or second hold increment after
+it: the timing is random. Increment by increment that is a rare, large step in a hold that no
+Gaussian emulator covers; measured from before the wetting it is the one all-or-nothing
+collapse, read at every reading after it."""
 from dataclasses import dataclass
 
 import numpy as np
