@@ -20,6 +20,7 @@ it: the timing is random. Increment by increment that is a rare, large step in a
 Gaussian emulator covers; measured from before the wetting it is the one all-or-nothing
 collapse, read at every reading after it."""
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -98,21 +99,29 @@ class Coordinates:
     def n(self):
         return len(self.ref)
 
-    def matrix(self):
-        """D: the coordinates of readings y are D y."""
+    @cached_property
+    def _D(self):
         D = np.eye(self.n)
         for k, r in enumerate(self.ref):
             if r >= 0:
                 D[k, r] -= 1.0
         return D
 
-    def inverse(self):
-        """M = D^-1: readings from coordinates (unit lower-triangular)."""
+    @cached_property
+    def _M(self):
         M = np.eye(self.n)
         for k, r in enumerate(self.ref):
             if r >= 0:
                 M[k] += M[r]
         return M
+
+    def matrix(self):
+        """D: the coordinates of readings y are D y (built once: emulators map every prediction)."""
+        return self._D
+
+    def inverse(self):
+        """M = D^-1: readings from coordinates (unit lower-triangular)."""
+        return self._M
 
     def to_coordinates(self, Y):
         return np.asarray(Y, float) @ self.matrix().T

@@ -35,12 +35,12 @@ def innovations(y, mean, cov_inc, var_em, em_to_inc=None):
     every prediction has the same var_em (the fits' fixed emulator variance), one factorisation
     serves all k."""
     r = to_increments(y[None] - mean, [slice(None)])
-    G = np.eye(len(y)) if em_to_inc is None else em_to_inc
+    G = em_to_inc
     if np.all(var_em == var_em[:1]):
-        L = np.linalg.cholesky(cov_inc + (G * var_em[0]) @ G.T)
+        L = np.linalg.cholesky(cov_inc + (np.diag(var_em[0]) if G is None else (G * var_em[0]) @ G.T))
         w = linalg.solve_triangular(L, r.T, lower=True).T
         return w, np.tile(np.log(np.diag(L)), (len(r), 1))
-    S = cov_inc[None] + (var_em[:, :, None] * np.eye(len(y))[None] if em_to_inc is None
+    S = cov_inc[None] + (var_em[:, :, None] * np.eye(len(y))[None] if G is None
                          else np.einsum("aj,kj,bj->kab", G, var_em, G))
     L = np.linalg.cholesky(S)
     w = np.linalg.solve(L, r[..., None])[..., 0]
